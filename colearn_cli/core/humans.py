@@ -1,0 +1,88 @@
+"""Simulated participants: the HumanModel contract and the learning human profiles."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import Final
+
+import numpy as np
+
+# Where the robot hand is, as a person at the table sees it.
+HOME: Final = "home"
+MOVING: Final = "moving"
+AT_HUMAN: Final = "at_human"
+
+
+@dataclass(frozen=True, slots=True)
+class Perception:
+    """What a person at the table sees and feels at one instant."""
+
+    t: float  # seconds since the episode clock started (negative in the button stage)
+    time_left: float  # seconds left on the episode clock
+    robot_location: str  # home | moving | at_human
+    robot_orientation: str | None  # None, "drop" (robot palm down) or "serve" (palm up)
+    closure: float  # how closed the robot hand is: 1 closed .. 0 open
+    object_state: str  # one of core.signals' object states
+    object_falling: bool
+    hand_in_ws: bool  # the human's own hand, as the human knows it
+    palm_up: bool
+    grasping: bool
+    pulling: bool
+    task_stage: str  # button | running | done
+
+
+@dataclass(frozen=True, slots=True)
+class Intent:
+    """What the human means to do now; the world turns it into motion over time."""
+
+    hand_in_ws: bool = False
+    palm_up: bool = True
+    grasp: bool = False
+    pull: bool = False
+    tracking: bool = True  # keeps tracking the asteroid with the other hand
+    hold_button: bool = True  # keeps the button pressed (button stage only)
+    #: ask me again after this many seconds even if nothing changes (None: only on change)
+    reconsider_after: float | None = None
+
+
+class HumanModel(ABC):
+    """A simulated participant who learns from the shared score.
+
+    A live participant is not a HumanModel: in a live study the world senses the real
+    person. Worlds call `act` whenever the perception changes (after the model's reaction
+    time) and when `reconsider_after` has passed.
+    """
+
+    #: the profile's name, as `colearn simulate --profile` takes it
+    name: str = "human"
+    #: one line for `colearn simulate --list-profiles`
+    description: str = ""
+
+    @abstractmethod
+    def begin_episode(self, rng: np.random.Generator) -> None:
+        """A new episode: choose this episode's strategy and hand pose (may use `rng`)."""
+
+    @abstractmethod
+    def act(self, perception: Perception, t: float) -> Intent:
+        """The intent given what the human perceives at episode time `t`."""
+
+    @abstractmethod
+    def end_episode(self, score: float) -> None:
+        """Learn from the shared score of the episode just ended (+10..+30 or -10)."""
+
+    def reaction_time(self, rng: np.random.Generator) -> float:
+        """Seconds between a change the human perceives and the human's response."""
+        return 0.3
+
+    @property
+    def strategy(self) -> str | None:
+        """The strategy the human is trying in this episode (for logs), if it has one."""
+        return None
+
+    def state_dict(self) -> dict:
+        """What the model has learned, as plain data, so that a resumed study continues."""
+        return {}
+
+    def load_state_dict(self, state: dict) -> None:
+        return None

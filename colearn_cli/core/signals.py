@@ -1,0 +1,151 @@
+"""Physical signals every world reports, and the one `detect()` that judges them (DESIGN.md seams)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Final
+
+from colearn_cli.core.spaces import Observation
+
+Vec3 = tuple[float, float, float]
+
+# Contact partners of the object.
+ROBOT_HAND: Final = "robot_hand"
+HUMAN_HAND: Final = "human_hand"
+FLOOR: Final = "floor"
+TABLE: Final = "table"
+
+# Secondary-task stages (METHOD.md section 1).
+BUTTON: Final = "button"  # holding the button, the episode clock is not running yet
+RUNNING: Final = "running"  # the 20 s clock runs
+DONE: Final = "done"  # the score is shown
+
+# Object states that detect() derives.
+HELD_BY_ROBOT: Final = "held_by_robot"
+HELD_BY_HUMAN: Final = "held_by_human"
+HELD_BY_BOTH: Final = "held_by_both"
+IN_AIR: Final = "in_air"
+RESTING: Final = "resting"  # lies in the open robot hand or on the table, nobody holds it
+ON_FLOOR: Final = "on_floor"
+
+
+@dataclass(frozen=True, slots=True)
+class TaskStatus:
+    """The secondary task as the game (or the simulated human) reports it."""
+
+    stage: str = BUTTON
+    tracking: bool = True
+    lost_for_s: float = 0.0  # how long the asteroid has been lost, 0 while tracking
+    failed: bool = False  # lost for longer than the grace period
+
+
+@dataclass(frozen=True, slots=True)
+class Signals:
+    """What the sensors say at one instant; no interpretation yet.
+
+    Positions are metres in the robot base frame. `hand_position` and `palm_normal` are None
+    while tracking is invalid (a real tracker's frame without the valid flag).
+    """
+
+    t: float  # world time, s (simulated or monotonic)
+    hand_position: Vec3 | None
+    palm_normal: Vec3 | None  # unit vector out of the human palm
+    ee_displacement_m: float  # |actual - commanded| end-effector position
+    closure: float  # robot hand: 1 closed .. 0 fully open (qb SoftHand synergy)
+    object_contacts: frozenset[str]
+    human_grasping: bool  # the human hand closes around something it touches
+    motion_done: bool  # the robot's current action has completed its motion
+    task: TaskStatus = field(default_factory=TaskStatus)
+    ee_force_n: float = 0.0  # external force at the end effector, if the world measures it
+
+
+@dataclass(frozen=True, slots=True)
+class Workspace:
+    """An axis-aligned box in the robot base frame, metres."""
+
+    lo: Vec3
+    hi: Vec3
+
+    def contains(self, p: Vec3) -> bool:
+        lo, hi = self.lo, self.hi
+        return lo[0] <= p[0] <= hi[0] and lo[1] <= p[1] <= hi[1] and lo[2] <= p[2] <= hi[2]
+
+    @property
+    def centre(self) -> Vec3:
+        return (
+            (self.lo[0] + self.hi[0]) / 2,
+            (self.lo[1] + self.hi[1]) / 2,
+            (self.lo[2] + self.hi[2]) / 2,
+        )
+
+
+@dataclass(frozen=True, slots=True)
+class DetectRules:
+    """The thresholds detect() applies; built from a protocol (see wiring.detect_rules)."""
+
+    workspace: Workspace
+    displacement_m: float = 0.03
+    closed_above: float = 0.95  # closure above this is "fully closed"
+    holds_above: float = 0.2  # the robot hand holds the object only above this closure
+    force_n: float | None = None  # if set, a force above this also counts as displaced
+
+
+@dataclass(frozen=True, slots=True)
+class Detection:
+    """The robot's four variables and the object state derived from one Signals."""
+
+    hand_in_ws: bool
+    palm_up: bool
+    displaced: bool
+    partly_open: bool
+    object_state: str
+
+    def observation(self, initial: bool) -> Observation:
+        return Observation(self.hand_in_ws, self.palm_up, self.displaced, self.partly_open, initial)
+
+    def bits(self) -> tuple[bool, bool, bool, bool]:
+        return (self.hand_in_ws, self.palm_up, self.displaced, self.partly_open)
+
+
+def object_state(sig: Signals, rules: DetectRules) -> str:
+    contacts = sig.object_contacts
+    if FLOOR in contacts:
+        return ON_FLOOR
+    robot = ROBOT_HAND in contacts and sig.closure > rules.holds_above
+    human = HUMAN_HAND in contacts
+    if robot and human:
+        return HELD_BY_BOTH
+    if robot:
+        return HELD_BY_ROBOT
+    if human:
+        return HELD_BY_HUMAN
+    if contacts:
+        return RESTING
+    return IN_AIR
+
+
+def detect(sig: Signals, rules: DetectRules) -> Detection:
+    """Turn physical signals into the four binary variables and the object state.
+
+    Every world (events, pybullet, ros) is judged by these same rules. A hand that is not
+    tracked is outside the workspace and counts as palm down: the robot cannot see it.
+    """
+    if sig.hand_position is None:
+        in_ws = False
+    else:
+        in_ws = rules.workspace.contains(sig.hand_position)
+    palm_up = sig.palm_normal is not None and sig.palm_normal[2] > 0.0
+    displaced = sig.ee_displacement_m > rules.displacement_m
+    if rules.force_n is not None and sig.ee_force_n > rules.force_n:
+        displaced = True
+    partly_open = sig.closure <= rules.closed_above
+    return Detection(in_ws, palm_up, displaced, partly_open, object_state(sig, rules))
+
+
+def is_success(det: Detection) -> bool:
+    """The human holds the object and the robot no longer does (METHOD.md section 4)."""
+    return det.object_state == HELD_BY_HUMAN
+
+
+def is_dropped(det: Detection) -> bool:
+    return det.object_state == ON_FLOOR
