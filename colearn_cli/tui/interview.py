@@ -1,0 +1,165 @@
+"""The experimenter's interview screen: the three questions, notes and follow-up notes, saved as typed.
+
+`InterviewScreen` never touches the store itself: it calls `save(note)` with a core `Note`
+shortly after typing pauses (`autosave_s`, default 0.5 s), on ctrl+s, and before it closes,
+so at most the last half second of typing is at risk. It dismisses with the notes when the
+experimenter is done (ctrl+d).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping
+from typing import ClassVar
+
+from textual import on
+from textual.app import App, ComposeResult
+from textual.binding import Binding, BindingType
+from textual.containers import Vertical, VerticalScroll
+from textual.screen import Screen
+from textual.timer import Timer
+from textual.widgets import Footer, Static, TextArea
+
+from colearn_cli.core.interview import Interview, Note
+
+SaveNote = Callable[[Note], None]
+
+
+class InterviewScreen(Screen[dict[str, Note]]):
+    """Notes for each interview question, autosaved; dismisses with the notes."""
+
+    DEFAULT_CSS = """
+    #i-header { height: auto; padding: 0 1; background: $boost; }
+    #i-questions { height: 1fr; padding: 0 1; }
+    .question { height: auto; margin: 1 0 0 0; padding: 0 1; border: round $panel; }
+    .question:focus-within { border: round $accent; }
+    .question-text { text-style: bold; }
+    .field-label { color: $text-muted; margin: 1 0 0 0; }
+    .notes { height: 8; }
+    .followup { height: 5; }
+    #i-status { height: auto; padding: 0 1; }
+    #i-status.error { color: $error; }
+    """
+
+    BINDINGS: ClassVar[list[BindingType]] = [
+        Binding("ctrl+s", "save_now", "Save now", priority=True),
+        # priority: the text areas would take ctrl+d as delete-right
+        Binding("ctrl+d", "done", "Done", priority=True),
+    ]
+
+    def __init__(
+        self,
+        interview: Interview,
+        *,
+        participant: str,
+        save: SaveNote,
+        notes: Mapping[str, Note] | None = None,
+        autosave_s: float = 0.5,
+        name: str | None = None,
+    ) -> None:
+        super().__init__(name=name)
+        self.interview = interview
+        self.participant = participant
+        self._save = save
+        self.notes: dict[str, Note] = {q.id: (notes or {}).get(q.id, Note(q.id)) for q in interview.questions}
+        self._dirty: set[str] = set()
+        self._autosave_s = autosave_s
+        self._timer: Timer | None = None
+        self.saves = 0  # how many notes were written, for the status line and the tests
+
+    def compose(self) -> ComposeResult:
+        yield Static(f"{self.interview.title} — participant {self.participant}", id="i-header")
+        with VerticalScroll(id="i-questions"):
+            for q in self.interview.questions:
+                note = self.notes[q.id]
+                with Vertical(classes="question", id=f"question-{q.id}"):
+                    yield Static(f"{q.id}. {q.text}", classes="question-text")
+                    yield Static("Notes", classes="field-label")
+                    yield TextArea(note.text, id=f"{q.id}-text", classes="notes", soft_wrap=True)
+                    yield Static("Follow-up notes", classes="field-label")
+                    yield TextArea(note.followup, id=f"{q.id}-followup", classes="followup", soft_wrap=True)
+        yield Static("Notes are saved as you type.", id="i-status")
+        yield Footer()
+
+    def on_mount(self) -> None:
+        self.query_one(f"#{self.interview.questions[0].id}-text", TextArea).focus()
+
+    @on(TextArea.Changed)
+    def _typed(self, event: TextArea.Changed) -> None:
+        qid, _, part = (event.text_area.id or "").partition("-")
+        if qid not in self.notes:
+            return
+        note = self.notes[qid]
+        text = event.text_area.text
+        if part == "text" and text != note.text:
+            self.notes[qid] = Note(qid, text, note.followup)
+        elif part == "followup" and text != note.followup:
+            self.notes[qid] = Note(qid, note.text, text)
+        else:
+            return
+        self._dirty.add(qid)
+        self._status("Unsaved changes…")
+        if self._timer is not None:
+            self._timer.stop()
+        self._timer = self.set_timer(self._autosave_s, self.flush)
+
+    def flush(self) -> bool:
+        """Write every changed note now; False (and the error on screen) if the store refused."""
+        if self._timer is not None:
+            self._timer.stop()
+            self._timer = None
+        for qid in sorted(self._dirty):
+            try:
+                self._save(self.notes[qid])
+            except Exception as exc:  # keep the text on screen; the experimenter can retry with ctrl+s
+                self._status(f"Not saved: {exc}", error=True)
+                return False
+            self._dirty.discard(qid)
+            self.saves += 1
+        self._status(f"Saved {time.strftime('%H:%M:%S')}.")
+        return True
+
+    def _status(self, text: str, error: bool = False) -> None:
+        if self.is_mounted:
+            status = self.query_one("#i-status", Static)
+            status.update(text)
+            status.set_class(error, "error")
+
+    def action_save_now(self) -> None:
+        self.flush()
+
+    def action_done(self) -> None:
+        if self.flush():
+            self.dismiss(dict(self.notes))
+
+    def on_unmount(self) -> None:
+        # closing the app without `done` must not lose the last keystrokes
+        if self._dirty:
+            for qid in sorted(self._dirty):
+                try:
+                    self._save(self.notes[qid])
+                except Exception:
+                    pass
+
+
+class InterviewApp(App[dict[str, Note]]):
+    """`colearn interview` without --from-file: the interview screen alone."""
+
+    TITLE = "colearn interview"
+
+    def __init__(
+        self,
+        interview: Interview,
+        *,
+        participant: str,
+        save: SaveNote,
+        notes: Mapping[str, Note] | None = None,
+        autosave_s: float = 0.5,
+    ) -> None:
+        super().__init__()
+        self._screen = InterviewScreen(
+            interview, participant=participant, save=save, notes=notes, autosave_s=autosave_s
+        )
+
+    def on_mount(self) -> None:
+        self.push_screen(self._screen, self.exit)

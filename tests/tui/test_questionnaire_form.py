@@ -1,0 +1,107 @@
+"""The questionnaire form: keys and clicks answer, back and forward move, nothing is saved before confirmation."""
+
+from __future__ import annotations
+
+from colearn_cli.core.questionnaire import load_questionnaire
+from colearn_cli.tui.questionnaire import PAGE, QuestionnaireApp, QuestionnaireScreen
+
+Q = load_questionnaire()
+SIZE = (110, 40)
+
+
+def _screen(app: QuestionnaireApp) -> QuestionnaireScreen:
+    assert isinstance(app.screen, QuestionnaireScreen)
+    return app.screen
+
+
+async def test_fifteen_keys_and_enter_save_the_answers_once() -> None:
+    saved: list[tuple[int, ...]] = []
+    app = QuestionnaireApp(Q, participant="P-TEST", set_no=2, save=saved.append)
+    async with app.run_test(size=SIZE) as pilot:
+        for key in "765432176543217":
+            await pilot.press(key)
+        assert saved == []  # answered, not yet confirmed
+        assert _screen(app).reviewing
+        await pilot.press("enter")
+        await pilot.pause()
+    assert saved == [(7, 6, 5, 4, 3, 2, 1, 7, 6, 5, 4, 3, 2, 1, 7)]
+    assert app.return_value == saved[0]
+
+
+async def test_nothing_is_saved_until_every_item_is_answered() -> None:
+    saved: list[tuple[int, ...]] = []
+    app = QuestionnaireApp(Q, participant="P-TEST", set_no=1, save=saved.append)
+    async with app.run_test(size=SIZE) as pilot:
+        for key in "4444":
+            await pilot.press(key)
+        await pilot.press("ctrl+s")  # greyed out: does nothing
+        await pilot.press(*["right"] * 11)  # past item 15 to the review
+        assert _screen(app).reviewing
+        await pilot.press("enter")
+        assert saved == []
+        assert "unanswered" in str(app.screen.query_one("#q-error").render())
+        await pilot.press("escape")
+        await pilot.pause()
+    assert saved == [] and app.return_value is None
+
+
+async def test_back_changes_an_earlier_answer() -> None:
+    saved: list[tuple[int, ...]] = []
+    app = QuestionnaireApp(Q, participant="P-TEST", set_no=1, save=saved.append)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("3", "5")  # items 1 and 2
+        await pilot.press("left", "left")  # back to item 1
+        assert _screen(app).current == 0
+        await pilot.press("6")  # item 1 again; moves on to the first unanswered, item 3
+        assert _screen(app).current == 2
+        for key in "4" * 13:
+            await pilot.press(key)
+        await pilot.press("enter")
+        await pilot.pause()
+    assert saved == [(6, 5) + (4,) * 13]
+
+
+async def test_a_mouse_click_answers_the_item() -> None:
+    saved: list[tuple[int, ...]] = []
+    app = QuestionnaireApp(Q, participant="P-TEST", set_no=1, save=saved.append)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.click("#q1-p2")
+        assert _screen(app).answers[0] == 2 and _screen(app).current == 1
+        for key in "1" * 14:
+            await pilot.press(key)
+        await pilot.click("#q-confirm")
+        await pilot.pause()
+    assert saved == [(2,) + (1,) * 14]
+
+
+async def test_all_items_on_one_page() -> None:
+    saved: list[tuple[int, ...]] = []
+    app = QuestionnaireApp(Q, participant="P-TEST", set_no=1, save=saved.append, layout=PAGE)
+    async with app.run_test(size=SIZE) as pilot:
+        screen = _screen(app)
+        assert screen.has_class("layout-page")
+        assert all(row.display for row in screen.query(".item-row"))
+        await pilot.press(*["down"] * 14)  # forward to item 15, scrolled into view
+        await pilot.pause()
+        await pilot.click("#q15-p7")  # the last item answered first, by mouse
+        assert screen.current == 0  # on to the first unanswered item
+        for key in "5" * 14:
+            await pilot.press(key)
+        await pilot.press("ctrl+s")
+        await pilot.pause()
+    assert saved == [(5,) * 14 + (7,)]
+
+
+async def test_a_refused_save_keeps_the_form_open_with_the_answers() -> None:
+    def refuse(answers: tuple[int, ...]) -> None:
+        raise ValueError("set 1 already answered; use --replace")
+
+    app = QuestionnaireApp(Q, participant="P-TEST", set_no=1, save=refuse)
+    async with app.run_test(size=SIZE) as pilot:
+        for key in "4" * 15:
+            await pilot.press(key)
+        await pilot.press("enter")
+        await pilot.pause()
+        screen = _screen(app)
+        assert "already answered" in str(screen.query_one("#q-error").render())
+        assert screen.answers == [4] * 15 and screen.saved is None
