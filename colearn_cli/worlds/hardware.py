@@ -1,0 +1,389 @@
+"""Hardware profiles: the real robot's bridge, topics, poses, calibration and limits, as validated TOML data.
+
+A profile (protocols/hardware/*.toml) says everything the ROS world needs to know about one
+laboratory: where rosbridge listens, which topics carry which message types, the predetermined
+poses of the seven actions, the calibration transform from the tracker's frame to the robot
+base frame, the workspace box and the palm axis, the speed limits and the watchdog limits.
+Every key is checked on load; a wrong one is reported in one line (file, key, allowed).
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+HARDWARE_DIR = Path(__file__).resolve().parents[2] / "protocols" / "hardware"
+
+
+class HardwareError(ValueError):
+    """A hardware profile is wrong; the message is one line naming file, key and what is allowed."""
+
+
+# Message types the ROS world can encode/decode, by role. ROS 2 spells them pkg/msg/Type; both
+# spellings are accepted (see normalise_type).
+POSE_TYPES = ("geometry_msgs/PoseStamped", "iiwa_msgs/CartesianPose")
+JOINT_COMMAND_TYPES = ("iiwa_msgs/JointPosition", "lbr_fri_idl/LBRJointPositionCommand")
+JOINT_STATE_TYPES = ("lbr_fri_idl/LBRState", "sensor_msgs/JointState", "iiwa_msgs/JointPosition")
+ARM_COMMAND_TYPES = POSE_TYPES + JOINT_COMMAND_TYPES
+ARM_STATE_TYPES = POSE_TYPES + JOINT_STATE_TYPES
+WRENCH_TYPES = ("geometry_msgs/WrenchStamped",)
+HAND_COMMAND_TYPES = ("trajectory_msgs/JointTrajectory",)
+HAND_STATE_TYPES = ("sensor_msgs/JointState",)
+GLOVE_POSE_TYPES = ("geometry_msgs/PoseStamped",)
+GRASP_TYPES = ("std_msgs/Bool",)
+
+
+def normalise_type(msg_type: str) -> str:
+    """`geometry_msgs/msg/PoseStamped` (ROS 2) and `geometry_msgs/PoseStamped` (ROS 1) are one type."""
+    parts = msg_type.split("/")
+    if len(parts) == 3 and parts[1] == "msg":
+        return f"{parts[0]}/{parts[2]}"
+    return msg_type
+
+
+@dataclass(frozen=True)
+class Key:
+    """What one profile key may hold."""
+
+    section: str
+    kind: str  # str, int, float, bool, vec3, quat, mat3, joints (7 numbers or empty), names
+    default: Any
+    doc: str
+    lo: float | None = None
+    hi: float | None = None
+    choices: tuple[str, ...] | None = None
+    types: tuple[str, ...] | None = None  # allowed ROS message types (normalised)
+    optional: bool = False  # an empty string / list means "not used"
+
+    def allowed(self) -> str:
+        if self.types:
+            return "one of " + ", ".join(self.types) + (" (or empty: not used)" if self.optional else "")
+        if self.choices:
+            return "one of " + ", ".join(self.choices)
+        if self.kind == "bool":
+            return "true or false"
+        if self.kind == "vec3":
+            return "a list of 3 numbers"
+        if self.kind == "quat":
+            return "a unit quaternion [x, y, z, w]"
+        if self.kind == "mat3":
+            return "a 3x3 rotation matrix (rows), orthonormal with determinant 1"
+        if self.kind == "joints":
+            return "a list of 7 joint angles in rad" + (" (or empty: not used)" if self.optional else "")
+        if self.kind == "names":
+            return "a list of joint names"
+        if self.kind == "str":
+            return "a text" + (" (or empty: not used)" if self.optional else "")
+        kind = "an integer" if self.kind == "int" else "a number"
+        lo = "" if self.lo is None else f"{self.lo:g} <= "
+        hi = "" if self.hi is None else f" <= {self.hi:g}"
+        return f"{kind}, {lo}value{hi}" if (lo or hi) else kind
+
+
+def _k(section: str, kind: str, default: Any, doc: str, **kw: Any) -> Key:
+    return Key(section, kind, default, doc, **kw)
+
+
+_I3 = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+
+#: every hardware key, by section; the defaults are the iiwa_stack (ROS 1) laboratory
+SCHEMA: dict[str, Key] = {
+    # where rosbridge listens
+    "bridge.host": _k("bridge", "str", "127.0.0.1", "rosbridge host"),
+    "bridge.port": _k("bridge", "int", 9090, "rosbridge websocket port", lo=1, hi=65535),
+    "bridge.connect_timeout_s": _k("bridge", "float", 5.0, "give up connecting after", lo=0.1, hi=120),
+    # the arm
+    "arm.driver": _k("arm", "str", "iiwa_stack", "the ROS driver", choices=("iiwa_stack", "lbr_fri_ros2", "other")),
+    "arm.command_topic": _k("arm", "str", "/iiwa/command/CartesianPose", "where set-points go"),
+    "arm.command_type": _k("arm", "str", "geometry_msgs/PoseStamped", "set-point message type", types=ARM_COMMAND_TYPES),
+    "arm.state_topic": _k("arm", "str", "/iiwa/state/CartesianPose", "the measured arm state"),
+    "arm.state_type": _k("arm", "str", "geometry_msgs/PoseStamped", "arm state message type", types=ARM_STATE_TYPES),
+    "arm.wrench_topic": _k("arm", "str", "/iiwa/state/CartesianWrench", "end-effector wrench", optional=True),
+    "arm.wrench_type": _k("arm", "str", "geometry_msgs/WrenchStamped", "wrench message type", types=WRENCH_TYPES),
+    "arm.joint_names": _k("arm", "names", [f"iiwa_joint_{i}" for i in range(1, 8)], "joint order for JointState"),
+    "arm.frame_id": _k("arm", "str", "iiwa_link_0", "the robot base frame of the set-points"),
+    "arm.tool_offset_m": _k("arm", "float", 0.126, "flange to tool centre along the flange z (forward kinematics)", lo=0, hi=1),
+    "arm.command_rate_hz": _k("arm", "float", 50.0, "how often interpolated set-points are sent", lo=1, hi=1000),
+    # the qb SoftHand (synergy controller)
+    "hand.command_topic": _k("hand", "str", "/qbhand1/control/qbhand1_synergy_trajectory_controller/command", "closure trajectory"),
+    "hand.command_type": _k("hand", "str", "trajectory_msgs/JointTrajectory", "closure command type", types=HAND_COMMAND_TYPES),
+    "hand.joint_name": _k("hand", "str", "qbhand1_synergy_joint", "the synergy joint, 0 open .. 1 closed"),
+    "hand.state_topic": _k("hand", "str", "/qbhand1/joint_states", "the measured closure", optional=True),
+    "hand.state_type": _k("hand", "str", "sensor_msgs/JointState", "hand state type", types=HAND_STATE_TYPES),
+    # the glove
+    "glove.source": _k("glove", "str", "ros", "where the glove pose comes from", choices=("ros", "natnet")),
+    "glove.pose_topic": _k("glove", "str", "/mocap_node/glove/pose", "mocap_optitrack / vrpn_client_ros pose"),
+    "glove.pose_type": _k("glove", "str", "geometry_msgs/PoseStamped", "glove pose type", types=GLOVE_POSE_TYPES),
+    "glove.grasp_topic": _k("glove", "str", "", "the glove's own grasp signal, if it has one", optional=True),
+    "glove.grasp_type": _k("glove", "str", "std_msgs/Bool", "grasp message type", types=GRASP_TYPES),
+    "glove.natnet_server": _k("glove", "str", "127.0.0.1", "Motive's address (unicast: where NAT_CONNECT goes)"),
+    "glove.natnet_multicast": _k("glove", "str", "239.255.42.99", "multicast group (empty: unicast)", optional=True),
+    "glove.natnet_local": _k("glove", "str", "0.0.0.0", "local interface address to receive on"),
+    "glove.natnet_data_port": _k("glove", "int", 1511, "NatNet data port", lo=0, hi=65535),
+    "glove.natnet_command_port": _k("glove", "int", 1510, "NatNet command port", lo=0, hi=65535),
+    "glove.natnet_version": _k("glove", "str", "3.1", "NatNet protocol version Motive streams", choices=("2.6", "2.7", "2.8", "2.9", "2.10", "2.11", "3.0", "3.1", "4.0", "4.1")),
+    "glove.rigid_body_id": _k("glove", "int", 1, "streaming id of the glove's rigid body", lo=0, hi=2**31 - 1),
+    # calibration (written by `colearn calibrate`)
+    "calibration.rotation": _k("calibration", "mat3", _I3, "tracker frame -> robot base frame, rotation"),
+    "calibration.translation_m": _k("calibration", "vec3", [0.0, 0.0, 0.0], "tracker frame -> robot base frame, translation"),
+    "calibration.palm_axis": _k("calibration", "vec3", [0.0, 0.0, -1.0], "the palm normal in the glove's body frame"),
+    "calibration.workspace_lo": _k("calibration", "vec3", [0.35, -0.35, 0.55], "workspace box, lower corner, robot base frame"),
+    "calibration.workspace_hi": _k("calibration", "vec3", [0.85, 0.35, 1.15], "workspace box, upper corner, robot base frame"),
+    "calibration.grasp_radius_m": _k("calibration", "float", 0.12, "glove this close to the robot hand is at the object", lo=0.01, hi=1),
+    "calibration.take_away_m": _k("calibration", "float", 0.12, "a grasping glove this far from the open hand has taken the object", lo=0.01, hi=1),
+    # the predetermined motions (robot base frame; quaternions x, y, z, w)
+    "poses.home_position": _k("poses", "vec3", [0.45, 0.0, 0.75], "home, holding the object"),
+    "poses.home_orientation": _k("poses", "quat", [-0.5, 0.5, -0.5, 0.5], "home orientation (tool z toward the human, palm down)"),
+    "poses.handover_position": _k("poses", "vec3", [0.62, 0.0, 0.80], "where go_to_human goes"),
+    "poses.drop_orientation": _k("poses", "quat", [-0.5, 0.5, -0.5, 0.5], "robot palm down (drop)"),
+    "poses.serve_orientation": _k("poses", "quat", [0.5, 0.5, 0.5, 0.5], "robot palm up (serve)"),
+    "poses.home_joints": _k("poses", "joints", [], "home, joint space (joint commands only)", optional=True),
+    "poses.handover_joints": _k("poses", "joints", [], "after go_to_human, joint space", optional=True),
+    "poses.drop_joints": _k("poses", "joints", [], "drop, joint space", optional=True),
+    "poses.serve_joints": _k("poses", "joints", [], "serve, joint space", optional=True),
+    # limits colearn never exceeds (the controller's own limits stay in charge)
+    "limits.max_speed_m_s": _k("limits", "float", 0.25, "end-effector speed of the set-points", lo=0.001, hi=1.0),
+    "limits.max_angular_speed_rad_s": _k("limits", "float", 0.8, "end-effector rotation speed", lo=0.001, hi=3.0),
+    "limits.max_joint_speed_rad_s": _k("limits", "float", 0.6, "joint speed of the set-points", lo=0.001, hi=2.0),
+    "limits.closure_s": _k("limits", "float", 0.6, "the hand's fastest full open/close", lo=0.05, hi=10),
+    # the watchdog
+    "watchdog.quiet_limit_s": _k("watchdog", "float", 0.3, "a stream quiet for longer trips the watchdog", lo=0.02, hi=5),
+    "watchdog.stop_within_s": _k("watchdog", "float", 0.05, "the stop is commanded within this after a trip", lo=0.005, hi=1),
+    "watchdog.sensor_rate_hz": _k("watchdog", "float", 100.0, "how often the watchdog and advance() look", lo=10, hi=2000),
+    "watchdog.max_hand_jump_m": _k("watchdog", "float", 0.25, "glove moving further between two frames is a jump", lo=0.01, hi=5),
+    "watchdog.max_ee_jump_m": _k("watchdog", "float", 0.05, "end effector moving further between two states is a jump", lo=0.001, hi=1),
+    "watchdog.tracking_invalid_trips": _k("watchdog", "bool", True, "invalid tracking for longer than the limit trips"),
+    # how the outcome is judged
+    "outcome.mode": _k("outcome", "str", "inferred", "inferred: from closure and glove; operator: only the experimenter's mark", choices=("inferred", "operator")),
+    "outcome.fall_s": _k("outcome", "float", 0.5, "released with no hand at the object: on the floor after", lo=0.05, hi=5),
+}
+
+SECTIONS = tuple(dict.fromkeys(k.section for k in SCHEMA.values()))
+
+
+def _fail(origin: str, key: str, value: Any, why: str) -> HardwareError:
+    return HardwareError(f"{origin}: {key} = {value!r} {why}; allowed: {SCHEMA[key].allowed()}")
+
+
+def _number(x: Any) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(float(x))
+
+
+def _coerce(key: str, raw: Any, origin: str) -> Any:
+    spec = SCHEMA[key]
+    kind = spec.kind
+    if kind == "bool":
+        if not isinstance(raw, bool):
+            raise _fail(origin, key, raw, "has the wrong type")
+        return raw
+    if kind == "str":
+        if not isinstance(raw, str):
+            raise _fail(origin, key, raw, "has the wrong type")
+        if not raw:
+            if spec.optional:
+                return raw
+            raise _fail(origin, key, raw, "is empty")
+        if spec.choices and raw not in spec.choices:
+            raise _fail(origin, key, raw, "is not allowed")
+        if spec.types and normalise_type(raw) not in spec.types:
+            raise _fail(origin, key, raw, "is not a message type colearn speaks")
+        return raw
+    if kind in ("int", "float"):
+        if not _number(raw) or (kind == "int" and float(raw) != int(raw)):
+            raise _fail(origin, key, raw, "has the wrong type")
+        value = int(raw) if kind == "int" else float(raw)
+        if (spec.lo is not None and value < spec.lo) or (spec.hi is not None and value > spec.hi):
+            raise _fail(origin, key, raw, "is out of range")
+        return value
+    if kind == "names":
+        if not isinstance(raw, list) or not raw or not all(isinstance(x, str) and x for x in raw):
+            raise _fail(origin, key, raw, "has the wrong type")
+        return list(raw)
+    if not isinstance(raw, list):
+        raise _fail(origin, key, raw, "has the wrong type")
+    if kind == "joints":
+        if not raw and spec.optional:
+            return []
+        if len(raw) != 7 or not all(_number(x) for x in raw):
+            raise _fail(origin, key, raw, "has the wrong shape")
+        return [float(x) for x in raw]
+    if kind == "vec3":
+        if len(raw) != 3 or not all(_number(x) for x in raw):
+            raise _fail(origin, key, raw, "has the wrong shape")
+        return [float(x) for x in raw]
+    if kind == "quat":
+        if len(raw) != 4 or not all(_number(x) for x in raw):
+            raise _fail(origin, key, raw, "has the wrong shape")
+        norm = math.sqrt(sum(float(x) ** 2 for x in raw))
+        if abs(norm - 1.0) > 1e-3:
+            raise _fail(origin, key, raw, f"has norm {norm:.4f}")
+        return [float(x) / norm for x in raw]
+    if kind == "mat3":
+        if len(raw) != 3 or not all(isinstance(r, list) and len(r) == 3 and all(_number(x) for x in r) for r in raw):
+            raise _fail(origin, key, raw, "has the wrong shape")
+        m = [[float(x) for x in r] for r in raw]
+        for i in range(3):
+            for j in range(3):
+                dot = sum(m[i][k] * m[j][k] for k in range(3))
+                if abs(dot - (1.0 if i == j else 0.0)) > 1e-3:
+                    raise _fail(origin, key, raw, "is not orthonormal")
+        det = (
+            m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+            - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
+        )
+        if det < 0:
+            raise _fail(origin, key, raw, "is a reflection (determinant -1)")
+        return m
+    raise AssertionError(kind)  # pragma: no cover - the schema only holds the kinds above
+
+
+def joint_command(profile: HardwareProfile) -> bool:
+    """Whether set-points are joint positions (then the poses need their *_joints values)."""
+    return normalise_type(profile.arm.command_type) in JOINT_COMMAND_TYPES
+
+
+def _check_relations(values: dict[str, Any], origin: str) -> None:
+    lo, hi = values["calibration.workspace_lo"], values["calibration.workspace_hi"]
+    if not all(a < b for a, b in zip(lo, hi)):
+        raise HardwareError(
+            f"{origin}: calibration.workspace_lo = {lo} is not below calibration.workspace_hi = {hi}; "
+            "allowed: lo < hi on every axis"
+        )
+    axis = values["calibration.palm_axis"]
+    if math.sqrt(sum(x * x for x in axis)) < 1e-6:
+        raise HardwareError(f"{origin}: calibration.palm_axis = {axis} is zero; allowed: a non-zero vector")
+    if normalise_type(values["arm.command_type"]) in JOINT_COMMAND_TYPES:
+        for name in ("home", "handover", "drop", "serve"):
+            key = f"poses.{name}_joints"
+            if not values[key]:
+                raise HardwareError(
+                    f"{origin}: {key} is empty but arm.command_type = {values['arm.command_type']!r} "
+                    "sends joint positions; allowed: a list of 7 joint angles in rad"
+                )
+    if values["glove.source"] == "natnet" and values["glove.natnet_data_port"] == 0 and values["glove.natnet_multicast"]:
+        raise HardwareError(
+            f"{origin}: glove.natnet_data_port = 0 with multicast; allowed: the port Motive streams to (1511)"
+        )
+
+
+@dataclass(frozen=True)
+class Section:
+    """One [section] of a profile with attribute access to its keys."""
+
+    values: dict[str, Any]
+
+    def __getattr__(self, key: str) -> Any:
+        try:
+            return self.__dict__["values"][key]
+        except KeyError:
+            raise AttributeError(key) from None
+
+
+@dataclass(frozen=True)
+class HardwareProfile:
+    """A validated hardware profile. `profile.arm.command_topic`, `profile["arm.command_topic"]`."""
+
+    name: str
+    path: str | None
+    values: dict[str, Any] = field(default_factory=dict)
+    description: str = ""
+
+    def __getattr__(self, section: str) -> Section:
+        if section in SECTIONS:
+            prefix = section + "."
+            return Section({k[len(prefix):]: v for k, v in self.__dict__["values"].items() if k.startswith(prefix)})
+        raise AttributeError(section)
+
+    def __getitem__(self, key: str) -> Any:
+        return self.values[key]
+
+    def with_values(self, updates: dict[str, Any], origin: str = "update") -> HardwareProfile:
+        """A copy with some `section.key` values replaced, each validated like a file's."""
+        values = dict(self.values)
+        for key, raw in updates.items():
+            if key not in SCHEMA:
+                raise HardwareError(f"{origin}: unknown key {key!r}; allowed: {', '.join(SCHEMA)}")
+            values[key] = _coerce(key, raw, origin)
+        _check_relations(values, origin)
+        return replace(self, values=values)
+
+    def to_toml(self) -> str:
+        """The profile as TOML, one commented key a line, in schema order."""
+        out = [f"name = {_toml(self.name)}"]
+        if self.description:
+            out.append(f"description = {_toml(self.description)}")
+        for section in SECTIONS:
+            out.append(f"\n[{section}]")
+            for key, spec in SCHEMA.items():
+                if spec.section == section:
+                    out.append(f"# {spec.doc}")
+                    out.append(f"{key.split('.', 1)[1]} = {_toml(self.values[key])}")
+        return "\n".join(out) + "\n"
+
+
+def _toml(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml(x) for x in v) + "]"
+    if isinstance(v, float):
+        return repr(round(v, 6))
+    return repr(v)
+
+
+def resolve_hardware_path(name_or_path: str | Path) -> Path:
+    """A shipped profile name (`iiwa_stack`) or a path to a TOML file."""
+    p = Path(name_or_path)
+    if p.suffix == ".toml" or p.exists() or len(p.parts) > 1:
+        return p
+    return HARDWARE_DIR / f"{name_or_path}.toml"
+
+
+def load_hardware(name_or_path: str | Path) -> HardwareProfile:
+    """Load and validate a hardware profile; unknown or wrong keys give one line each."""
+    path = resolve_hardware_path(name_or_path)
+    origin = str(path)
+    if not path.exists():
+        shipped = ", ".join(sorted(p.stem for p in HARDWARE_DIR.glob("*.toml")))
+        raise HardwareError(f"{origin}: no such hardware profile; shipped profiles: {shipped}")
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise HardwareError(f"{origin}: not valid TOML ({exc})") from None
+    except UnicodeDecodeError:
+        raise HardwareError(f"{origin}: not a UTF-8 text file") from None
+    return profile_from_dict(data, origin=origin, path=str(path), default_name=path.stem)
+
+
+def profile_from_dict(
+    data: dict[str, Any], origin: str = "profile", path: str | None = None, default_name: str = "custom"
+) -> HardwareProfile:
+    """A profile from nested TOML-like data (sections of keys); missing keys take their defaults."""
+    data = dict(data)
+    name = data.pop("name", default_name)
+    description = data.pop("description", "")
+    values = {k: spec.default for k, spec in SCHEMA.items()}
+    for section, body in data.items():
+        if section not in SECTIONS:
+            raise HardwareError(f"{origin}: unknown section [{section}]; allowed: {', '.join(SECTIONS)}")
+        if not isinstance(body, dict):
+            raise HardwareError(f"{origin}: [{section}] must be a table of keys")
+        for key, raw in body.items():
+            full = f"{section}.{key}"
+            if full not in SCHEMA:
+                allowed = [k.split(".", 1)[1] for k, s in SCHEMA.items() if s.section == section]
+                raise HardwareError(f"{origin}: unknown key {full}; allowed in [{section}]: {', '.join(allowed)}")
+            values[full] = _coerce(full, raw, origin)
+    _check_relations(values, origin)
+    return HardwareProfile(name=str(name), path=path, values=values, description=str(description))
+
+
+def default_profile() -> HardwareProfile:
+    """The schema's defaults (an iiwa_stack laboratory on localhost), for tests and templates."""
+    return profile_from_dict({}, origin="defaults", default_name="defaults")

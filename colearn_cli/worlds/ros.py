@@ -1,0 +1,775 @@
+"""The real robot world: KUKA iiwa and qb SoftHand through rosbridge (roslibpy), the glove over ROS or NatNet.
+
+`RosWorld` makes colearn the "main script" of the thesis' laboratory: it streams the
+predetermined motions of the seven actions as speed-limited set-points, reads the arm pose and
+wrench for `displaced`, commands and reads the hand closure, and turns the glove's pose into
+the hand position and palm normal in the robot base frame with the calibration transform.
+A watchdog (watchdog.py) stops the arm when a stream goes quiet, stale, NaN or jumps, and the
+world then raises WorldError(cause) so that the episode is aborted; it never restarts motion
+by itself. A study tool is not a safety system: the controller's limits and e-stop stay in charge.
+
+Object contacts cannot be sensed on the real robot; they are inferred from the hand closure and
+the glove (see `_contacts`), and the experimenter can mark the outcome with `operator_mark`.
+roslibpy is imported only when a real bridge is opened.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, Protocol as TypingProtocol
+
+import numpy as np
+
+from colearn_cli.core import spaces
+from colearn_cli.core.signals import (
+    FLOOR,
+    HUMAN_HAND,
+    ROBOT_HAND,
+    RUNNING,
+    DetectRules,
+    Signals,
+    TaskStatus,
+    Workspace,
+)
+from colearn_cli.worlds import rosmsg
+from colearn_cli.worlds.base import Until, World, WorldError
+from colearn_cli.worlds.hardware import (
+    JOINT_STATE_TYPES,
+    HardwareProfile,
+    joint_command,
+    load_hardware,
+    normalise_type,
+)
+from colearn_cli.worlds.watchdog import HAND, ROBOT, TRACKING, Guard, Trip, Watchdog
+
+SUCCESS = "success"
+DROP = "drop"
+MARKS = (SUCCESS, DROP)
+
+
+# ---------------------------------------------------------------- the bridge
+class Bridge(ABC):
+    """The few rosbridge operations the world uses; roslibpy in the field, fakes in tests."""
+
+    @property
+    @abstractmethod
+    def connected(self) -> bool: ...
+
+    @abstractmethod
+    def subscribe(self, topic: str, msg_type: str, callback: Callable[[dict], None]) -> None: ...
+
+    @abstractmethod
+    def publisher(self, topic: str, msg_type: str) -> Callable[[dict], None]: ...
+
+    @abstractmethod
+    def on_close(self, callback: Callable[[], None]) -> None: ...
+
+    def topics(self, timeout: float = 2.0) -> dict[str, str] | None:
+        """Topic name -> type as rosapi lists them; None when rosapi does not answer."""
+        return None
+
+    @abstractmethod
+    def close(self) -> None: ...
+
+
+class RoslibpyBridge(Bridge):
+    """rosbridge v2 over a websocket through roslibpy (Twisted transport, its own thread)."""
+
+    def __init__(self, host: str, port: int, timeout: float = 5.0) -> None:
+        try:
+            import roslibpy  # noqa: PLC0415 - heavy and optional: only the real world needs it
+        except ImportError as exc:  # pragma: no cover - roslibpy is a dependency
+            raise WorldError(f"roslibpy is not installed ({exc}); pip install roslibpy") from None
+        self._roslibpy = roslibpy
+        self.url = f"ws://{host}:{port}"
+        self.ros = roslibpy.Ros(host=host, port=port)
+        self._topics: list[Any] = []
+        self._closed = False
+        try:
+            self.ros.run(timeout=timeout)
+        except Exception:  # roslibpy raises its own timeout error, or a Twisted failure
+            self._stop_trying()
+            raise WorldError(f"rosbridge at {self.url} did not answer within {timeout:g} s") from None
+
+    @property
+    def connected(self) -> bool:
+        return bool(self.ros.is_connected) and not self._closed
+
+    def subscribe(self, topic: str, msg_type: str, callback: Callable[[dict], None]) -> None:
+        t = self._roslibpy.Topic(self.ros, topic, msg_type, queue_length=1)
+        t.subscribe(lambda msg: callback(dict(msg)))
+        self._topics.append(t)
+
+    def publisher(self, topic: str, msg_type: str) -> Callable[[dict], None]:
+        t = self._roslibpy.Topic(self.ros, topic, msg_type, queue_size=1)
+        t.advertise()
+        self._topics.append(t)
+        bridge = self
+
+        def publish(msg: dict) -> None:
+            # never queue set-points while the bridge is down: roslibpy would replay them on reconnect
+            if bridge.connected:
+                t.publish(bridge._roslibpy.Message(msg))
+
+        return publish
+
+    def on_close(self, callback: Callable[[], None]) -> None:
+        self.ros.on("close", lambda *_: callback())
+
+    def topics(self, timeout: float = 2.0) -> dict[str, str] | None:
+        svc = self._roslibpy.Service(self.ros, "/rosapi/topics", "rosapi/Topics")
+        try:
+            res = svc.call(self._roslibpy.ServiceRequest({}), timeout=timeout)
+        except Exception:
+            return None
+        names, types = list(res.get("topics", [])), list(res.get("types", []))
+        return dict(zip(names, types + [""] * (len(names) - len(types))))
+
+    def _stop_trying(self) -> None:
+        try:
+            self.ros.factory.stopTrying()
+        except Exception:
+            pass
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        for t in self._topics:
+            try:
+                if t.is_subscribed:
+                    t.unsubscribe()
+                if t.is_advertised:
+                    t.unadvertise()
+            except Exception:
+                pass
+        self._stop_trying()
+        try:
+            self.ros.close(timeout=2.0)
+        except Exception:
+            pass
+
+
+# ---------------------------------------------------------------- the secondary task
+class TaskSource(TypingProtocol):
+    def status(self) -> TaskStatus: ...
+
+
+class ImmediateTask:
+    """Stand-in for the secondary-task game: the episode clock runs as soon as the world is reset."""
+
+    def reset(self) -> None:
+        return None
+
+    def status(self) -> TaskStatus:
+        return TaskStatus(stage=RUNNING)
+
+
+# ---------------------------------------------------------------- motions
+@dataclass
+class Motion:
+    """A straight, speed-limited motion from one set-point to another, stepped per command tick.
+
+    The set-point advances by at most the profile's speed limit per tick period, whatever the
+    wall clock does, so the commanded speed can never exceed the limit (a late tick makes the
+    motion slower, never faster).
+    """
+
+    start: tuple[float, ...]
+    goal: tuple[float, ...]
+    steps: int
+    done_steps: int = 0
+    orientation_start: tuple[float, ...] | None = None
+    orientation_goal: tuple[float, ...] | None = None
+
+    @property
+    def finished(self) -> bool:
+        return self.done_steps >= self.steps
+
+    def step(self) -> tuple[tuple[float, ...], tuple[float, ...] | None]:
+        self.done_steps = min(self.steps, self.done_steps + 1)
+        s = self.done_steps / self.steps if self.steps else 1.0
+        p = tuple(a + s * (b - a) for a, b in zip(self.start, self.goal))
+        q = None
+        if self.orientation_start is not None and self.orientation_goal is not None:
+            q = rosmsg.slerp(self.orientation_start, self.orientation_goal, s)
+        return p, q
+
+
+def cartesian_motion(p0, q0, p1, q1, max_speed: float, max_turn: float, rate_hz: float) -> Motion:
+    dist = math.dist(p0, p1)
+    angle = rosmsg.quat_angle(q0, q1)
+    seconds = max(dist / max_speed, angle / max_turn)
+    steps = max(1, math.ceil(seconds * rate_hz - 1e-9))
+    return Motion(tuple(p0), tuple(p1), steps, orientation_start=tuple(q0), orientation_goal=tuple(q1))
+
+
+def joint_motion(q0, q1, max_joint_speed: float, rate_hz: float) -> Motion:
+    seconds = max(abs(b - a) for a, b in zip(q0, q1)) / max_joint_speed
+    steps = max(1, math.ceil(seconds * rate_hz - 1e-9))
+    return Motion(tuple(q0), tuple(q1), steps)
+
+
+# ---------------------------------------------------------------- the world
+@dataclass
+class _Glove:
+    t: float | None = None
+    position: tuple[float, float, float] | None = None  # robot base frame
+    normal: tuple[float, float, float] | None = None
+    valid: bool = False
+    grasp: bool | None = None  # None: the glove has no grasp signal
+
+
+class RosWorld(World):
+    """The real handover setup over rosbridge. See docs/ros.md for the laboratory side."""
+
+    name = "ros"
+
+    def __init__(
+        self,
+        protocol: Any,
+        hardware: HardwareProfile,
+        *,
+        bridge: Bridge | None = None,
+        task_source: TaskSource | None = None,
+        rules: DetectRules | None = None,
+        clock: Callable[[], float] = time.monotonic,
+        natnet_receiver: Any = None,
+        wait_first_s: float | None = None,
+    ) -> None:
+        self.protocol = protocol
+        self.hw = hardware
+        self.clock = clock
+        self.task_source = task_source if task_source is not None else ImmediateTask()
+        ws = Workspace(tuple(hardware["calibration.workspace_lo"]), tuple(hardware["calibration.workspace_hi"]))
+        self.rules = rules or DetectRules(workspace=ws, displacement_m=float(protocol.displacement_m))
+        self.partial_closure = float(protocol.partial_closure)
+        self.joint_mode = joint_command(hardware)
+        self.state_is_joints = normalise_type(hardware["arm.state_type"]) in JOINT_STATE_TYPES
+        self.rate_hz = float(hardware["arm.command_rate_hz"])
+        self.sensor_period = 1.0 / float(hardware["watchdog.sensor_rate_hz"])
+        self.wait_first_s = float(hardware["bridge.connect_timeout_s"]) if wait_first_s is None else wait_first_s
+        self._R = np.array(hardware["calibration.rotation"], float)
+        self._t = np.array(hardware["calibration.translation_m"], float)
+        axis = np.array(hardware["calibration.palm_axis"], float)
+        self._palm_axis = axis / np.linalg.norm(axis)
+
+        self.lock = threading.RLock()
+        self.watchdog = Watchdog(
+            quiet_limit_s=float(hardware["watchdog.quiet_limit_s"]),
+            tracking_invalid_trips=bool(hardware["watchdog.tracking_invalid_trips"]),
+        )
+        self.watchdog.add(TRACKING, max_jump=float(hardware["watchdog.max_hand_jump_m"]))
+        self.watchdog.add(ROBOT, max_jump=float(hardware["watchdog.max_ee_jump_m"]))
+        if hardware["hand.state_topic"]:
+            self.watchdog.add(HAND)
+
+        # the latest state, written by the bridge / receiver threads under self.lock
+        self.glove = _Glove()
+        self.ee_position: np.ndarray | None = None
+        self.ee_orientation: tuple[float, ...] | None = None
+        self.joints: tuple[float, ...] | None = None
+        self.force_n = 0.0
+        self.closure_measured: float | None = None
+        self._glove_seq = 0
+        self._glove_last_raw: tuple | None = None
+
+        # what is commanded
+        self.setpoint: tuple[float, ...] | None = None  # position (cartesian) or joints
+        self.setpoint_q: tuple[float, ...] | None = None  # orientation (cartesian)
+        self.motion: Motion | None = None
+        self.closure_target = 1.0
+        self.hand_done_at = 0.0
+        self.halted = False
+        self.commands: list[tuple[float, str, dict]] = []  # (t, kind, msg) of every command, for the record
+        self.stop_log: list[Trip] = []
+
+        # the episode's inferred object state
+        self._mark: str | None = None
+        self._released_at: float | None = None
+        self._taken = False
+        self._was_at_object_open = False
+        self._action: str | None = None
+
+        self.bridge = bridge if bridge is not None else RoslibpyBridge(
+            hardware["bridge.host"], int(hardware["bridge.port"]), float(hardware["bridge.connect_timeout_s"])
+        )
+        self._closed = False
+        self._wire(natnet_receiver)
+        self.guard = Guard(self.watchdog, self._on_trip, period_s=self.sensor_period, clock=self.clock)
+        self._streamer = threading.Thread(target=self._stream, name="colearn-setpoints", daemon=True)
+        self._streamer_halt = threading.Event()
+        self._streamer.start()
+
+    # ------------------------------------------------------------ wiring
+    def _wire(self, natnet_receiver: Any) -> None:
+        hw = self.hw
+        b = self.bridge
+        self._pub_arm = b.publisher(hw["arm.command_topic"], hw["arm.command_type"])
+        self._pub_hand = b.publisher(hw["hand.command_topic"], hw["hand.command_type"])
+        b.subscribe(hw["arm.state_topic"], hw["arm.state_type"], self._on_arm)
+        if hw["arm.wrench_topic"]:
+            b.subscribe(hw["arm.wrench_topic"], hw["arm.wrench_type"], self._on_wrench)
+        if hw["hand.state_topic"]:
+            b.subscribe(hw["hand.state_topic"], hw["hand.state_type"], self._on_hand)
+        if hw["glove.grasp_topic"]:
+            b.subscribe(hw["glove.grasp_topic"], hw["glove.grasp_type"], self._on_grasp)
+        if hw["glove.source"] == "ros":
+            b.subscribe(hw["glove.pose_topic"], hw["glove.pose_type"], self._on_glove_msg)
+        else:
+            self._natnet = natnet_receiver if natnet_receiver is not None else self._open_natnet()
+        b.on_close(self._on_bridge_closed)
+
+    def _open_natnet(self) -> Any:
+        from colearn_cli.worlds.natnet import NatNetReceiver, parse_version  # noqa: PLC0415
+
+        hw = self.hw
+        return NatNetReceiver(
+            int(hw["glove.rigid_body_id"]),
+            parse_version(hw["glove.natnet_version"]),
+            self.on_natnet_sample,
+            local=hw["glove.natnet_local"],
+            data_port=int(hw["glove.natnet_data_port"]),
+            multicast=hw["glove.natnet_multicast"],
+            server=hw["glove.natnet_server"],
+            command_port=int(hw["glove.natnet_command_port"]),
+        )
+
+    # ------------------------------------------------------------ sensor callbacks (bridge threads)
+    def _trip_feed(self, trip: Trip | None) -> None:
+        if trip is not None:
+            self.guard.poke()
+
+    def _on_arm(self, msg: dict) -> None:
+        t = self.clock()
+        try:
+            if self.state_is_joints:
+                r = rosmsg.read_joints(msg, self.hw["arm.state_type"], self.hw["arm.joint_names"])
+                pos, rot = rosmsg.iiwa7_fk(r.positions, self.hw["arm.tool_offset_m"]) if all(
+                    math.isfinite(x) for x in r.positions) else (np.full(3, math.nan), None)
+                stamp, joints, quat = r.stamp, r.positions, (rosmsg.matrix_to_quat(rot) if rot is not None else None)
+            else:
+                p = rosmsg.read_pose(msg, self.hw["arm.state_type"])
+                pos, stamp, joints, quat = np.array(p.position), p.stamp, None, p.orientation
+        except rosmsg.MessageError as exc:
+            with self.guard.lock:
+                self._trip_feed(self.watchdog.lost(ROBOT, t, f"unreadable message ({exc})"))
+            return
+        with self.guard.lock:
+            trip = self.watchdog.feed(ROBOT, t, joints or (), stamp=stamp, position=tuple(pos))
+        if trip is None:
+            with self.lock:
+                self.ee_position, self.ee_orientation, self.joints = pos, quat, joints
+        self._trip_feed(trip)
+
+    def _on_wrench(self, msg: dict) -> None:
+        try:
+            force, _ = rosmsg.read_force(msg)
+        except rosmsg.MessageError:
+            return
+        if math.isfinite(force):
+            with self.lock:
+                self.force_n = force
+        else:
+            with self.guard.lock:
+                self._trip_feed(self.watchdog.lost(ROBOT, self.clock(), "NaN in the wrench"))
+
+    def _on_hand(self, msg: dict) -> None:
+        t = self.clock()
+        try:
+            closure, stamp = rosmsg.read_closure(msg, self.hw["hand.joint_name"])
+        except rosmsg.MessageError as exc:
+            with self.guard.lock:
+                self._trip_feed(self.watchdog.lost(HAND, t, f"unreadable message ({exc})"))
+            return
+        with self.guard.lock:
+            trip = self.watchdog.feed(HAND, t, (closure,), stamp=stamp)
+        if trip is None:
+            with self.lock:
+                self.closure_measured = min(1.0, max(0.0, closure))
+        self._trip_feed(trip)
+
+    def _on_grasp(self, msg: dict) -> None:
+        with self.lock:
+            self.glove.grasp = rosmsg.read_bool(msg)
+
+    def _on_glove_msg(self, msg: dict) -> None:
+        t = self.clock()
+        try:
+            p = rosmsg.read_pose(msg, self.hw["glove.pose_type"])
+        except rosmsg.MessageError as exc:
+            with self.guard.lock:
+                self._trip_feed(self.watchdog.lost(TRACKING, t, f"unreadable message ({exc})"))
+            return
+        stamp = p.stamp
+        if stamp is None:
+            # unstamped publishers: a pose repeated bit for bit is a frozen tracker, not a still hand
+            raw = p.position + p.orientation
+            if raw != self._glove_last_raw:
+                self._glove_seq += 1
+            self._glove_last_raw = raw
+            stamp = float(self._glove_seq)
+        self.on_glove(t, p.position, p.orientation, valid=True, stamp=stamp)
+
+    def on_natnet_sample(self, sample: Any) -> None:
+        """A NatNet frame (natnet.Sample): the glove's rigid body, or a frame without it."""
+        body = sample.body
+        if body is None:
+            self.on_glove(sample.received, None, None, valid=False, stamp=float(sample.frame))
+        else:
+            self.on_glove(sample.received, body.position, body.orientation, valid=body.valid, stamp=float(sample.frame))
+
+    def on_glove(self, t: float, position, orientation, *, valid: bool, stamp: float | None) -> None:
+        """One glove frame in the tracker's frame; transformed to the robot base frame here."""
+        base_p: tuple[float, float, float] | None = None
+        normal: tuple[float, float, float] | None = None
+        values: tuple[float, ...] = ()
+        if valid and position is not None and orientation is not None:
+            values = tuple(position) + tuple(orientation)
+            if all(math.isfinite(v) for v in values):
+                try:
+                    rot = rosmsg.quat_to_matrix(orientation)
+                except rosmsg.MessageError:
+                    valid = False
+                else:
+                    bp = self._R @ np.array(position, float) + self._t
+                    n = self._R @ (rot @ self._palm_axis)
+                    base_p = (float(bp[0]), float(bp[1]), float(bp[2]))
+                    normal = tuple(float(x) for x in n / np.linalg.norm(n))  # type: ignore[assignment]
+        with self.guard.lock:
+            trip = self.watchdog.feed(TRACKING, t, values, stamp=stamp, position=base_p, valid=valid and base_p is not None)
+        if trip is None:
+            with self.lock:
+                if valid and base_p is not None:
+                    self.glove.position, self.glove.normal, self.glove.valid, self.glove.t = base_p, normal, True, t
+                elif not valid:
+                    self.glove.position, self.glove.normal, self.glove.valid, self.glove.t = None, None, False, t
+        self._trip_feed(trip)
+
+    def _on_bridge_closed(self) -> None:
+        if self._closed:
+            return
+        with self.guard.lock:
+            self._trip_feed(self.watchdog.lost("bridge", self.clock(), "rosbridge connection closed"))
+
+    # ------------------------------------------------------------ commands
+    def _publish_arm(self, setpoint: tuple[float, ...], orientation: tuple[float, ...] | None, kind: str) -> None:
+        t = self.clock()
+        if self.joint_mode:
+            msg = rosmsg.joint_command(self.hw["arm.command_type"], setpoint, self.hw["arm.frame_id"], time.time())
+        else:
+            msg = rosmsg.pose_command(self.hw["arm.command_type"], setpoint, orientation or (0, 0, 0, 1), self.hw["arm.frame_id"], time.time())
+        self._pub_arm(msg)
+        self.commands.append((t, kind, msg))
+
+    def _publish_hand(self, closure: float, kind: str = "hand") -> None:
+        with self.lock:
+            now_closure = self.closure_measured if self.closure_measured is not None else self.closure_target
+        seconds = max(0.05, abs(closure - now_closure) * float(self.hw["limits.closure_s"]))
+        msg = rosmsg.hand_command(self.hw["hand.command_type"], self.hw["hand.joint_name"], closure, seconds)
+        self._pub_hand(msg)
+        t = self.clock()
+        self.commands.append((t, kind, msg))
+        with self.lock:
+            self.closure_target = closure
+            self.hand_done_at = t + seconds
+
+    def _stream(self) -> None:
+        """Send the next set-point of the current motion every command period."""
+        period = 1.0 / self.rate_hz
+        next_t = self.clock()
+        while not self._streamer_halt.is_set():
+            with self.lock:
+                motion = self.motion
+                if motion is not None and not motion.finished and not self.halted and self.watchdog.trip is None:
+                    p, q = motion.step()
+                    self.setpoint, self.setpoint_q = p, (q if q is not None else self.setpoint_q)
+                    self._publish_arm(p, self.setpoint_q, "setpoint")
+            next_t += period
+            delay = next_t - self.clock()
+            if delay < 0:
+                next_t = self.clock()
+                delay = 0
+            self._streamer_halt.wait(delay)
+
+    def _hold(self, kind: str) -> float:
+        """Stop streaming and command the arm to stay where it is measured to be (else where it was sent)."""
+        with self.lock:
+            self.halted = True
+            self.motion = None
+            if self.joint_mode:
+                hold = self.joints if self.joints is not None else self.setpoint
+                q = None
+            else:
+                hold = tuple(self.ee_position) if self.ee_position is not None and all(map(math.isfinite, self.ee_position)) else self.setpoint
+                q = self.ee_orientation if self.ee_orientation is not None else self.setpoint_q
+            if hold is not None:
+                self.setpoint = tuple(hold)
+                if q is not None:
+                    self.setpoint_q = tuple(q)
+                try:
+                    self._publish_arm(self.setpoint, self.setpoint_q, kind)
+                except Exception:
+                    pass  # a dead bridge: the controller holds the last set-point on its own
+            closure = self.closure_measured if self.closure_measured is not None else self.closure_target
+        try:
+            self._publish_hand(closure, kind + "_hand")
+        except Exception:
+            pass
+        return self.clock()
+
+    def _on_trip(self, trip: Trip) -> float:
+        t = self._hold("watchdog_stop")
+        self.stop_log.append(trip.with_stop(t))
+        return t
+
+    def stop(self) -> None:
+        self._hold("stop")
+
+    # ------------------------------------------------------------ the World interface
+    def now(self) -> float:
+        return self.clock()
+
+    def _raise_if_tripped(self) -> None:
+        with self.guard.lock:
+            trip = self.guard.stopped or self.watchdog.trip
+        if trip is not None:
+            if self.guard.stopped is None:
+                # tripped between the guard's looks: make sure the stop is out before raising
+                deadline = self.clock() + 1.0
+                while self.guard.stopped is None and self.clock() < deadline:
+                    self.guard.poke()
+                    time.sleep(0.001)
+            raise WorldError(f"watchdog: {trip.cause}")
+
+    def _wait_for_streams(self) -> None:
+        """Every required stream must have spoken once before the arm moves."""
+        deadline = self.clock() + self.wait_first_s
+        while True:
+            with self.guard.lock:
+                silent = [s.name for s in self.watchdog.streams.values() if s.required and s.last_fresh is None]
+            with self.lock:
+                if self.ee_position is None and ROBOT not in silent:
+                    silent.append(ROBOT)
+            if not silent:
+                return
+            if self.clock() > deadline:
+                topics = {TRACKING: self.hw["glove.pose_topic"] if self.hw["glove.source"] == "ros" else "NatNet",
+                          ROBOT: self.hw["arm.state_topic"], HAND: self.hw["hand.state_topic"]}
+                names = ", ".join(f"{n} ({topics.get(n, n)})" for n in silent)
+                raise WorldError(f"no valid messages within {self.wait_first_s:g} s from: {names}")
+            time.sleep(0.005)
+
+    def reset(self) -> Signals:
+        """Clear a trip (the experimenter has decided to go on), then go home and close the hand."""
+        with self.guard.lock:
+            self.guard.stopped = None
+            self.watchdog.clear()
+            self.watchdog.disarm()
+        self._wait_for_streams()
+        with self.guard.lock:
+            self.watchdog.arm(self.clock())
+        with self.lock:
+            self.halted = False
+            self._mark = None
+            self._released_at = None
+            self._taken = False
+            self._was_at_object_open = False
+            self._action = None
+        self._publish_hand(1.0)
+        self._move_to("home")
+        reset_task = getattr(self.task_source, "reset", None)
+        if callable(reset_task):
+            reset_task()
+        deadline = self.clock() + max(30.0, float(getattr(self.protocol, "reset_seconds", 8.0)) * 4)
+        sig = self.advance(lambda s: s.motion_done, timeout=deadline - self.clock())
+        if not sig.motion_done:
+            self.stop()
+            raise WorldError("the arm did not reach home in time")
+        return sig
+
+    def _move_to(self, pose: str) -> None:
+        hw = self.hw
+        with self.lock:
+            if self.joint_mode:
+                start = self.setpoint or self.joints
+                goal = tuple(hw[f"poses.{pose}_joints"])
+                if start is None:
+                    raise WorldError("no arm state yet: cannot plan a joint motion")
+                self.motion = joint_motion(start, goal, float(hw["limits.max_joint_speed_rad_s"]), self.rate_hz)
+            else:
+                p0 = self.setpoint or (tuple(self.ee_position) if self.ee_position is not None else None)
+                q0 = self.setpoint_q or self.ee_orientation or tuple(hw["poses.home_orientation"])
+                if p0 is None:
+                    raise WorldError("no arm state yet: cannot plan a Cartesian motion")
+                if pose == "home":
+                    p1, q1 = hw["poses.home_position"], hw["poses.home_orientation"]
+                elif pose == "handover":
+                    p1, q1 = hw["poses.handover_position"], q0
+                else:  # drop / serve: the orientation at the handover position
+                    p1, q1 = hw["poses.handover_position"], hw[f"poses.{pose}_orientation"]
+                self.motion = cartesian_motion(
+                    p0, q0, tuple(p1), tuple(q1),
+                    float(hw["limits.max_speed_m_s"]), float(hw["limits.max_angular_speed_rad_s"]), self.rate_hz,
+                )
+                if self.setpoint_q is None:
+                    self.setpoint_q = tuple(q0)
+
+    def start(self, action: str) -> None:
+        self._raise_if_tripped()
+        action = spaces.physical_action(action)
+        if action not in spaces.ACTIONS:
+            raise ValueError(f"unknown action {action!r}; allowed: {', '.join(spaces.ACTIONS)}")
+        with self.lock:
+            self._action = action
+        if action == spaces.WAIT:
+            return
+        if action == spaces.GO_TO_HUMAN:
+            self._move_to("handover")
+        elif action in (spaces.DROP, spaces.SERVE):
+            self._move_to(action)
+        elif action == spaces.OPEN_PARTIAL:
+            self._publish_hand(self.partial_closure)
+        elif action == spaces.OPEN_FULL:
+            self._publish_hand(0.0)
+
+    def advance(self, until: Until, timeout: float) -> Signals:
+        deadline = self.clock() + max(0.0, timeout)
+        while True:
+            self._raise_if_tripped()
+            sig = self.signals()
+            if until(sig) or self.clock() >= deadline:
+                return sig
+            time.sleep(min(self.sensor_period, max(0.0, deadline - self.clock())))
+
+    def operator_mark(self, outcome: str) -> None:
+        """The experimenter's judgement of the object: `success` (the human holds it) or `drop`."""
+        if outcome not in MARKS:
+            raise ValueError(f"unknown mark {outcome!r}; allowed: {', '.join(MARKS)}")
+        with self.lock:
+            self._mark = outcome
+
+    def _tcp(self) -> np.ndarray | None:
+        return self.ee_position
+
+    def _contacts(self, t: float, closure: float, hand_at_object: bool, grasping: bool) -> frozenset[str]:
+        """Object contacts inferred from closure and glove (the real robot cannot sense them).
+
+        - the robot hand holds the object while its closure is above the holding threshold and
+          the object has not been taken or released;
+        - the human hand touches it when the glove is at the robot hand (and, with a grasp
+          signal, grasps);
+        - released (closure at or below the threshold) with the human at the object: the human
+          holds it; released with nobody there: on the floor after `outcome.fall_s`;
+        - a partly open hand that the grasping glove leaves by more than `take_away_m` after
+          being at the object: the human took it out (strategy S3).
+        The experimenter's mark overrides all of it; in `operator` mode only the mark decides.
+        """
+        if self._mark == SUCCESS:
+            return frozenset({HUMAN_HAND})
+        if self._mark == DROP:
+            return frozenset({FLOOR})
+        inferred = self.hw["outcome.mode"] == "inferred"
+        holds = closure > self.rules.holds_above
+        contacts: set[str] = set()
+        if not holds and self._released_at is None:
+            self._released_at = t
+            if hand_at_object and grasping:
+                self._taken = True
+        if self._taken and inferred:
+            return frozenset({HUMAN_HAND})
+        if holds:
+            contacts.add(ROBOT_HAND)
+            if hand_at_object and grasping:
+                contacts.add(HUMAN_HAND)
+            partly_open = closure <= self.rules.closed_above
+            if partly_open and hand_at_object and grasping:
+                self._was_at_object_open = True
+            elif partly_open and self._was_at_object_open and grasping and inferred:
+                with self.lock:
+                    pos, tcp = self.glove.position, self._tcp()
+                if pos is not None and tcp is not None and math.dist(pos, tcp) > float(self.hw["calibration.take_away_m"]):
+                    self._taken = True
+                    return frozenset({HUMAN_HAND})
+            return frozenset(contacts)
+        if not inferred:
+            return frozenset()
+        if hand_at_object and grasping:
+            self._taken = True
+            return frozenset({HUMAN_HAND})
+        if self._released_at is not None and t - self._released_at >= float(self.hw["outcome.fall_s"]):
+            return frozenset({FLOOR})
+        return frozenset()  # falling
+
+    def signals(self) -> Signals:
+        t = self.clock()
+        with self.lock:
+            glove = _Glove(self.glove.t, self.glove.position, self.glove.normal, self.glove.valid, self.glove.grasp)
+            closure = self.closure_measured if self.closure_measured is not None else self.closure_target
+            ee = self.ee_position
+            if self.joint_mode:
+                cmd = rosmsg.iiwa7_fk(self.setpoint, self.hw["arm.tool_offset_m"])[0] if self.setpoint is not None else None
+            else:
+                cmd = np.array(self.setpoint) if self.setpoint is not None else None
+            displacement = float(np.linalg.norm(ee - cmd)) if ee is not None and cmd is not None else 0.0
+            motion_done = (self.motion is None or self.motion.finished) and t >= self.hand_done_at
+            if self.hw["hand.state_topic"] and self.closure_measured is not None:
+                motion_done = motion_done and abs(self.closure_measured - self.closure_target) <= 0.05
+            force = self.force_n
+        hand_at_object = (
+            glove.valid and glove.position is not None and ee is not None
+            and math.dist(glove.position, ee) <= float(self.hw["calibration.grasp_radius_m"])
+        )
+        grasping = hand_at_object if glove.grasp is None else (glove.grasp and hand_at_object)
+        with self.lock:
+            contacts = self._contacts(t, closure, hand_at_object, grasping)
+        return Signals(
+            t=t,
+            hand_position=glove.position if glove.valid else None,
+            palm_normal=glove.normal if glove.valid else None,
+            ee_displacement_m=displacement,
+            closure=closure,
+            object_contacts=contacts,
+            human_grasping=bool(grasping),
+            motion_done=bool(motion_done),
+            task=self.task_source.status(),
+            ee_force_n=force,
+        )
+
+    def end_episode(self, score: float) -> None:
+        return None
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        self._streamer_halt.set()
+        self._streamer.join(timeout=1.0)
+        self.guard.close()
+        natnet = getattr(self, "_natnet", None)
+        if natnet is not None:
+            natnet.close()
+        self.bridge.close()
+
+
+def protocol_overrides(hardware: HardwareProfile) -> dict[str, list[float]]:
+    """The protocol keys a hardware profile decides: the calibrated workspace box.
+
+    detect() judges `hand_in_ws` with the protocol's workspace; a study on the real robot
+    should use the box recorded by `colearn calibrate`: protocol.with_overrides(these).
+    """
+    return {
+        "workspace_lo": list(hardware["calibration.workspace_lo"]),
+        "workspace_hi": list(hardware["calibration.workspace_hi"]),
+    }
+
+
+def make_ros_world(protocol: Any, hardware: str | HardwareProfile, task_source: TaskSource | None = None, **kw: Any) -> RosWorld:
+    """The factory the wiring calls for `--world ros --hardware NAME_OR_PATH`."""
+    profile = hardware if isinstance(hardware, HardwareProfile) else load_hardware(hardware)
+    return RosWorld(protocol, profile, task_source=task_source, **kw)

@@ -1,0 +1,332 @@
+"""A rosbridge v2 protocol server on 127.0.0.1 for the tests, and a kinematic laboratory behind it.
+
+`RosbridgeServer` speaks the rosbridge JSON operations roslibpy uses (advertise, unadvertise,
+subscribe, unsubscribe, publish, call_service) over a websocket, on an ephemeral port, in its
+own thread. It records every message clients publish with its arrival time, forwards them to
+subscribed clients and to server-side handlers, and answers /rosapi/topics.
+
+`KinematicLab` is the robot, the hand and the glove behind it, driven by a hardware profile: the
+end effector follows the last set-point (plus a pull offset the test sets), the hand closure
+moves towards its trajectory's target at the commanded speed, the glove reports a scripted pose.
+Faults are switches: a silent or frozen tracker, NaN, a jump, a silent arm, a dropped bridge.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import math
+import threading
+import time
+from collections import defaultdict
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import websockets
+
+from colearn_cli.worlds import rosmsg
+from colearn_cli.worlds.hardware import JOINT_STATE_TYPES, HardwareProfile, joint_command, normalise_type
+
+
+class RosbridgeServer:
+    def __init__(self, host: str = "127.0.0.1") -> None:
+        self.host = host
+        self.port = 0
+        self.received: list[tuple[float, str, dict]] = []  # (monotonic, topic, msg) published by clients
+        self.advertised: dict[str, str] = {}
+        self.handlers: dict[str, list[Callable[[dict], None]]] = defaultdict(list)
+        self.services: dict[str, Callable[[dict], dict]] = {"/rosapi/topics": self._rosapi_topics}
+        self.refuse = False
+        self._subs: dict[str, set] = defaultdict(set)
+        self._clients: set = set()
+        self._loop = asyncio.new_event_loop()
+        self._ready = threading.Event()
+        self._server: Any = None
+        self._thread = threading.Thread(target=self._run, name="test-rosbridge", daemon=True)
+        self._thread.start()
+        if not self._ready.wait(10):
+            raise RuntimeError("the test rosbridge server did not start")
+
+    # ---------------------------------------------------------- the loop
+    def _run(self) -> None:
+        asyncio.set_event_loop(self._loop)
+        self._loop.run_until_complete(self._start())
+        self._ready.set()
+        self._loop.run_forever()
+
+    async def _start(self) -> None:
+        self._server = await websockets.serve(self._handle, self.host, 0)
+        self.port = self._server.sockets[0].getsockname()[1]
+
+    async def _handle(self, ws: Any) -> None:
+        if self.refuse:
+            await ws.close()
+            return
+        self._clients.add(ws)
+        try:
+            async for raw in ws:
+                await self._on_message(ws, json.loads(raw))
+        except websockets.ConnectionClosed:
+            pass
+        finally:
+            self._clients.discard(ws)
+            for subs in self._subs.values():
+                subs.discard(ws)
+
+    async def _on_message(self, ws: Any, m: dict) -> None:
+        op = m.get("op")
+        topic = m.get("topic", "")
+        if op == "advertise":
+            self.advertised[topic] = m.get("type", "")
+        elif op == "unadvertise":
+            self.advertised.pop(topic, None)
+        elif op == "subscribe":
+            self._subs[topic].add(ws)
+            self.advertised.setdefault(topic, m.get("type", ""))
+        elif op == "unsubscribe":
+            self._subs[topic].discard(ws)
+        elif op == "publish":
+            msg = m.get("msg", {})
+            self.received.append((time.monotonic(), topic, msg))
+            for h in list(self.handlers.get(topic, ())):
+                h(msg)
+            await self._send(topic, msg, exclude=ws)
+        elif op == "call_service":
+            handler = self.services.get(m.get("service", ""))
+            reply = {"op": "service_response", "id": m.get("id"), "service": m.get("service")}
+            if handler is None:
+                reply.update(values=f"no service {m.get('service')}", result=False)
+            else:
+                reply.update(values=handler(m.get("args", {})), result=True)
+            await ws.send(json.dumps(reply))
+
+    async def _send(self, topic: str, msg: dict, exclude: Any = None) -> None:
+        data = json.dumps({"op": "publish", "topic": topic, "msg": msg})
+        for ws in list(self._subs.get(topic, ())):
+            if ws is exclude:
+                continue
+            try:
+                await ws.send(data)
+            except websockets.ConnectionClosed:
+                self._subs[topic].discard(ws)
+
+    def _rosapi_topics(self, _args: dict) -> dict:
+        names = sorted(self.advertised)
+        return {"topics": names, "types": [self.advertised[n] for n in names]}
+
+    # ---------------------------------------------------------- from other threads
+    def publish(self, topic: str, msg: dict, msg_type: str = "") -> None:
+        """Publish as a ROS node would (thread-safe)."""
+        if msg_type:
+            self.advertised.setdefault(topic, msg_type)
+        asyncio.run_coroutine_threadsafe(self._send(topic, msg), self._loop)
+
+    def on(self, topic: str, handler: Callable[[dict], None]) -> None:
+        self.handlers[topic].append(handler)
+
+    def subscribers(self, topic: str) -> int:
+        return len(self._subs.get(topic, ()))
+
+    def drop_clients(self, refuse: bool = True) -> None:
+        """Cut every client connection (the bridge machine went away); optionally refuse new ones."""
+        self.refuse = refuse
+
+        async def _drop() -> None:
+            for ws in list(self._clients):
+                ws.transport.abort() if getattr(ws, "transport", None) else await ws.close()
+
+        asyncio.run_coroutine_threadsafe(_drop(), self._loop).result(5)
+
+    def messages(self, topic: str) -> list[tuple[float, dict]]:
+        return [(t, m) for t, tp, m in list(self.received) if tp == topic]
+
+    def close(self) -> None:
+        async def _close() -> None:
+            self._server.close()
+            for ws in list(self._clients):
+                await ws.close()
+
+        try:
+            asyncio.run_coroutine_threadsafe(_close(), self._loop).result(5)
+        except Exception:
+            pass
+        self._loop.call_soon_threadsafe(self._loop.stop)
+        self._thread.join(timeout=5)
+
+
+class KinematicLab:
+    """The robot, the hand and the glove behind the test bridge, at `rate_hz`.
+
+    The glove is given in the tracker frame (the profile's calibration maps it to the base
+    frame). `glove_mode`: "ok", "silent" (no messages), "frozen" (the same stamp again and
+    again), "nan" (a NaN coordinate), "jump" (every other frame 1 m away).
+    """
+
+    def __init__(self, server: RosbridgeServer, hw: HardwareProfile, rate_hz: float = 100.0) -> None:
+        self.server = server
+        self.hw = hw
+        self.rate_hz = rate_hz
+        self.joint_mode = joint_command(hw)
+        self.state_is_joints = normalise_type(hw["arm.state_type"]) in JOINT_STATE_TYPES
+        self.lock = threading.Lock()
+        self.ee = np.array(hw["poses.home_position"], float)
+        self.ee_q = tuple(hw["poses.home_orientation"])
+        self.q = tuple(hw["poses.home_joints"]) if self.joint_mode else (0.0,) * 7
+        self.pull = np.zeros(3)
+        self.force_n = 0.0
+        self.closure = 1.0
+        self.closure_target = 1.0
+        self.closure_rate = 1.0 / float(hw["limits.closure_s"])
+        self.glove_position = (0.0, 0.0, 0.0)  # tracker frame
+        self.glove_goal = self.glove_position
+        self.glove_speed = 2.0  # m/s, a brisk hand
+        self.glove_orientation = (0.0, 0.0, 0.0, 1.0)
+        self.glove_mode = "ok"
+        self.arm_silent = False
+        self.hand_silent = False
+        self.arm_nan = False
+        self._seq = 0
+        self._stop = threading.Event()
+        server.on(hw["arm.command_topic"], self._on_arm_command)
+        server.on(hw["hand.command_topic"], self._on_hand_command)
+        self._thread = threading.Thread(target=self._run, name="test-kinematic-lab", daemon=True)
+        self._thread.start()
+
+    # ---------------------------------------------------------- commands in
+    def _on_arm_command(self, msg: dict) -> None:
+        with self.lock:
+            if self.joint_mode:
+                t = normalise_type(self.hw["arm.command_type"])
+                if t == "lbr_fri_idl/LBRJointPositionCommand":
+                    self.q = tuple(float(x) for x in msg["joint_position"])
+                else:
+                    self.q = tuple(float(msg["position"][f"a{i}"]) for i in range(1, 8))
+                pos, rot = rosmsg.iiwa7_fk(self.q, self.hw["arm.tool_offset_m"])
+                self.ee, self.ee_q = pos, rosmsg.matrix_to_quat(rot)
+            else:
+                r = rosmsg.read_pose(msg, self.hw["arm.command_type"])
+                self.ee, self.ee_q = np.array(r.position), r.orientation
+
+    def _on_hand_command(self, msg: dict) -> None:
+        point = msg["points"][-1]
+        d = point["time_from_start"]
+        seconds = float(d.get("secs", d.get("sec", 0))) + float(d.get("nsecs", d.get("nanosec", 0))) * 1e-9
+        with self.lock:
+            target = float(point["positions"][0])
+            self.closure_rate = max(abs(target - self.closure) / max(seconds, 1e-3), 1e-3)
+            self.closure_target = target
+
+    # ---------------------------------------------------------- what the test sees
+    def set_glove_base(
+        self, position: tuple[float, float, float], palm_up: bool = True, *, jump: bool = False, wait: bool = True
+    ) -> None:
+        """Send the glove to a base-frame position (inverting the calibration), palm up or down.
+
+        It moves there at `glove_speed` like a hand would (`jump`: at once, as a tracker glitch)."""
+        R = np.array(self.hw["calibration.rotation"], float)
+        t = np.array(self.hw["calibration.translation_m"], float)
+        p = R.T @ (np.array(position, float) - t)
+        axis = np.array(self.hw["calibration.palm_axis"], float)
+        axis = axis / np.linalg.norm(axis)
+        want = R.T @ np.array([0.0, 0.0, 1.0 if palm_up else -1.0])
+        # the rotation taking the palm axis onto `want` (body -> tracker)
+        v = np.cross(axis, want)
+        c = float(axis @ want)
+        if np.linalg.norm(v) < 1e-9:
+            rot = np.eye(3) if c > 0 else rosmsg.quat_to_matrix((1.0, 0.0, 0.0, 0.0)) if abs(axis[0]) < 0.9 else rosmsg.quat_to_matrix((0.0, 1.0, 0.0, 0.0))
+        else:
+            vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+            rot = np.eye(3) + vx + vx @ vx * (1 / (1 + c))
+        with self.lock:
+            if jump:
+                self.glove_position = tuple(float(x) for x in p)
+            self.glove_goal = tuple(float(x) for x in p)
+            self.glove_orientation = rosmsg.matrix_to_quat(rot)
+        if wait:
+            self.wait_glove()
+
+    def wait_glove(self, timeout: float = 5.0) -> None:
+        """Until the glove has arrived where it was sent (it moves at `glove_speed`)."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            with self.lock:
+                if self.glove_position == self.glove_goal:
+                    break
+            time.sleep(0.005)
+        time.sleep(3.0 / self.rate_hz)  # and the world has heard it
+
+    def glove_at_robot_hand(self, offset: float = 0.0, palm_up: bool = True, wait: bool = True) -> None:
+        with self.lock:
+            ee = self.ee + self.pull
+        self.set_glove_base((float(ee[0]) + offset, float(ee[1]), float(ee[2])), palm_up=palm_up, wait=wait)
+
+    def actual_ee(self) -> np.ndarray:
+        with self.lock:
+            return self.ee + self.pull
+
+    # ---------------------------------------------------------- the loop
+    def _run(self) -> None:
+        period = 1.0 / self.rate_hz
+        while not self._stop.wait(period):
+            self.tick(period)
+
+    def tick(self, dt: float) -> None:
+        hw = self.hw
+        with self.lock:
+            self._seq += 1
+            now = time.time()
+            step = self.closure_rate * dt
+            if abs(self.closure_target - self.closure) <= step:
+                self.closure = self.closure_target
+            else:
+                self.closure += math.copysign(step, self.closure_target - self.closure)
+            gp, goal = np.array(self.glove_position), np.array(self.glove_goal)
+            gap = float(np.linalg.norm(goal - gp))
+            reach = self.glove_speed * dt
+            self.glove_position = self.glove_goal if gap <= reach else tuple(float(x) for x in gp + (goal - gp) * (reach / gap))
+            ee = self.ee + self.pull
+            ee_q, q, closure, seq = self.ee_q, self.q, self.closure, self._seq
+            glove_p, glove_q, mode = self.glove_position, self.glove_orientation, self.glove_mode
+            arm_silent, hand_silent, arm_nan = self.arm_silent, self.hand_silent, self.arm_nan
+        ros2 = "/msg/" in hw["arm.state_type"]
+        if not arm_silent:
+            st = normalise_type(hw["arm.state_type"])
+            if arm_nan:
+                ee = np.array([math.nan, 0.0, 0.0])
+                q = (math.nan,) * 7
+            if st == "lbr_fri_idl/LBRState":
+                sec = int(now)
+                msg = {"measured_joint_position": list(q), "commanded_joint_position": list(q),
+                       "time_stamp_sec": sec, "time_stamp_nano_sec": int((now - sec) * 1e9)}
+            elif st == "sensor_msgs/JointState":
+                msg = {"header": rosmsg.header("", now, ros2), "name": list(hw["arm.joint_names"]), "position": list(q)}
+            elif st == "iiwa_msgs/JointPosition":
+                msg = rosmsg.joint_command("iiwa_msgs/JointPosition", q, "", now)
+            else:
+                msg = rosmsg.pose_command(hw["arm.state_type"], ee, ee_q, hw["arm.frame_id"], now)
+            self.server.publish(hw["arm.state_topic"], msg, hw["arm.state_type"])
+            if hw["arm.wrench_topic"]:
+                self.server.publish(hw["arm.wrench_topic"], {
+                    "header": rosmsg.header("", now, ros2),
+                    "wrench": {"force": {"x": self.force_n, "y": 0.0, "z": 0.0}, "torque": {"x": 0.0, "y": 0.0, "z": 0.0}},
+                }, hw["arm.wrench_type"])
+        if hw["hand.state_topic"] and not hand_silent:
+            self.server.publish(hw["hand.state_topic"], {
+                "header": rosmsg.header("", now, ros2), "name": [hw["hand.joint_name"]], "position": [closure],
+                "velocity": [], "effort": [],
+            }, hw["hand.state_type"])
+        if hw["glove.source"] == "ros" and mode != "silent":
+            stamp_t = 1000.0 if mode == "frozen" else now
+            if mode == "nan":
+                glove_p = (math.nan, glove_p[1], glove_p[2])
+            if mode == "jump":
+                glove_p = (glove_p[0] + (1.0 if seq % 2 else 0.0), glove_p[1], glove_p[2])
+            self.server.publish(hw["glove.pose_topic"], {
+                "header": rosmsg.header("tracker", stamp_t, ros2),
+                "pose": {"position": dict(zip("xyz", glove_p)), "orientation": dict(zip("xyzw", glove_q))},
+            }, hw["glove.pose_type"])
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=2)
