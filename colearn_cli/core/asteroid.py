@@ -342,3 +342,46 @@ class SecondaryTask:
         failure when the task failed or the clock ran out."""
         s = self.settings
         return episode_score(False, self.time_left(t), s.success_reward, s.failure_reward, s.reward)
+
+
+@dataclass
+class KeyRepeatHold:
+    """A key held down, as a terminal shows it: a press, then the keyboard's auto-repeat.
+
+    Terminals report key presses but no releases, so the key counts as held while presses
+    keep arriving: the first repeat within `first_gap_s` of the press (the keyboard's repeat
+    delay, 250-660 ms on common systems), later ones within `gap_s` of each other. When they
+    stop, the key was let go at the last press seen: that instant is the release.
+    """
+
+    gap_s: float = 0.5
+    first_gap_s: float = 0.8
+    started_at: float | None = None
+    last_at: float | None = None
+    presses: int = 0
+
+    @property
+    def held(self) -> bool:
+        return self.started_at is not None
+
+    def press(self, t: float) -> bool:
+        """A key event; True if it begins a hold (the first press), False if it repeats."""
+        if self.started_at is None:
+            self.started_at = self.last_at = t
+            self.presses = 1
+            return True
+        self.last_at = t
+        self.presses += 1
+        return False
+
+    def released(self, t: float) -> float | None:
+        """If the repeats have stopped by `t`, the instant of release (and the hold ends)."""
+        if self.last_at is None:
+            return None
+        gap = self.first_gap_s if self.presses == 1 else self.gap_s
+        if t - self.last_at <= gap:
+            return None
+        at = self.last_at
+        self.started_at = self.last_at = None
+        self.presses = 0
+        return at

@@ -59,7 +59,7 @@ SCHEMA: dict[str, Spec] = {
     "sets": _s("study", int, "count", THESIS, 4, "sets per participant", lo=1, hi=20),
     "set_seconds": _s("study", float, "s", THESIS, 600.0, "length of one set", lo=0, open_lo=True, hi=7200),
     "episode_seconds": _s("study", float, "s", THESIS, 20.0, "episode clock, from button release", lo=0, open_lo=True, hi=600),
-    "reset_seconds": _s("study", float, "s", DEFAULT, 8.0, "robot back home with the object between episodes", lo=0, hi=600),
+    "reset_seconds": _s("study", float, "s", DEFAULT, 12.0, "robot back home with the object between episodes", lo=0, hi=600),
     # the secondary task (METHOD.md section 1, thesis III-B.2)
     "hold_seconds": _s("task", float, "s", DEFAULT, 3.0, "button held until the loading bar fills", lo=0, hi=60),
     "track_grace_seconds": _s("task", float, "s", DEFAULT, 1.0, "asteroid lost for longer fails the episode", lo=0, hi=60),

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Final
+from typing import Any, Final
 
 from colearn_cli.core.spaces import Observation
 
@@ -88,6 +88,12 @@ class DetectRules:
     closed_above: float = 0.95  # closure above this is "fully closed"
     holds_above: float = 0.2  # the robot hand holds the object only above this closure
     force_n: float | None = None  # if set, a force above this also counts as displaced
+
+    @classmethod
+    def from_protocol(cls, protocol: Any) -> DetectRules:
+        """The rules a protocol sets (workspace box, displacement threshold)."""
+        lo, hi = protocol.workspace_lo, protocol.workspace_hi
+        return cls(Workspace(tuple(lo), tuple(hi)), displacement_m=protocol.displacement_m)
 
 
 @dataclass(frozen=True, slots=True)

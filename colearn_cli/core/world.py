@@ -1,4 +1,4 @@
-"""The World seam: what executes the robot's actions and reports physical signals."""
+"""The World seam: what executes the robot's actions and reports physical signals (abstract)."""
 
 from __future__ import annotations
 

@@ -41,6 +41,16 @@ def _require_set(store: Store, pid: str, set_index: int) -> None:
         raise StoreError(f"participant {pid} has not started set {set_index} yet; answers are about a set done")
 
 
+def check_can_answer(store: Store, pid: str, set_index: int, *, replace: bool = False) -> None:
+    """Raise StoreError unless answers for this participant and set could be stored now."""
+    _require_set(store, pid, set_index)
+    if not replace and set_index in answered_sets(store, pid):
+        raise StoreError(
+            f"participant {pid} already answered the questionnaire for set {set_index}; "
+            "use --replace to answer it again (the old answers stay in the audit log)"
+        )
+
+
 def answered_sets(store: Store, pid: str) -> list[int]:
     return [
         int(r[0])
@@ -71,16 +81,11 @@ def record_questionnaire(
     if source not in (FORM, PAPER):
         raise ValueError(f"source {source!r}: allowed {FORM}, {PAPER}")
     scores = questionnaire.score(answers)  # validates: exactly one integer 1..7 per item
-    _require_set(store, pid, set_index)
     wall = time.time() if wall is None else wall
     mono = time.monotonic() if mono is None else mono
     with store.atomic():
+        check_can_answer(store, pid, set_index, replace=replace)
         old = questionnaire_answers(store, pid, set_index)
-        if old and not replace:
-            raise StoreError(
-                f"participant {pid} already answered the questionnaire for set {set_index}; "
-                "use --replace to answer it again (the old answers stay in the audit log)"
-            )
         if old:
             store.audit(pid, "questionnaire_replaced", {
                 "set_index": set_index,

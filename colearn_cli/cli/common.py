@@ -1,0 +1,57 @@
+"""Shared CLI pieces: option aliases and the one-line error handling of every command."""
+
+from __future__ import annotations
+
+import functools
+import os
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Annotated, Any, TypeVar
+
+import typer
+
+from colearn_cli.errors import known_errors
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+TRACEBACK_ENV = "COLEARN_TRACEBACK"
+
+DbOption = Annotated[
+    Path | None,
+    typer.Option("--db", help="SQLite file (default: $COLEARN_DB, else ./colearn.db).", show_default=False),
+]
+ProtocolOption = Annotated[
+    str,
+    typer.Option("--protocol", help="Protocol name (thesis, quick) or path to a TOML file."),
+]
+ParticipantOption = Annotated[str, typer.Option("--participant", "-p", help="Pseudonymous participant ID.")]
+
+
+def fail(message: str, code: int = 2) -> typer.Exit:
+    """Print one line to stderr and return the Exit to raise."""
+    typer.echo(f"colearn: error: {message}", err=True)
+    return typer.Exit(code)
+
+
+def handle_errors(func: F) -> F:
+    """Known errors become `colearn: error: ...` on stderr and exit code 2
+    (set COLEARN_TRACEBACK=1 to see the traceback instead)."""
+
+    @functools.wraps(func)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return func(*args, **kwargs)
+        except known_errors() as exc:
+            if os.environ.get(TRACEBACK_ENV):
+                raise
+            raise fail(str(exc)) from None
+        except KeyboardInterrupt:
+            typer.echo("colearn: interrupted", err=True)
+            raise typer.Exit(130) from None
+
+    return wrapper  # type: ignore[return-value]
+
+
+def stdout_is_terminal() -> bool:
+    return sys.stdout.isatty()

@@ -1,0 +1,250 @@
+"""The robot's learner: phase-decomposed (or flat) Q(lambda) with epsilon-greedy exploration.
+
+METHOD.md section 5, equation numbers as there. A Q-table is one numpy vector over every
+(phase, state, action) entry of a TableShape; the traces E have the same layout.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from colearn_cli.core.protocol import Protocol
+from colearn_cli.core.spaces import (
+    FLAT,
+    NEXT_PHASE,
+    START,
+    TableShape,
+    decomposed_shape,
+    flat_shape,
+)
+
+TEXT_RULE = "text"
+AS_PRINTED_RULE = "as_printed"
+
+
+@dataclass(frozen=True, slots=True)
+class Choice:
+    """One decision: the action taken and whether it was an exploratory draw."""
+
+    action: str
+    explored: bool
+    epsilon: float
+
+
+@dataclass(frozen=True, slots=True)
+class Hyper:
+    alpha: float = 0.3
+    gamma: float = 0.9
+    lam: float = 0.8
+    epsilon_start: float = 1.0
+    epsilon_decay: float = 0.9
+    epsilon_floor: float = 0.2
+    epsilon_cap: float = 0.5
+    epsilon_rule: str = TEXT_RULE
+    q_init: float = 0.0
+
+    @classmethod
+    def from_protocol(cls, p: Protocol) -> Hyper:
+        return cls(
+            alpha=p.alpha,
+            gamma=p.gamma,
+            lam=p.lam,
+            epsilon_start=p.epsilon_start,
+            epsilon_decay=p.epsilon_decay,
+            epsilon_floor=p.epsilon_floor,
+            epsilon_cap=p.epsilon_cap,
+            epsilon_rule=p.epsilon_rule,
+            q_init=p.q_init,
+        )
+
+
+def next_epsilon(epsilon: float, success: bool, h: Hyper) -> float:
+    """Equation 6 after an episode: the initial decay, then the chosen rule.
+
+    While epsilon > cap it decays whatever the outcome (seven episodes from 1.0 with 0.9).
+    Then the `text` rule exploits more after a success and explores more after a failure;
+    `as_printed` swaps the two cases, as the thesis' equation prints them.
+    """
+    decayed = max(h.epsilon_decay * epsilon, h.epsilon_floor)
+    if epsilon > h.epsilon_cap:
+        return decayed
+    grown = min(epsilon / h.epsilon_decay, h.epsilon_cap)
+    exploit_more = success if h.epsilon_rule == TEXT_RULE else not success
+    return decayed if exploit_more else grown
+
+
+class QLearner:
+    """Q(lambda) over a TableShape, with replacing traces that are not cut on exploration."""
+
+    decomposed: bool = True
+
+    def __init__(self, shape: TableShape, hyper: Hyper, rng: np.random.Generator) -> None:
+        self.shape = shape
+        self.hyper = hyper
+        self.rng = rng
+        self.entries = shape.entries()
+        self.index: dict[tuple[str, str, str], int] = {e: i for i, e in enumerate(self.entries)}
+        # per (phase, state): the indices of its actions, in the phase's action order
+        self.row: dict[tuple[str, str], np.ndarray] = {}
+        self.row_list: dict[tuple[str, str], list[int]] = {}
+        for p in shape.phases:
+            for s in shape.states[p]:
+                idx = [self.index[(p, s, a)] for a in shape.actions[p]]
+                self.row[(p, s)] = np.array(idx, dtype=np.intp)
+                self.row_list[(p, s)] = idx
+        self.q = np.full(len(self.entries), hyper.q_init, dtype=np.float64)
+        self.e = np.zeros(len(self.entries), dtype=np.float64)
+        self.epsilon = hyper.epsilon_start
+        self.episodes_learned = 0
+
+    # -- acting -----------------------------------------------------------------------
+    def first_phase(self) -> str:
+        return START if self.decomposed else FLAT
+
+    def actions(self, phase: str) -> tuple[str, ...]:
+        return self.shape.actions[phase]
+
+    def choose(self, phase: str, state: str) -> Choice:
+        """Epsilon-greedy; greedy ties are broken at random (the agent's own stream)."""
+        actions = self.shape.actions[phase]
+        eps = self.epsilon
+        if self.rng.random() < eps:
+            return Choice(actions[int(self.rng.integers(len(actions)))], True, eps)
+        idx = self.row_list[(phase, state)]
+        q = self.q
+        best = max(q[i] for i in idx)
+        ties = [k for k, i in enumerate(idx) if q[i] == best]
+        k = ties[0] if len(ties) == 1 else ties[int(self.rng.integers(len(ties)))]
+        return Choice(actions[k], False, eps)
+
+    def next_phase(self, phase: str, action: str) -> str | None:
+        """The phase an action leads to; None when the robot's part ends (open_full)."""
+        if not self.decomposed:
+            return None if action == "open_full" else FLAT
+        return NEXT_PHASE[(phase, action)]
+
+    # -- learning ---------------------------------------------------------------------
+    def begin_episode(self) -> None:
+        """Traces are reset to zero at the start of every episode (METHOD.md section 5)."""
+        self.e.fill(0.0)
+
+    def max_q(self, phase: str, state: str) -> float:
+        q = self.q
+        return max(q[i] for i in self.row_list[(phase, state)])
+
+    def update(
+        self,
+        phase: str,
+        state: str,
+        action: str,
+        reward: float,
+        next_phase: str | None,
+        next_state: str | None,
+        done: bool,
+    ) -> float:
+        """One Q(lambda) step; returns delta.
+
+        target = r if done else r + gamma * max_a' Q(phi', s', a')       (4a, max in the phase reached)
+        delta  = target - Q(phi, s, a)                                   (4b, standard sign: decision)
+        E(phi, s, a) = 1                                                 (replacing trace)
+        Q += alpha * delta * E                                           (5)
+        E *= gamma * lambda                                              (3)
+        """
+        h = self.hyper
+        i = self.index[(phase, state, action)]
+        target = reward
+        if not done:
+            assert next_phase is not None and next_state is not None
+            target += h.gamma * self.max_q(next_phase, next_state)
+        delta = target - self.q[i]
+        self.e[i] = 1.0
+        self.q += (h.alpha * delta) * self.e
+        self.e *= h.gamma * h.lam
+        return float(delta)
+
+    def end_episode(self, success: bool) -> float:
+        """Epsilon after the episode (equation 6); returns the new epsilon."""
+        self.epsilon = next_epsilon(self.epsilon, success, self.hyper)
+        self.episodes_learned += 1
+        return self.epsilon
+
+    # -- inspection -------------------------------------------------------------------
+    def value(self, phase: str, state: str, action: str) -> float:
+        return float(self.q[self.index[(phase, state, action)]])
+
+    def table(self, phase: str) -> dict[str, dict[str, float]]:
+        """One phase's table as {state: {action: Q}}."""
+        return {
+            s: {a: self.value(phase, s, a) for a in self.shape.actions[phase]}
+            for s in self.shape.states[phase]
+        }
+
+    def preference(self, state: str) -> float | None:
+        """P_s = Q(approach, s, drop) - Q(approach, s, serve) (METHOD.md section 7)."""
+        if self.decomposed:
+            return self.value("approach", state, "drop") - self.value("approach", state, "serve")
+        return None
+
+    # -- persistence ------------------------------------------------------------------
+    def state_dict(self) -> dict[str, Any]:
+        """Everything needed to continue bit for bit, as plain JSON-able data."""
+        return {
+            "kind": "phase" if self.decomposed else "flat",
+            "entries": [list(e) for e in self.entries],
+            "q": self.q.tolist(),
+            "e": self.e.tolist(),
+            "epsilon": self.epsilon,
+            "episodes_learned": self.episodes_learned,
+            "rng": _jsonable(self.rng.bit_generator.state),
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        if [tuple(e) for e in state["entries"]] != self.entries:
+            raise ValueError("stored agent state has a different table layout than this protocol")
+        self.q = np.array(state["q"], dtype=np.float64)
+        self.e = np.array(state["e"], dtype=np.float64)
+        self.epsilon = float(state["epsilon"])
+        self.episodes_learned = int(state["episodes_learned"])
+        self.rng.bit_generator.state = state["rng"]
+
+
+def _jsonable(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {k: _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    return obj
+
+
+class PhaseQLearner(QLearner):
+    """Thesis III-C: one table per phase (27 Q-values with the initial rows, 20 without)."""
+
+    decomposed = True
+
+    def __init__(self, hyper: Hyper, rng: np.random.Generator, initial_rows: bool = True) -> None:
+        super().__init__(decomposed_shape(initial_rows), hyper, rng)
+        self.initial_rows = initial_rows
+
+
+class FlatQLearner(QLearner):
+    """The comparison: one table over the four variables and seven actions (112 Q-values)."""
+
+    decomposed = False
+    initial_rows = False
+
+    def __init__(self, hyper: Hyper, rng: np.random.Generator) -> None:
+        super().__init__(flat_shape(), hyper, rng)
+
+
+def make_agent(protocol: Protocol, rng: np.random.Generator) -> QLearner:
+    hyper = Hyper.from_protocol(protocol)
+    if protocol.decomposition:
+        return PhaseQLearner(hyper, rng, initial_rows=protocol.initial_rows)
+    return FlatQLearner(hyper, rng)
