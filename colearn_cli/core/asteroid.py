@@ -201,7 +201,6 @@ class TaskSettings:
     episode_seconds: float = 20.0
     success_reward: float = 10.0
     failure_reward: float = -10.0
-    reward: str = "shared"
 
     @classmethod
     def from_mapping(cls, values: object) -> TaskSettings:
@@ -219,19 +218,11 @@ class TaskSettings:
         return {name: getattr(self, name) for name in self.__dataclass_fields__}
 
 
-def episode_score(
-    success: bool,
-    seconds_left: float,
-    success_reward: float = 10.0,
-    failure_reward: float = -10.0,
-    reward: str = "shared",
-) -> float:
-    """The score both sides see (METHOD.md section 5): success 10 + seconds left, failure -10."""
-    if not success:
-        return failure_reward
-    if reward == "binary":
-        return success_reward
-    return success_reward + max(0.0, seconds_left)
+def episode_score(success: bool, seconds_left: float, success_reward: float = 10.0,
+                  failure_reward: float = -10.0) -> float:
+    """The score the participant sees (METHOD.md section 1): success 10 + seconds left,
+    failure -10, whatever the robot's reward mode (core/episode.py Rewards.score agrees)."""
+    return success_reward + max(0.0, seconds_left) if success else failure_reward
 
 
 class SecondaryTask:
@@ -341,7 +332,7 @@ class SecondaryTask:
         """The score this episode would get if it ended now on the task alone (practice):
         failure when the task failed or the clock ran out."""
         s = self.settings
-        return episode_score(False, self.time_left(t), s.success_reward, s.failure_reward, s.reward)
+        return episode_score(False, self.time_left(t), s.success_reward, s.failure_reward)
 
 
 @dataclass

@@ -233,11 +233,37 @@ def test_failure_scores_minus_ten():
     assert episode_score(False, 12.0) == -10.0
 
 
-def test_binary_reward_has_no_time_bonus():
-    assert episode_score(True, 12.0, reward="binary") == 10.0
+def test_score_agrees_with_the_episode_rewards():
+    from colearn_cli.core.episode import Rewards
+
+    for success, left in [(True, 12.0), (True, 0.0), (False, 7.5)]:
+        assert episode_score(success, left) == Rewards().score(success, left)
 
 
 def test_settings_come_from_the_protocol():
     settings = TaskSettings.from_mapping(load_protocol("thesis"))
     assert settings.hold_seconds == 3.0 and settings.track_grace_seconds == 1.0
     assert settings.episode_seconds == 20.0 and settings.hold_key == "space"
+
+
+# -- a key held through auto-repeat --------------------------------------------------------
+def test_auto_repeat_presses_count_as_held():
+    from colearn_cli.core.asteroid import KeyRepeatHold
+
+    key = KeyRepeatHold(gap_s=0.5, first_gap_s=0.8)
+    assert key.press(0.0) is True
+    assert key.released(0.7) is None  # within the keyboard's repeat delay
+    for t in (0.6, 0.65, 0.7, 1.0, 1.4):
+        assert key.press(t) is False
+    assert key.released(1.8) is None and key.held
+    assert key.released(1.95) == 1.4  # released at the last repeat seen
+    assert not key.held
+
+
+def test_a_single_tap_is_released_after_the_repeat_delay():
+    from colearn_cli.core.asteroid import KeyRepeatHold
+
+    key = KeyRepeatHold()
+    key.press(2.0)
+    assert key.released(2.5) is None
+    assert key.released(2.85) == 2.0
