@@ -87,8 +87,8 @@ def write_csv(path: Path, header: Iterable[str], rows: Iterable[tuple]) -> int:
     return n
 
 
-def export(store: Store, out: Path, participant: str | None = None) -> dict[str, int]:
-    """Write the tidy CSV files into `out`; returns rows written per file."""
+def export(store: Store, out: Path, participant: str | None = None, *, include_free_text: bool = False) -> dict[str, int]:
+    """Write the tidy CSV files into `out`, and codebook.csv describing them; returns rows written per file."""
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out {out}: exists and is not a folder")
     parts = _participants(store, participant)
@@ -99,6 +99,12 @@ def export(store: Store, out: Path, participant: str | None = None) -> dict[str,
         "steps.csv": write_csv(out / "steps.csv", STEP_COLUMNS, step_rows(store, pids)),
         "qvalues.csv": write_csv(out / "qvalues.csv", QVALUE_COLUMNS, qvalue_rows(store, parts)),
     }
+    # issue 5: every other table, then the codebook of everything written
+    from colearn_cli.codebook import write_codebook
+    from colearn_cli.export_tables import headers_of, write_tables
+
+    counts.update(write_tables(store, out, parts, include_free_text=include_free_text))
+    counts["codebook.csv"] = write_codebook(out, headers_of(out, list(counts)))
     return counts
 
 
