@@ -127,7 +127,7 @@ class Protocol:
         sources = dict(self.sources)
         for raw_key, raw in overrides.items():
             key = _resolve_key(raw_key, origin)
-            values[key] = _coerce(key, raw, origin)
+            values[key] = _coerce(key, raw, origin, from_text=True)
             sources[key] = origin
         _check_relations(values, origin)
         return replace(self, values=values, sources=sources)
@@ -196,10 +196,11 @@ def _parse_text(key: str, raw: str) -> Any:
     return text
 
 
-def _coerce(key: str, raw: Any, origin: str) -> Any:
+def _coerce(key: str, raw: Any, origin: str, from_text: bool = False) -> Any:
+    """Validate one value; `from_text` parses command-line text ("0.8", "true") first."""
     spec = SCHEMA[key]
     where = f"{origin}: {spec.section}.{key}"
-    if isinstance(raw, str) and spec.kind is not str:
+    if from_text and isinstance(raw, str) and spec.kind is not str:
         raw = _parse_text(key, raw)
     if spec.kind is bool:
         if not isinstance(raw, bool):
