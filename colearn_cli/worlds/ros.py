@@ -47,6 +47,11 @@ from colearn_cli.worlds.hardware import (
 )
 from colearn_cli.worlds.watchdog import HAND, ROBOT, TRACKING, Guard, Trip, Watchdog
 
+#: a motion is done when the arm is this close to its last set-point ...
+ARRIVED_M = 0.005
+#: ... or this long after the last set-point went out
+SETTLE_S = 0.3
+
 SUCCESS = "success"
 DROP = "drop"
 MARKS = (SUCCESS, DROP)
@@ -184,6 +189,7 @@ class Motion:
     goal: tuple[float, ...]
     steps: int
     done_steps: int = 0
+    finished_at: float | None = None  # when the last set-point went out
     orientation_start: tuple[float, ...] | None = None
     orientation_goal: tuple[float, ...] | None = None
 
@@ -490,6 +496,8 @@ class RosWorld(World):
                     p, q = motion.step()
                     self.setpoint, self.setpoint_q = p, (q if q is not None else self.setpoint_q)
                     self._publish_arm(p, self.setpoint_q, "setpoint")
+                    if motion.finished:
+                        motion.finished_at = self.clock()
             next_t += period
             delay = next_t - self.clock()
             if delay < 0:
@@ -657,7 +665,9 @@ class RosWorld(World):
     def _tcp(self) -> np.ndarray | None:
         return self.ee_position
 
-    def _contacts(self, t: float, closure: float, hand_at_object: bool, grasping: bool) -> frozenset[str]:
+    def _contacts(
+        self, t: float, closure: float, hand_at_object: bool, grasping: bool, grasp_signal: bool | None = None
+    ) -> frozenset[str]:
         """Object contacts inferred from closure and glove (the real robot cannot sense them).
 
         - the robot hand holds the object while its closure is above the holding threshold and
@@ -690,7 +700,9 @@ class RosWorld(World):
             partly_open = closure <= self.rules.closed_above
             if partly_open and hand_at_object and grasping:
                 self._was_at_object_open = True
-            elif partly_open and self._was_at_object_open and grasping and inferred:
+            elif partly_open and self._was_at_object_open and grasp_signal is not False and inferred:
+                # without a grasp signal a hand that leaves the open hand after being at the
+                # object is taken to carry it (the experimenter's mark corrects a wrong guess)
                 with self.lock:
                     pos, tcp = self.glove.position, self._tcp()
                 if pos is not None and tcp is not None and math.dist(pos, tcp) > float(self.hw["calibration.take_away_m"]):
@@ -717,7 +729,15 @@ class RosWorld(World):
             else:
                 cmd = np.array(self.setpoint) if self.setpoint is not None else None
             displacement = float(np.linalg.norm(ee - cmd)) if ee is not None and cmd is not None else 0.0
-            motion_done = (self.motion is None or self.motion.finished) and t >= self.hand_done_at
+            arrived = self.motion is None or (
+                self.motion.finished
+                and (
+                    # the arm has arrived, or has had time to (a pulled arm never quite does)
+                    displacement <= ARRIVED_M
+                    or (self.motion.finished_at is not None and t - self.motion.finished_at >= SETTLE_S)
+                )
+            )
+            motion_done = arrived and t >= self.hand_done_at
             if self.hw["hand.state_topic"] and self.closure_measured is not None:
                 motion_done = motion_done and abs(self.closure_measured - self.closure_target) <= 0.05
             force = self.force_n
@@ -727,7 +747,7 @@ class RosWorld(World):
         )
         grasping = hand_at_object if glove.grasp is None else (glove.grasp and hand_at_object)
         with self.lock:
-            contacts = self._contacts(t, closure, hand_at_object, grasping)
+            contacts = self._contacts(t, closure, hand_at_object, grasping, glove.grasp)
         return Signals(
             t=t,
             hand_position=glove.position if glove.valid else None,

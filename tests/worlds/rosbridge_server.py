@@ -173,7 +173,9 @@ class KinematicLab:
         self.ee = np.array(hw["poses.home_position"], float)
         self.ee_q = tuple(hw["poses.home_orientation"])
         self.q = tuple(hw["poses.home_joints"]) if self.joint_mode else (0.0,) * 7
-        self.pull = np.zeros(3)
+        self.pull = np.zeros(3)  # the human's pull displaces the compliant arm from its set-point
+        self.pull_goal = np.zeros(3)
+        self.pull_speed = 0.5  # m/s
         self.force_n = 0.0
         self.closure = 1.0
         self.closure_target = 1.0
@@ -285,6 +287,10 @@ class KinematicLab:
             gap = float(np.linalg.norm(goal - gp))
             reach = self.glove_speed * dt
             self.glove_position = self.glove_goal if gap <= reach else tuple(float(x) for x in gp + (goal - gp) * (reach / gap))
+            gap = self.pull_goal - self.pull
+            reach = self.pull_speed * dt
+            dist = float(np.linalg.norm(gap))
+            self.pull = self.pull_goal.copy() if dist <= reach else self.pull + gap * (reach / dist)
             ee = self.ee + self.pull
             ee_q, q, closure, seq = self.ee_q, self.q, self.closure, self._seq
             glove_p, glove_q, mode = self.glove_position, self.glove_orientation, self.glove_mode
@@ -330,3 +336,40 @@ class KinematicLab:
     def close(self) -> None:
         self._stop.set()
         self._thread.join(timeout=2)
+
+
+#: the profile values that make a test laboratory quick (fast but still speed-limited motions)
+QUICK = {
+    "limits.max_speed_m_s": 1.0,
+    "limits.max_angular_speed_rad_s": 3.0,
+    "limits.max_joint_speed_rad_s": 2.0,
+    "limits.closure_s": 0.2,
+    "outcome.fall_s": 0.2,
+    "bridge.connect_timeout_s": 10.0,
+}
+
+
+class Lab:
+    """A test bridge, the kinematic laboratory behind it and a RosWorld connected through roslibpy."""
+
+    def __init__(
+        self, profile: HardwareProfile | None = None, world: bool = True, updates: dict | None = None, **world_kw: Any
+    ) -> None:
+        from colearn_cli.core.protocol import load_protocol
+        from colearn_cli.worlds.hardware import default_profile
+        from colearn_cli.worlds.ros import RosWorld
+
+        self.server = RosbridgeServer()
+        base = profile if profile is not None else default_profile()
+        self.hw = base.with_values({**QUICK, **(updates or {}), "bridge.host": "127.0.0.1", "bridge.port": self.server.port})
+        self.robot = KinematicLab(self.server, self.hw)
+        # the hand starts out of the workspace, palm down, beside the participant
+        self.robot.set_glove_base((0.2, 0.6, 0.3), palm_up=False, jump=True, wait=False)
+        self.protocol = load_protocol("thesis")
+        self.world = RosWorld(self.protocol, self.hw, **world_kw) if world else None
+
+    def close(self) -> None:
+        if self.world is not None:
+            self.world.close()
+        self.robot.close()
+        self.server.close()

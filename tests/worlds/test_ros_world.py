@@ -1,0 +1,180 @@
+"""The real robot world through real roslibpy messages, against the test rosbridge and a kinematic lab."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from tests.worlds.rosbridge_server import Lab
+
+from colearn_cli.core import signals as sg
+from colearn_cli.core.signals import detect
+from colearn_cli.worlds.hardware import load_hardware
+from colearn_cli.worlds.ros import DROP, SUCCESS, protocol_overrides
+
+
+@pytest.fixture
+def lab():
+    lab = Lab()
+    yield lab
+    lab.close()
+
+
+def done(s):
+    return s.motion_done
+
+
+def test_reset_goes_home_with_the_hand_closed_and_the_clock_running(lab):
+    sig = lab.world.reset()
+    assert sig.motion_done
+    assert sig.closure == pytest.approx(1.0)
+    assert sg.ROBOT_HAND in sig.object_contacts
+    assert sig.task.stage == sg.RUNNING
+    assert np.allclose(lab.robot.actual_ee(), lab.hw["poses.home_position"], atol=0.01)
+    det = detect(sig, lab.world.rules)
+    assert det.object_state == sg.HELD_BY_ROBOT
+    assert not det.hand_in_ws and not det.palm_up
+
+
+def test_go_to_human_reaches_the_handover_pose_within_the_speed_limit(lab):
+    lab.world.reset()
+    lab.server.received.clear()
+    lab.world.start("go_to_human")
+    sig = lab.world.advance(done, timeout=10)
+    assert sig.motion_done
+    assert np.allclose(lab.robot.actual_ee(), lab.hw["poses.handover_position"], atol=0.01)
+    points = [np.array([m["pose"]["position"][k] for k in "xyz"]) for _, m in lab.server.messages(lab.hw["arm.command_topic"])]
+    assert len(points) >= 2
+    max_step = lab.hw["limits.max_speed_m_s"] / lab.hw["arm.command_rate_hz"]
+    steps = [float(np.linalg.norm(b - a)) for a, b in zip(points, points[1:])]
+    assert max(steps) <= max_step + 1e-9
+
+
+def test_the_glove_gives_hand_in_workspace_and_palm_up_in_the_base_frame(lab):
+    lab.world.reset()
+    lab.robot.set_glove_base((0.6, 0.0, 0.8), palm_up=True)
+    det = detect(lab.world.signals(), lab.world.rules)
+    assert det.hand_in_ws and det.palm_up
+    lab.robot.set_glove_base((0.6, 0.0, 0.8), palm_up=False)
+    det = detect(lab.world.signals(), lab.world.rules)
+    assert det.hand_in_ws and not det.palm_up
+
+
+def test_a_pull_on_the_object_is_displacement_of_the_end_effector(lab):
+    lab.world.reset()
+    lab.world.start("go_to_human")
+    lab.world.advance(done, timeout=10)
+    lab.robot.pull_goal = np.array([0.05, 0.0, 0.0])
+    sig = lab.world.advance(lambda s: s.ee_displacement_m > 0.0499, timeout=5)
+    assert detect(sig, lab.world.rules).displaced
+    assert sig.ee_displacement_m == pytest.approx(0.05, abs=1e-6)
+
+
+def test_open_full_with_the_hand_at_the_object_is_a_success(lab):
+    w = lab.world
+    w.reset()
+    w.start("go_to_human")
+    w.advance(done, timeout=10)
+    w.start("serve")
+    w.advance(done, timeout=10)
+    lab.robot.glove_at_robot_hand(palm_up=True)
+    sig = w.signals()
+    assert detect(sig, w.rules).object_state == sg.HELD_BY_BOTH
+    w.start("open_full")
+    sig = w.advance(lambda s: sg.is_success(detect(s, w.rules)), timeout=5)
+    assert sg.is_success(detect(sig, w.rules))
+    assert sig.closure <= w.rules.holds_above
+
+
+def test_open_full_with_nobody_at_the_object_drops_it(lab):
+    w = lab.world
+    w.reset()
+    w.start("go_to_human")
+    w.advance(done, timeout=10)
+    w.start("open_full")
+    sig = w.advance(lambda s: sg.is_dropped(detect(s, w.rules)), timeout=5)
+    assert sg.is_dropped(detect(sig, w.rules))
+
+
+def test_the_human_taking_the_object_out_of_a_partly_open_hand_is_inferred(lab):
+    w = lab.world
+    w.reset()
+    w.start("go_to_human")
+    w.advance(done, timeout=10)
+    w.start("open_partial")
+    w.advance(done, timeout=5)
+    lab.robot.glove_at_robot_hand()
+    assert detect(w.signals(), w.rules).object_state == sg.HELD_BY_BOTH
+    lab.robot.glove_at_robot_hand(offset=-0.2)  # the grasping hand leaves with the object
+    sig = w.signals()
+    assert sig.closure > w.rules.holds_above
+    assert sg.is_success(detect(sig, w.rules))
+
+
+def test_the_experimenter_mark_overrides_the_inference(lab):
+    w = lab.world
+    w.reset()
+    w.operator_mark(DROP)
+    assert sg.is_dropped(detect(w.signals(), w.rules))
+    w.operator_mark(SUCCESS)
+    assert sg.is_success(detect(w.signals(), w.rules))
+    with pytest.raises(ValueError, match="allowed: success, drop"):
+        w.operator_mark("maybe")
+    w.reset()
+    assert detect(w.signals(), w.rules).object_state == sg.HELD_BY_ROBOT
+
+
+def test_operator_mode_infers_no_outcome_after_a_release():
+    lab = Lab(profile=None)
+    try:
+        lab.world.close()
+        from colearn_cli.worlds.ros import RosWorld
+
+        hw = lab.hw.with_values({"outcome.mode": "operator"})
+        w = lab.world = RosWorld(lab.protocol, hw)
+        w.reset()
+        w.start("open_full")
+        sig = w.advance(done, timeout=5)
+        sig = w.advance(lambda s: False, timeout=hw["outcome.fall_s"] * 2)
+        assert detect(sig, w.rules).object_state == sg.IN_AIR
+        w.operator_mark(DROP)
+        assert sg.is_dropped(detect(w.signals(), w.rules))
+    finally:
+        lab.close()
+
+
+def test_wait_lets_time_pass_until_the_timeout(lab):
+    w = lab.world
+    w.reset()
+    t0 = w.now()
+    w.start("wait")
+    sig = w.advance(lambda s: False, timeout=0.1)
+    assert sig.t - t0 >= 0.1
+
+
+def test_ros2_joint_position_driver_reaches_the_same_poses():
+    lab = Lab(profile=load_hardware("lbr_fri_ros2"))
+    try:
+        w = lab.world
+        sig = w.reset()
+        assert sig.motion_done
+        assert np.allclose(lab.robot.q, lab.hw["poses.home_joints"], atol=0.05)
+        lab.server.received.clear()
+        w.start("go_to_human")
+        sig = w.advance(done, timeout=10)
+        assert np.allclose(lab.robot.q, lab.hw["poses.handover_joints"], atol=0.05)
+        assert np.allclose(lab.robot.actual_ee(), lab.hw["poses.handover_position"], atol=0.01)
+        cmds = [np.array(m["joint_position"]) for _, m in lab.server.messages(lab.hw["arm.command_topic"])]
+        max_step = lab.hw["limits.max_joint_speed_rad_s"] / lab.hw["arm.command_rate_hz"]
+        assert max(float(np.max(np.abs(b - a))) for a, b in zip(cmds, cmds[1:])) <= max_step + 1e-9
+        assert sig.ee_displacement_m < 1e-6
+    finally:
+        lab.close()
+
+
+def test_the_calibrated_workspace_goes_to_the_protocol():
+    hw = load_hardware("iiwa_stack").with_values({"calibration.workspace_lo": [0.4, -0.2, 0.6]})
+    over = protocol_overrides(hw)
+    assert over["workspace_lo"] == [0.4, -0.2, 0.6]
+    assert all(math.isfinite(x) for x in over["workspace_hi"])
