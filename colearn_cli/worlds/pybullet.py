@@ -47,9 +47,10 @@ from colearn_cli.core.signals import (
 from colearn_cli.worlds.base import Until, World
 
 # -- simulation rates ------------------------------------------------------------------------
-DT: Final = 1.0 / 240.0  # physics step, s
-CONTROL_EVERY: Final = 4  # physics steps per control tick (60 Hz): setpoints, grasps, `until`
+DT: Final = 1.0 / 120.0  # physics step, s (120 Hz holds these masses and grips; half the cost of 240)
+CONTROL_EVERY: Final = 2  # physics steps per control tick (60 Hz): setpoints, grasps, `until`
 CONTROL_DT: Final = DT * CONTROL_EVERY
+SOLVER_ITERATIONS: Final = 20
 
 # -- the robot ---------------------------------------------------------------------------------
 ROBOT_URDF: Final = "kuka_iiwa/model.urdf"  # pybullet_data: LBR iiwa 14 R820 geometry
@@ -59,8 +60,8 @@ JOINT_SPEED: Final = 1.0  # rad/s, per joint (about 55 % of the iiwa 7's slowest
 MOTOR_FORCE: Final = 300.0  # N m, the URDF's effort limit: the arm tracks its setpoints stiffly
 TCP_OFFSET: Final = 0.15  # m along the flange axis: 0.045 flange + soft hand, to the object centre
 CLOSURE_RATE: Final = 2.0  # 1/s: the hand opens fully in 0.5 s
-GRIP_N: Final = 60.0  # N, holding force of the closed soft hand (scales with closure)
-WRIST_YIELD_N: Final = 35.0  # N, above this the hand yields (the arm's impedance, lumped)
+GRIP_N: Final = 70.0  # N, holding force of the closed soft hand (scales with closure)
+WRIST_YIELD_N: Final = 45.0  # N, above this the hand yields (the arm's impedance, lumped)
 HAND_MASS: Final = 0.5  # kg, the soft hand
 SLIP_M: Final = 0.03  # m, the object pulled this far from the fingers has left the hand
 
@@ -69,7 +70,7 @@ OBJECT_HALF: Final = 0.03  # m, a 6 cm cube
 OBJECT_MASS: Final = 0.2  # kg
 HUMAN_HALF: Final = (0.05, 0.04, 0.013)  # m, palm box: fingers (x), width (y), thickness (z)
 HUMAN_MASS: Final = 0.4  # kg
-HUMAN_FORCE_N: Final = 45.0  # N, the arm behind the hand: it pushes and pulls up to this
+HUMAN_FORCE_N: Final = 55.0  # N, the arm behind the hand: it pushes and pulls up to this
 HUMAN_GRIP_N: Final = 100.0  # N, a human grasp holds the object firmly
 HUMAN_SPEED: Final = 0.6  # m/s: into the workspace in about 0.8 s
 HUMAN_TURN: Final = 2.0 * math.pi  # rad/s: the palm turns over in 0.5 s
@@ -202,7 +203,9 @@ class PyBulletWorld(World):
             pb.resetDebugVisualizerCamera(1.9, 60, -22, (0.55, 0.1, 0.7), physicsClientId=cid)
         pb.setGravity(0, 0, -9.81, physicsClientId=cid)
         pb.setTimeStep(DT, physicsClientId=cid)
-        pb.setPhysicsEngineParameter(deterministicOverlappingPairs=1, physicsClientId=cid)
+        # 20 solver iterations (pybullet default 50) hold these few constraints and contacts as well
+        pb.setPhysicsEngineParameter(deterministicOverlappingPairs=1, numSolverIterations=SOLVER_ITERATIONS,
+                                     physicsClientId=cid)
 
         self.floor = pb.loadURDF("plane.urdf", physicsClientId=cid)
         tx, ty = TABLE_CENTRE
@@ -236,7 +239,8 @@ class PyBulletWorld(World):
         # centre (the tool centre point) lies on the flange axis, so the wrist turns it in place
         palm = (-(OBJECT_HALF + 0.012), 0.0, 0.0)
         rims = [(-0.0075, s * (OBJECT_HALF + 0.008), 0.0) for s in (-1, 1)]
-        halves = [(0.012, 0.045, 0.05), (0.0225, 0.008, 0.025), (0.0225, 0.008, 0.025)]
+        # the palm ends flush with the object, so a hand reaching for the object's face meets no edge
+        halves = [(0.012, 0.045, OBJECT_HALF), (0.0225, 0.008, 0.025), (0.0225, 0.008, 0.025)]
         col = pb.createCollisionShapeArray([pb.GEOM_BOX] * 3, halfExtents=halves,
                                            collisionFramePositions=[palm, *rims], physicsClientId=cid)
         grey = (0.25, 0.25, 0.28, 1)
@@ -279,13 +283,14 @@ class PyBulletWorld(World):
         # home: the IK of the home pose, seeded from a folded rest pose
         self.q_rest = np.array([0.0, 0.45, 0.0, -1.6, 0.0, 1.1, 0.0])
         self.q_home, _ = self._ik(HOME_TCP, None, self.q_rest)
-        # constraint frames are relative to the link's centre of mass, not its URDF frame
-        com_pos, com_orn = pb.getDynamicsInfo(self.robot, FLANGE_LINK, physicsClientId=cid)[3:5]
-        inv_pos, inv_orn = pb.invertTransform(com_pos, com_orn)
-        tcp_in_com = pb.multiplyTransforms(inv_pos, inv_orn, (0, 0, TCP_OFFSET), (0, 0, 0, 1))
+        # The wrist: the hand is held at the pose the arm's commanded joints put it (forward
+        # kinematics of the setpoint) by a force-limited constraint to the world. A constraint
+        # to the arm's link would pull the whole articulation into the solver (4x slower steps);
+        # the arm is stiff, so the arm's link and the setpoint agree to well under a millimetre.
+        self._carried = self._fk(self.q_home)
         self._coupling = pb.createConstraint(
-            self.robot, FLANGE_LINK, self.robot_hand, -1, pb.JOINT_FIXED, (0, 0, 0),
-            tcp_in_com[0], (0, 0, 0), parentFrameOrientation=tcp_in_com[1], physicsClientId=cid)
+            self.robot_hand, -1, -1, -1, pb.JOINT_FIXED, (0, 0, 0), (0, 0, 0), self._carried[0],
+            childFrameOrientation=self._carried[1], physicsClientId=cid)
         pb.changeConstraint(self._coupling, maxForce=WRIST_YIELD_N, physicsClientId=cid)
         self._driver = pb.createConstraint(
             self.human_hand, -1, -1, -1, pb.JOINT_FIXED, (0, 0, 0), (0, 0, 0), HUMAN_REST,
@@ -370,17 +375,28 @@ class PyBulletWorld(World):
         """The IK reach error of a target (seeded from the rest pose), without moving."""
         return self._ik(tcp, orientation, self.q_rest)[1]
 
-    def _tcp_pose(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
-        """Where the arm carries the tool centre point now (the commanded hand pose)."""
-        pb = self._pb
-        st = pb.getLinkState(self.robot, FLANGE_LINK, physicsClientId=self.cid)  # [4:6]: the URDF frame
+    def _fk(self, q: np.ndarray) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """The tool centre point's pose for joint positions `q` (on the kinematic twin)."""
+        pb, ik = self._pb, self._ik_cid
+        for j in range(N_JOINTS):
+            pb.resetJointState(self._ik_robot, j, float(q[j]), physicsClientId=ik)
+        st = pb.getLinkState(self._ik_robot, FLANGE_LINK, computeForwardKinematics=True, physicsClientId=ik)
         return pb.multiplyTransforms(st[4], st[5], (0, 0, TCP_OFFSET), (0, 0, 0, 1))
 
+    def _tcp_pose(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """Where the arm carries the tool centre point (the commanded hand pose)."""
+        return self._carried
+
     def _command(self, q: np.ndarray, qd: np.ndarray) -> None:
+        """Joint setpoints for the arm, and the hand's commanded pose that goes with them."""
         pb = self._pb
         pb.setJointMotorControlArray(
             self.robot, list(range(N_JOINTS)), pb.POSITION_CONTROL, targetPositions=q.tolist(),
             targetVelocities=qd.tolist(), forces=[MOTOR_FORCE] * N_JOINTS, physicsClientId=self.cid)
+        if hasattr(self, "_coupling"):
+            self._carried = self._fk(q)
+            pb.changeConstraint(self._coupling, self._carried[0], jointChildFrameOrientation=self._carried[1],
+                                maxForce=WRIST_YIELD_N, physicsClientId=self.cid)
 
     # -- episode state ----------------------------------------------------------------------
     def _reset_state(self) -> None:
@@ -451,6 +467,7 @@ class PyBulletWorld(World):
             if self._loc == HOME:
                 self._move_to(HOME_TCP, action, HOME, action)  # the flat learner: turn at home
             elif self._loc == MOVING:
+                self._handover = None  # the hand may have come in since the robot set off
                 self._move_to(self._handover_target(), action, AT_HUMAN, action)
             else:  # already at the human: only the wrist turns
                 self._move_to(self._handover or HANDOVER_TCP, action, AT_HUMAN, action)
@@ -562,7 +579,7 @@ class PyBulletWorld(World):
                 self._grip = None
         # the human grasps what the hand touches
         wants = self._intent.grasp and self._intent.hand_in_ws and self._stage == RUNNING
-        if wants and self._human_grip is None:
+        if wants and self._human_grip is None and self._within_reach():
             if pb.getContactPoints(self.human_hand, self.object, physicsClientId=cid) or \
                     pb.getClosestPoints(self.human_hand, self.object, 0.004, physicsClientId=cid):
                 hp, ho = pb.getBasePositionAndOrientation(self.human_hand, physicsClientId=cid)
@@ -598,9 +615,17 @@ class PyBulletWorld(World):
         palm_up = intent.palm_up
         if self._human_grip is not None and self._grip_anchor is not None:
             target = self._grip_anchor + (np.array((PULL_M, 0.0, 0.0)) if intent.pull else 0.0)
-        elif hand_in and intent.grasp:
-            op, _ = self._pb.getBasePositionAndOrientation(self.object, physicsClientId=self.cid)
-            target = np.array(op) + (OBJECT_HALF + HUMAN_HALF[0] + 0.002, 0.0, 0.0)
+        elif hand_in and intent.grasp and self._within_reach():
+            # reach for the object's face on the person's side: level with it first, then in;
+            # where the robot still holds it, aim at where the arm carries it (a pushed hand
+            # must not be chased)
+            if self._grip is not None:
+                ref = np.array(self._tcp_pose()[0])
+            else:
+                ref = np.array(self._pb.getBasePositionAndOrientation(self.object, physicsClientId=self.cid)[0])
+            touch = ref + (OBJECT_HALF + HUMAN_HALF[0] + 0.002, 0.0, 0.0)
+            level = np.linalg.norm(self._hand_cmd[1:] - touch[1:]) < 0.005
+            target = touch if level else touch + (SIDE_GAP, 0.0, 0.0)
         elif hand_in and self._loc == AT_HUMAN and self._motion_done:
             tcp = np.array(self._handover or HANDOVER_TCP)
             target = tcp + ((0.0, 0.0, -CATCH_BELOW) if palm_up else
@@ -610,6 +635,13 @@ class PyBulletWorld(World):
         else:
             target = np.array(HUMAN_REST)
         roll_target = 0.0 if palm_up else math.pi
+        # out along x (towards the person) first, in along x last: the hand goes round the
+        # robot's hand instead of through it
+        cmd = self._hand_cmd
+        if target[0] > cmd[0] + 1e-3:
+            target = np.array((target[0], cmd[1], cmd[2]))
+        elif np.linalg.norm(target[1:] - cmd[1:]) > 1e-3:
+            target = np.array((cmd[0], target[1], target[2]))
         delta = target - self._hand_cmd
         dist = float(np.linalg.norm(delta))
         droll = roll_target - self._hand_roll
@@ -622,6 +654,11 @@ class PyBulletWorld(World):
         self._pb.changeConstraint(self._driver, self._hand_cmd.tolist(),
                                   jointChildFrameOrientation=_human_quat(self._hand_roll),
                                   maxForce=HUMAN_FORCE_N, physicsClientId=self.cid)
+
+    def _within_reach(self) -> bool:
+        """The human reaches for the object once the robot has brought it (as in worlds/events.py),
+        or when it lies free in the open hand."""
+        return (self._loc == AT_HUMAN and self._motion is None) or self._grip is None
 
     def _perception(self, sig: Signals) -> Perception:
         det = detect(sig, self.rules)
