@@ -122,8 +122,10 @@ class RosbridgeServer:
             self.advertised.setdefault(topic, msg_type)
         asyncio.run_coroutine_threadsafe(self._send(topic, msg), self._loop)
 
-    def on(self, topic: str, handler: Callable[[dict], None]) -> None:
+    def on(self, topic: str, handler: Callable[[dict], None], msg_type: str = "") -> None:
+        """A server-side subscriber (the robot driver): rosapi lists its topic."""
         self.handlers[topic].append(handler)
+        self.advertised.setdefault(topic, msg_type)
 
     def subscribers(self, topic: str) -> int:
         return len(self._subs.get(topic, ()))
@@ -190,8 +192,8 @@ class KinematicLab:
         self.arm_nan = False
         self._seq = 0
         self._stop = threading.Event()
-        server.on(hw["arm.command_topic"], self._on_arm_command)
-        server.on(hw["hand.command_topic"], self._on_hand_command)
+        server.on(hw["arm.command_topic"], self._on_arm_command, hw["arm.command_type"])
+        server.on(hw["hand.command_topic"], self._on_hand_command, hw["hand.command_type"])
         self._thread = threading.Thread(target=self._run, name="test-kinematic-lab", daemon=True)
         self._thread.start()
 

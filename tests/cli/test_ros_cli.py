@@ -1,0 +1,148 @@
+"""`colearn calibrate` and `colearn doctor --world ros` against the test rosbridge and a kinematic lab."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+import pytest
+import typer
+from typer.testing import CliRunner
+
+from colearn_cli.cli import calibrate, doctor
+from colearn_cli.worlds.hardware import load_hardware
+from tests.worlds.rosbridge_server import Lab
+
+
+@pytest.fixture
+def app():
+    app = typer.Typer()
+    calibrate.register(app)
+    doctor.register(app)
+    return app
+
+
+@pytest.fixture
+def lab(tmp_path):
+    lab = Lab(world=False)
+    path = tmp_path / "lab.toml"
+    path.write_text(lab.hw.to_toml())
+    lab.path = path
+    yield lab
+    lab.close()
+
+
+def test_doctor_lists_every_topic_and_says_ready(app, lab):
+    lab.robot.set_glove_base((0.6, 0.0, 0.8), palm_up=True)
+    res = CliRunner().invoke(app, ["doctor", "--world", "ros", "--hardware", str(lab.path), "--seconds", "0.5"])
+    assert res.exit_code == 0, res.output
+    out = res.output
+    assert "connected" in out
+    for topic in ("/iiwa/state/CartesianPose", "/iiwa/state/CartesianWrench", "/qbhand1/joint_states", "/mocap_node/glove/pose"):
+        assert topic in out
+    assert "inside the workspace, palm up" in out
+    assert "closure 1.00" in out
+    assert "ready" in out
+
+
+def test_doctor_says_plainly_what_is_missing(app, lab):
+    lab.robot.glove_mode = "silent"
+    lab.robot.hand_silent = True
+    res = CliRunner().invoke(app, ["doctor", "--world", "ros", "--hardware", str(lab.path), "--seconds", "0.5"])
+    assert res.exit_code == 1
+    assert "MISSING:" in res.output
+    assert "glove pose: no messages on /mocap_node/glove/pose" in res.output
+    assert "hand state: no messages on /qbhand1/joint_states" in res.output
+
+
+def test_doctor_without_a_bridge_says_so(app, tmp_path):
+    import socket
+
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()  # a port nobody listens on
+    path = tmp_path / "nobody.toml"
+    path.write_text(load_hardware("iiwa_stack").with_values({"bridge.host": "127.0.0.1", "bridge.port": port, "bridge.connect_timeout_s": 0.5}).to_toml())
+    res = CliRunner().invoke(app, ["doctor", "--hardware", str(path), "--seconds", "0.2"])
+    assert res.exit_code == 1
+    assert "NOT reachable" in res.output and "rosbridge" in res.output
+
+
+def test_doctor_rejects_a_bad_profile_in_one_line(app, tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[bridge]\nport = -1\n")
+    res = CliRunner().invoke(app, ["doctor", "--hardware", str(bad)])
+    assert res.exit_code == 2
+    assert "bridge.port = -1 is out of range" in res.output
+
+
+def test_calibrate_records_the_workspace_box_and_the_palm_axis(app, lab, monkeypatch):
+    """A scripted experimenter: sweeps the glove through a box, then palm up, then palm down."""
+    robot = lab.robot
+    robot.set_glove_base((0.4, -0.2, 0.6), palm_up=True, jump=True)
+    corners = [(0.4, -0.2, 0.6), (0.8, 0.3, 1.0), (0.4, 0.3, 0.6), (0.8, -0.2, 1.0), (0.6, 0.0, 0.8)]
+    stop = threading.Event()
+
+    def experimenter() -> None:
+        # the sweep, while the CLI records for 1.5 s (the prompts are answered by CliRunner's input)
+        for c in corners:
+            robot.set_glove_base(c, palm_up=True, wait=False)
+            robot.wait_glove()
+            if stop.is_set():
+                return
+
+    t = threading.Thread(target=experimenter, daemon=True)
+    t.start()
+    out = lab.path.parent / "calibrated.toml"
+    # the hand turns palm up, then palm down, as the two palm steps begin to record
+    from colearn_cli.worlds import calibration
+
+    original = calibration.GloveFeed.record
+    calls = {"n": 0}
+
+    def record(self, seconds):
+        calls["n"] += 1
+        if calls["n"] == 1:  # the sweep
+            return original(self, seconds)
+        t.join(5)
+        robot.set_glove_base((0.6, 0.0, 0.8), palm_up=calls["n"] == 2)
+        return original(self, seconds)
+
+    monkeypatch.setattr(calibration.GloveFeed, "record", record)
+    try:
+        res = CliRunner().invoke(
+            app,
+            ["calibrate", "--hardware", str(lab.path), "--out", str(out), "--sweep-seconds", "1.5", "--hold-seconds", "0.2"],
+            input="\n\n\n",
+        )
+    finally:
+        stop.set()
+    assert res.exit_code == 0, res.output
+    cal = load_hardware(out)
+    lo, hi = np.array(cal["calibration.workspace_lo"]), np.array(cal["calibration.workspace_hi"])
+    assert np.all(lo >= np.array([0.39, -0.21, 0.59])) and np.all(hi <= np.array([0.81, 0.31, 1.01]))
+    assert np.all(hi - lo > np.array([0.3, 0.4, 0.3]))  # the sweep covered most of the box
+    # the palm axis maps palm-up orientations to +z in the base frame
+    assert "palm down reads" in res.output
+    assert np.allclose(cal["calibration.palm_axis"], lab.hw["calibration.palm_axis"], atol=0.05)
+
+
+def test_calibrate_refuses_to_overwrite_a_shipped_profile(app):
+    res = CliRunner().invoke(app, ["calibrate", "--hardware", "iiwa_stack"])
+    assert res.exit_code == 2
+    assert "give --out PATH" in res.output
+
+
+def test_the_transform_fit_recovers_a_known_rotation():
+    from colearn_cli.worlds.calibration import fit_transform
+
+    rng = np.random.default_rng(3)
+    angle = 0.7
+    r = np.array([[np.cos(angle), -np.sin(angle), 0], [np.sin(angle), np.cos(angle), 0], [0, 0, 1]])
+    t = np.array([0.3, -0.1, 0.05])
+    tracker = rng.uniform(-1, 1, (6, 3))
+    base = tracker @ r.T + t
+    r_fit, t_fit, rms = fit_transform(tracker, base)
+    assert np.allclose(r_fit, r, atol=1e-9) and np.allclose(t_fit, t, atol=1e-9) and rms < 1e-9
