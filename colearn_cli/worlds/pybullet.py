@@ -84,6 +84,7 @@ HANDOVER_TCP: Final = (0.60, 0.0, 0.92)  # the fixed handover point when no hand
 TCP_REACH_LO: Final = (0.50, -0.25, 0.85)  # handover targets are clamped into this box, where
 TCP_REACH_HI: Final = (0.70, 0.25, 0.98)  # the arm reaches every orientation within 3 mm
 REACH_TOLERANCE_M: Final = 0.002  # an IK solution further off than this is retried from other seeds
+ROTATION_TOLERANCE_RAD: Final = 0.01  # (about half a degree)
 #: further IK seeds (elbow and wrist configurations) tried when the first seed falls short
 IK_SEEDS: Final = ((0.0, 0.6, 0.0, -1.4, 0.0, -0.8, 0.0), (0.0, -0.3, 0.0, -1.8, 0.0, 0.6, 0.0),
                    (0.0, 0.3, 0.0, -1.2, 0.0, 1.6, 0.0), (0.0, 0.8, 0.0, -1.0, 0.0, 1.3, 0.0),
@@ -93,10 +94,13 @@ HUMAN_REST: Final = (1.15, 0.20, 0.80)  # the hand, out of the workspace, beside
 TABLE_CENTRE: Final = (1.25, 0.75)  # the participant's desk (screen and mouse), off the handover line
 TABLE_HALF: Final = (0.40, 0.30, 0.36)
 
-# Orientations of the flange frame (columns: x = palm normal, y, z = flange axis), world frame.
-_NEUTRAL = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])  # palm sideways
-_DROP = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])  # palm down
-_SERVE = np.array([[0.0, 0.0, 1.0], [0.0, -1.0, 0.0], [1.0, 0.0, 0.0]])  # palm up
+# Orientations of the flange frame (columns: x, y = palm normal, z = flange axis), world frame.
+# The hand is mounted with its palm normal along the flange's y axis, so that from the neutral
+# pose (palm sideways, joint 7 near 0 over the handover area) drop and serve are a quarter
+# turn of the wrist either way, both well inside joint 7's +-175 degrees.
+_NEUTRAL = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])  # palm sideways (+y)
+_DROP = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])  # palm down
+_SERVE = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])  # palm up
 ORIENTATIONS: Final = {None: _NEUTRAL, "drop": _DROP, "serve": _SERVE}
 
 ARM_ACTIONS: Final = ("go_to_human", "drop", "serve")
@@ -148,6 +152,16 @@ def _smooth(tau: float) -> tuple[float, float]:
     """A smoothstep profile s(tau) and its derivative; peak speed 1.5x the mean."""
     tau = min(max(tau, 0.0), 1.0)
     return 3 * tau * tau - 2 * tau * tau * tau, 6 * tau - 6 * tau * tau
+
+
+def _turned(q: np.ndarray, now: str | None, then: str | None) -> np.ndarray:
+    """An IK seed: `q` with the wrist (joint 7) turned from one hand orientation to another.
+
+    drop is the neutral pose turned -pi/2 about the flange axis, serve +pi/2."""
+    angle = {None: 0.0, "drop": -math.pi / 2, "serve": math.pi / 2}
+    seed = np.array(q, dtype=float)
+    seed[6] += angle[then] - angle[now]
+    return seed
 
 
 def _rngs(rng: int | np.random.Generator | None,
@@ -237,10 +251,10 @@ class PyBulletWorld(World):
 
         # the soft hand: a palm plate beside the flange axis and two finger rims; the object's
         # centre (the tool centre point) lies on the flange axis, so the wrist turns it in place
-        palm = (-(OBJECT_HALF + 0.012), 0.0, 0.0)
-        rims = [(-0.0075, s * (OBJECT_HALF + 0.008), 0.0) for s in (-1, 1)]
+        palm = (0.0, -(OBJECT_HALF + 0.012), 0.0)
+        rims = [(s * (OBJECT_HALF + 0.008), -0.0075, 0.0) for s in (-1, 1)]
         # the palm ends flush with the object, so a hand reaching for the object's face meets no edge
-        halves = [(0.012, 0.045, OBJECT_HALF), (0.0225, 0.008, 0.025), (0.0225, 0.008, 0.025)]
+        halves = [(0.045, 0.012, OBJECT_HALF), (0.008, 0.0225, 0.025), (0.008, 0.0225, 0.025)]
         col = pb.createCollisionShapeArray([pb.GEOM_BOX] * 3, halfExtents=halves,
                                            collisionFramePositions=[palm, *rims], physicsClientId=cid)
         grey = (0.25, 0.25, 0.28, 1)
@@ -248,7 +262,7 @@ class PyBulletWorld(World):
             [pb.GEOM_BOX] * 3 + [pb.GEOM_CYLINDER],
             halfExtents=halves + [(0, 0, 0)], radii=[0, 0, 0, 0.035], lengths=[0, 0, 0, 0.07],
             rgbaColors=[grey, (0.85, 0.3, 0.2, 1), (0.85, 0.3, 0.2, 1), (0.6, 0.6, 0.62, 1)],
-            visualFramePositions=[palm, *rims, (-0.02, 0.0, -0.085)],
+            visualFramePositions=[palm, *rims, (0.0, -0.02, -0.085)],
             physicsClientId=cid,
         )
         self.robot_hand = pb.createMultiBody(HAND_MASS, col, vis, HOME_TCP, physicsClientId=cid)
@@ -331,12 +345,16 @@ class PyBulletWorld(World):
         """Joint positions that put the tool centre point at `tcp` with `orientation`,
         seeded from `seed` (then from IK_SEEDS if it falls short); the reach error is checked
         by forward kinematics and kept in `self.reaches`."""
+        def miss(r: Reach) -> float:  # metres, a degree of rotation counted as ~1 mm
+            return r.position_error_m + 0.05 * r.rotation_error_rad
+
         best: tuple[np.ndarray, Reach] | None = None
-        for start in (seed, *IK_SEEDS):
+        wrist_turns = [np.array(q) + (0, 0, 0, 0, 0, 0, d) for q in IK_SEEDS for d in (math.pi / 2, -math.pi / 2)]
+        for start in (seed, *IK_SEEDS, *wrist_turns):
             q, reach = self._ik_from(tcp, orientation, np.asarray(start, dtype=float))
-            if best is None or reach.position_error_m < best[1].position_error_m:
+            if best is None or miss(reach) < miss(best[1]):
                 best = (q, reach)
-            if reach.position_error_m <= REACH_TOLERANCE_M:
+            if reach.position_error_m <= REACH_TOLERANCE_M and reach.rotation_error_rad <= ROTATION_TOLERANCE_RAD:
                 break
         assert best is not None
         self.reaches.append(best[1])
@@ -372,8 +390,12 @@ class PyBulletWorld(World):
         return q, reach
 
     def reach(self, tcp: tuple[float, float, float], orientation: str | None = None) -> Reach:
-        """The IK reach error of a target (seeded from the rest pose), without moving."""
-        return self._ik(tcp, orientation, self.q_rest)[1]
+        """The IK reach error of a target, solved as the motions solve it: the neutral pose
+        seeded from the rest pose, a drop or serve pose seeded from that with the wrist turned."""
+        q, r = self._ik(tcp, None, self.q_rest)
+        if orientation is None:
+            return r
+        return self._ik(tcp, orientation, _turned(q, None, orientation))[1]
 
     def _fk(self, q: np.ndarray) -> tuple[tuple[float, ...], tuple[float, ...]]:
         """The tool centre point's pose for joint positions `q` (on the kinematic twin)."""
@@ -493,12 +515,7 @@ class PyBulletWorld(World):
 
     def _move_to(self, tcp: tuple[float, float, float], orientation: str | None, loc: str,
                  orient_after: str | None) -> None:
-        seed = self._q_cmd.copy()
-        if orientation == "drop" and self._orient != "drop":
-            seed[6] += math.pi / 2 if self._orient is None else math.pi
-        elif orientation == "serve" and self._orient != "serve":
-            seed[6] -= math.pi / 2 if self._orient is None else math.pi
-        q1, _ = self._ik(tcp, orientation, seed)
+        q1, _ = self._ik(tcp, orientation, _turned(self._q_cmd, self._orient, orientation))
         q0 = self._q_cmd.copy()
         span = float(np.max(np.abs(q1 - q0)))
         duration = max(0.3, 1.5 * span / JOINT_SPEED)  # smoothstep peaks at 1.5x the mean speed
