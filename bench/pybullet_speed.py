@@ -2,8 +2,12 @@
 
 Prints simulated seconds per wall second of (1) one whole simulated participant (the
 protocol's sets x set_seconds of episodes, run by core/episode.py's run_episode with a
-learning human profile) in the pybullet world, and (2) a bare `stepSimulation()` loop over
-the same scene in the same process, and their ratio.
+learning human profile) in the pybullet world, (2) a bare `stepSimulation()` loop over the
+same scene in the same process (built and reset: the robot home holding the object, the hand
+at rest), and their ratio. It also prints (3) the rate of the stepSimulation calls inside the
+participant's run (the same scene in the very states the participant went through, which
+step more slowly than the scene at rest: hands in contact, grasps, motors tracking), and our
+loop against that.
 Targets (issue 3): the participant >= 50x real time; our loop >= 0.5x the bare stepping rate.
 
     /tmp/venv/bin/python bench/pybullet_speed.py [--protocol thesis] [--profile taker] [--seed 1]
@@ -23,8 +27,8 @@ from colearn_cli.wiring import streams
 from colearn_cli.worlds.pybullet import DT, make_pybullet_world
 
 
-def participant(protocol_name: str, profile: str, seed: int) -> tuple[float, float, int, int]:
-    """(simulated s, wall s, episodes, successes) of one simulated participant."""
+def participant(protocol_name: str, profile: str, seed: int) -> tuple[float, float, float, int, int]:
+    """(simulated s, wall s, wall s inside stepSimulation, episodes, successes) of one participant."""
     protocol = load_protocol(protocol_name)
     rngs = streams(seed, 0)
     world = make_pybullet_world(protocol, make_profile_human(profile), rngs.world, human_rng=rngs.human)
@@ -39,8 +43,9 @@ def participant(protocol_name: str, profile: str, seed: int) -> tuple[float, flo
             episodes += 1
             successes += res.success
     wall, sim = time.perf_counter() - wall0, world.now() - sim0
+    physics = world.physics_wall_s
     world.close()
-    return sim, wall, episodes, successes
+    return sim, wall, physics, episodes, successes
 
 
 def bare(protocol_name: str, seconds: float) -> tuple[float, float]:
@@ -64,7 +69,7 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--bare-seconds", type=float, default=300.0)
     args = ap.parse_args()
-    sim, wall, episodes, successes = participant(args.protocol, args.profile, args.seed)
+    sim, wall, physics, episodes, successes = participant(args.protocol, args.profile, args.seed)
     ours = sim / wall
     print(f"participant ({args.protocol}, {args.profile}): {sim:.0f} simulated s in {wall:.1f} wall s "
           f"= {ours:.1f}x real time; {episodes} episodes, {successes} successes (target >= 50x)")
@@ -72,6 +77,9 @@ def main() -> None:
     base = bsim / bwall
     print(f"bare stepSimulation: {bsim:.0f} simulated s in {bwall:.1f} wall s = {base:.1f}x real time")
     print(f"ratio ours/bare: {ours / base:.2f} (target >= 0.5)")
+    inner = sim / physics
+    print(f"stepSimulation inside the participant's run: {inner:.1f}x real time; "
+          f"ratio ours/that: {ours / inner:.2f}")
 
 
 if __name__ == "__main__":

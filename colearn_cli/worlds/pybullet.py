@@ -204,6 +204,7 @@ class PyBulletWorld(World):
         self.reaches: list[Reach] = []  # every IK solution this world has used, with its error
         self._build(pybullet_data.getDataPath())
         self._ticks = 0  # control ticks since the world was built: the world's clock
+        self.physics_wall_s = 0.0  # wall seconds spent inside stepSimulation (the benchmark's baseline)
         self._t = 0.0
         self._reset_state()
 
@@ -369,12 +370,12 @@ class PyBulletWorld(World):
         q = np.clip(seed, self.q_lo, self.q_hi)
         ranges = (self.q_hi - self.q_lo).tolist()
         limits = dict(lowerLimits=self.q_lo.tolist(), upperLimits=self.q_hi.tolist(), jointRanges=ranges)
-        for i in range(8):
+        for i in range(6):
             # re-solving from the last solution refines the damped least squares; the null-space
             # passes keep the joints near the seed, the plain passes then polish the residual
             for j in range(N_JOINTS):
                 pb.resetJointState(self._ik_robot, j, float(q[j]), physicsClientId=ik)
-            extra = dict(limits, restPoses=q.tolist()) if i < 4 else {}
+            extra = dict(limits, restPoses=q.tolist()) if i < 3 else {}
             sol = pb.calculateInverseKinematics(
                 self._ik_robot, FLANGE_LINK, flange.tolist(), quat, maxNumIterations=200,
                 residualThreshold=1e-6, physicsClientId=ik, **extra)
@@ -433,9 +434,9 @@ class PyBulletWorld(World):
         self._q_cmd = self.q_home.copy()
         self._handover: tuple[float, float, float] | None = None
         self._intent = Intent(hand_in_ws=False, hold_button=True)
-        self._hand_cmd = np.array(HUMAN_REST)
+        self._hand_cmd: tuple[float, float, float] = HUMAN_REST
         self._hand_roll = math.pi
-        self._grip_anchor: np.ndarray | None = None
+        self._grip_anchor: tuple[float, float, float] | None = None
         self._stage = BUTTON
         self._t0 = math.inf
         self._tracking = True
@@ -458,7 +459,7 @@ class PyBulletWorld(World):
         lo, hi = self.rules.workspace.lo, self.rules.workspace.hi
         spot = (0.62 + self.rng.uniform(-0.04, 0.04), self.rng.uniform(-0.08, 0.08),
                 0.80 + self.rng.uniform(-0.04, 0.04))
-        self._spot = np.array(_clamp(spot, tuple(a + 0.05 for a in lo), tuple(b - 0.05 for b in hi)))
+        self._spot = _clamp(spot, tuple(a + 0.05 for a in lo), tuple(b - 0.05 for b in hi))
         # the button stage: pressed after a reaction, full after hold_seconds, released after a reaction
         down = self.human.reaction_time(self.human_rng)
         self._release_at = self._t + down + self.protocol.hold_seconds + self.human.reaction_time(self.human_rng)
@@ -532,10 +533,13 @@ class PyBulletWorld(World):
         sig = self.signals()
         if until(sig):
             return sig
+        clock = time.perf_counter
         for _ in range(ticks):
             self._control()
+            w0 = clock()
             for _ in range(CONTROL_EVERY):
                 pb.stepSimulation(physicsClientId=cid)
+            self.physics_wall_s += clock() - w0
             self._ticks += 1
             self._t = self._ticks * CONTROL_DT
             self._after_step()
@@ -607,7 +611,7 @@ class PyBulletWorld(World):
                     self.human_hand, -1, self.object, -1, pb.JOINT_FIXED, (0, 0, 0), rp, (0, 0, 0),
                     parentFrameOrientation=ro, physicsClientId=cid)
                 pb.changeConstraint(self._human_grip, maxForce=HUMAN_GRIP_N, physicsClientId=cid)
-                self._grip_anchor = np.array(hp)
+                self._grip_anchor = tuple(hp)
         elif not wants and self._human_grip is not None:
             pb.removeConstraint(self._human_grip, physicsClientId=cid)
             self._human_grip = None
@@ -627,48 +631,51 @@ class PyBulletWorld(World):
     def _drive_human(self) -> None:
         """Move the human hand's target towards what the intent asks, at bounded speed."""
         intent = self._intent
-        running = self._stage == RUNNING
-        hand_in = intent.hand_in_ws and running
+        hand_in = intent.hand_in_ws and self._stage == RUNNING
         palm_up = intent.palm_up
+        reach_x = OBJECT_HALF + HUMAN_HALF[0]  # palm centre to object centre, fingertips touching
         if self._human_grip is not None and self._grip_anchor is not None:
-            target = self._grip_anchor + (np.array((PULL_M, 0.0, 0.0)) if intent.pull else 0.0)
+            ax, ay, az = self._grip_anchor
+            target = (ax + PULL_M, ay, az) if intent.pull else (ax, ay, az)
         elif hand_in and intent.grasp and self._within_reach():
             # reach for the object's face on the person's side: level with it first, then in;
             # where the robot still holds it, aim at where the arm carries it (a pushed hand
             # must not be chased)
             if self._grip is not None:
-                ref = np.array(self._tcp_pose()[0])
+                rx, ry, rz = self._tcp_pose()[0]
             else:
-                ref = np.array(self._pb.getBasePositionAndOrientation(self.object, physicsClientId=self.cid)[0])
-            touch = ref + (OBJECT_HALF + HUMAN_HALF[0] + 0.002, 0.0, 0.0)
-            level = np.linalg.norm(self._hand_cmd[1:] - touch[1:]) < 0.005
-            target = touch if level else touch + (SIDE_GAP, 0.0, 0.0)
+                rx, ry, rz = self._pb.getBasePositionAndOrientation(self.object, physicsClientId=self.cid)[0]
+            level = math.hypot(self._hand_cmd[1] - ry, self._hand_cmd[2] - rz) < 0.005
+            target = (rx + reach_x + (0.002 if level else SIDE_GAP), ry, rz)
         elif hand_in and self._loc == AT_HUMAN and self._motion_done:
-            tcp = np.array(self._handover or HANDOVER_TCP)
-            target = tcp + ((0.0, 0.0, -CATCH_BELOW) if palm_up else
-                            (OBJECT_HALF + HUMAN_HALF[0] + SIDE_GAP, 0.0, 0.0))
+            tx, ty, tz = self._handover or HANDOVER_TCP
+            target = (tx, ty, tz - CATCH_BELOW) if palm_up else (tx + reach_x + SIDE_GAP, ty, tz)
         elif hand_in:
             target = self._spot
         else:
-            target = np.array(HUMAN_REST)
+            target = HUMAN_REST
         roll_target = 0.0 if palm_up else math.pi
         # out along x (towards the person) first, in along x last: the hand goes round the
         # robot's hand instead of through it
-        cmd = self._hand_cmd
-        if target[0] > cmd[0] + 1e-3:
-            target = np.array((target[0], cmd[1], cmd[2]))
-        elif np.linalg.norm(target[1:] - cmd[1:]) > 1e-3:
-            target = np.array((cmd[0], target[1], target[2]))
-        delta = target - self._hand_cmd
-        dist = float(np.linalg.norm(delta))
+        cx, cy, cz = self._hand_cmd
+        if target[0] > cx + 1e-3:
+            target = (target[0], cy, cz)
+        elif math.hypot(target[1] - cy, target[2] - cz) > 1e-3:
+            target = (cx, target[1], target[2])
+        dx, dy, dz = target[0] - cx, target[1] - cy, target[2] - cz
+        dist = math.sqrt(dx * dx + dy * dy + dz * dz)
         droll = roll_target - self._hand_roll
         if dist < 1e-6 and abs(droll) < 1e-6:
             return
         step = HUMAN_SPEED * CONTROL_DT
-        self._hand_cmd = target.copy() if dist <= step else self._hand_cmd + delta * (step / dist)
+        if dist <= step:
+            self._hand_cmd = (float(target[0]), float(target[1]), float(target[2]))
+        else:
+            f = step / dist
+            self._hand_cmd = (cx + dx * f, cy + dy * f, cz + dz * f)
         turn = HUMAN_TURN * CONTROL_DT
         self._hand_roll = roll_target if abs(droll) <= turn else self._hand_roll + math.copysign(turn, droll)
-        self._pb.changeConstraint(self._driver, self._hand_cmd.tolist(),
+        self._pb.changeConstraint(self._driver, self._hand_cmd,
                                   jointChildFrameOrientation=_human_quat(self._hand_roll),
                                   maxForce=HUMAN_FORCE_N, physicsClientId=self.cid)
 
