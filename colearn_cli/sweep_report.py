@@ -1,0 +1,328 @@
+"""`colearn sweep report`: per variant and profile, the mean and t-based 95 % CI of each
+measure, a figure per measure (variants side by side), and effect sizes (Hedges' g) against
+the thesis configuration."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+from colearn_cli.errors import UsageError
+from colearn_cli.store import Store
+from colearn_cli.sweep_measures import MEASURES
+
+LEVEL = 0.95
+
+
+# -- statistics (no scipy: the t quantile from the regularized incomplete beta) ------------
+def _betacf(a: float, b: float, x: float) -> float:
+    """Continued fraction of the incomplete beta function (modified Lentz)."""
+    tiny, eps = 1e-300, 3e-16
+    qab, qap, qam = a + b, a + 1.0, a - 1.0
+    c, d = 1.0, 1.0 - qab * x / qap
+    d = 1.0 / (d if abs(d) > tiny else tiny)
+    h = d
+    for m in range(1, 400):
+        m2 = 2 * m
+        aa = m * (b - m) * x / ((qam + m2) * (a + m2))
+        d = 1.0 + aa * d
+        d = 1.0 / (d if abs(d) > tiny else tiny)
+        c = 1.0 + aa / c
+        c = c if abs(c) > tiny else tiny
+        h *= d * c
+        aa = -(a + m) * (qab + m) * x / ((a + m2) * (qap + m2))
+        d = 1.0 + aa * d
+        d = 1.0 / (d if abs(d) > tiny else tiny)
+        c = 1.0 + aa / c
+        c = c if abs(c) > tiny else tiny
+        delta = d * c
+        h *= delta
+        if abs(delta - 1.0) < eps:
+            break
+    return h
+
+
+def betainc(a: float, b: float, x: float) -> float:
+    """The regularized incomplete beta function I_x(a, b)."""
+    if x <= 0.0:
+        return 0.0
+    if x >= 1.0:
+        return 1.0
+    ln = math.lgamma(a + b) - math.lgamma(a) - math.lgamma(b) + a * math.log(x) + b * math.log1p(-x)
+    front = math.exp(ln)
+    if x < (a + 1.0) / (a + b + 2.0):
+        return front * _betacf(a, b, x) / a
+    return 1.0 - front * _betacf(b, a, 1.0 - x) / b
+
+
+def t_cdf(t: float, df: float) -> float:
+    tail = 0.5 * betainc(df / 2.0, 0.5, df / (df + t * t))
+    return 1.0 - tail if t > 0 else tail
+
+
+def t_quantile(p: float, df: float) -> float:
+    """The p-quantile of Student's t with df degrees of freedom (bisection, |error| < 1e-10)."""
+    if not 0.0 < p < 1.0 or df <= 0:
+        raise ValueError(f"t_quantile needs 0 < p < 1 and df > 0, not p={p}, df={df}")
+    if p < 0.5:
+        return -t_quantile(1.0 - p, df)
+    lo, hi = 0.0, 1.0
+    while t_cdf(hi, df) < p:
+        hi *= 2.0
+    for _ in range(200):
+        mid = (lo + hi) / 2.0
+        if t_cdf(mid, df) < p:
+            lo = mid
+        else:
+            hi = mid
+        if hi - lo < 1e-12:
+            break
+    return (lo + hi) / 2.0
+
+
+@dataclass(frozen=True)
+class Summary:
+    variant: str
+    profile: str
+    measure: str
+    n: int  # runs where the measure is defined
+    runs: int  # runs in the cell
+    mean: float | None
+    sd: float | None
+    ci_lo: float | None
+    ci_hi: float | None
+
+
+def mean_ci(values: Sequence[float], level: float = LEVEL) -> tuple[float | None, float | None, float | None, float | None]:
+    """(mean, sd, lo, hi): the t-based confidence interval of the mean; None where undefined."""
+    n = len(values)
+    if n == 0:
+        return None, None, None, None
+    mean = sum(values) / n
+    if n == 1:
+        return mean, None, None, None
+    sd = math.sqrt(sum((v - mean) ** 2 for v in values) / (n - 1))
+    half = t_quantile(0.5 + level / 2.0, n - 1) * sd / math.sqrt(n)
+    return mean, sd, mean - half, mean + half
+
+
+@dataclass(frozen=True)
+class Effect:
+    variant: str
+    profile: str
+    measure: str
+    n_reference: int
+    n: int
+    mean_reference: float | None
+    mean: float | None
+    cohens_d: float | None
+    hedges_g: float | None
+    g_lo: float | None  # approximate 95 % interval (normal, Hedges & Olkin variance)
+    g_hi: float | None
+
+
+def hedges_g(a: Sequence[float], b: Sequence[float]) -> tuple[float | None, float | None, float | None, float | None]:
+    """(d, g, lo, hi) of b against a: Cohen's d with the pooled SD, Hedges' small-sample
+    correction J = 1 - 3 / (4 (n_a + n_b) - 9), and an approximate 95 % interval."""
+    na, nb = len(a), len(b)
+    if na < 2 or nb < 2:
+        return None, None, None, None
+    ma, mb = sum(a) / na, sum(b) / nb
+    va = sum((x - ma) ** 2 for x in a) / (na - 1)
+    vb = sum((x - mb) ** 2 for x in b) / (nb - 1)
+    pooled = math.sqrt(((na - 1) * va + (nb - 1) * vb) / (na + nb - 2))
+    if pooled == 0:
+        return (0.0, 0.0, 0.0, 0.0) if ma == mb else (None, None, None, None)
+    d = (mb - ma) / pooled
+    g = d * (1.0 - 3.0 / (4.0 * (na + nb) - 9.0))
+    se = math.sqrt((na + nb) / (na * nb) + g * g / (2.0 * (na + nb)))
+    z = 1.959963984540054
+    return d, g, g - z * se, g + z * se
+
+
+# -- the sweep as stored ----------------------------------------------------------------------
+@dataclass(frozen=True)
+class SweepRuns:
+    name: str
+    variants: list[str]  # labels in plan order
+    profiles: list[str]
+    reference: str | None
+    planned: int
+    runs: list[dict[str, Any]]  # finished runs: participant_id, variant, profile, seed, measures
+
+
+def sweep_names(store: Store) -> list[str]:
+    return [r[0] for r in store.conn.execute("SELECT name FROM sweeps ORDER BY updated_wall DESC, name")]
+
+
+def load_sweep(store: Store, name: str | None = None, reference: str | None = None) -> SweepRuns:
+    names = sweep_names(store)
+    if not names:
+        raise UsageError(f"{store.where} holds no sweep; run `colearn sweep` first")
+    if name is None:
+        name = names[0]
+    elif name not in names:
+        raise UsageError(f"--name {name!r}: no such sweep in {store.where}; sweeps there: {', '.join(names)}")
+    sweep = store.conn.execute("SELECT reference_json FROM sweeps WHERE name = ?", (name,)).fetchone()
+    plan = list(store.db.query("SELECT * FROM sweep_runs WHERE sweep = ? ORDER BY position", [name]))
+    variants = list(dict.fromkeys(r["variant_label"] for r in plan))
+    profiles = list(dict.fromkeys(r["profile"] for r in plan))
+    ref_label = None
+    if reference is not None:
+        wanted = _canon(reference)
+        matches = [v for v in variants if _canon(v) == wanted]
+        if not matches:
+            raise UsageError(f"--reference {reference!r} is not a variant of sweep {name}; variants: {'; '.join(variants)}")
+        ref_label = matches[0]
+    elif sweep[0] is not None:
+        ref = json.loads(sweep[0])
+        for r in plan:
+            if json.loads(r["variant_json"]) == ref:
+                ref_label = r["variant_label"]
+                break
+    measures: dict[str, dict[str, float | None]] = {}
+    for pid, measure, value in store.conn.execute(
+        "SELECT m.participant_id, m.measure, m.value FROM run_measures m JOIN sweep_runs r"
+        " ON r.participant_id = m.participant_id AND r.sweep = ? JOIN participants p ON p.id = m.participant_id"
+        " AND p.status = 'finished'", (name,)
+    ):
+        measures.setdefault(pid, {})[measure] = value
+    runs = [{"participant_id": r["participant_id"], "variant": r["variant_label"], "profile": r["profile"],
+             "seed": r["seed"], "measures": measures[r["participant_id"]]}
+            for r in plan if r["participant_id"] in measures]
+    return SweepRuns(name, variants, profiles, ref_label, len(plan), runs)
+
+
+def _canon(label: str) -> str:
+    return ",".join(sorted(part.strip().replace(" ", "") for part in label.split(",")))
+
+
+def summarize(sweep: SweepRuns) -> list[Summary]:
+    out = []
+    for v in sweep.variants:
+        for p in sweep.profiles:
+            cell = [r for r in sweep.runs if r["variant"] == v and r["profile"] == p]
+            for m in MEASURES:
+                vals = [r["measures"][m] for r in cell if r["measures"].get(m) is not None]
+                mean, sd, lo, hi = mean_ci(vals)
+                out.append(Summary(v, p, m, len(vals), len(cell), mean, sd, lo, hi))
+    return out
+
+
+def effects(sweep: SweepRuns) -> list[Effect]:
+    if sweep.reference is None:
+        return []
+    out = []
+    for v in sweep.variants:
+        if v == sweep.reference:
+            continue
+        for p in sweep.profiles:
+            ref = [r for r in sweep.runs if r["variant"] == sweep.reference and r["profile"] == p]
+            cell = [r for r in sweep.runs if r["variant"] == v and r["profile"] == p]
+            for m in MEASURES:
+                a = [r["measures"][m] for r in ref if r["measures"].get(m) is not None]
+                b = [r["measures"][m] for r in cell if r["measures"].get(m) is not None]
+                d, g, lo, hi = hedges_g(a, b)
+                out.append(Effect(v, p, m, len(a), len(b), sum(a) / len(a) if a else None,
+                                  sum(b) / len(b) if b else None, d, g, lo, hi))
+    return out
+
+
+# -- files --------------------------------------------------------------------------------------
+def write_csv(path: Path, rows: Sequence[Any], header: Sequence[str] | None = None) -> Path:
+    dicts = [asdict(r) if hasattr(r, "__dataclass_fields__") else r for r in rows]
+    fields = list(header or (dicts[0].keys() if dicts else []))
+    with path.open("w", newline="", encoding="utf-8") as f:
+        w = csv.DictWriter(f, fieldnames=fields)
+        w.writeheader()
+        for d in dicts:
+            w.writerow({k: ("" if d.get(k) is None else d.get(k)) for k in fields})
+    return path
+
+
+def run_table(sweep: SweepRuns) -> list[dict[str, Any]]:
+    return [{"participant_id": r["participant_id"], "variant": r["variant"], "profile": r["profile"],
+             "seed": r["seed"], **{m: r["measures"].get(m) for m in MEASURES}} for r in sweep.runs]
+
+
+def figure(sweep: SweepRuns, summary: Sequence[Summary], measure: str, path: Path) -> Path:
+    """One measure: profiles along x, the variants side by side in each, mean with its 95 % CI
+    as an error bar and every run as a dot."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    unit, req, doc = MEASURES[measure]
+    nv, npf = len(sweep.variants), len(sweep.profiles)
+    width = 0.8 / max(nv, 1)
+    fig, ax = plt.subplots(figsize=(max(6.5, 1.5 + 0.55 * npf * max(1, nv)), 4.4 + 0.22 * ((nv + 1) // 2)), dpi=110)
+    cmap = plt.get_cmap("tab10")
+    cells = {(s.variant, s.profile): s for s in summary if s.measure == measure}
+    for i, v in enumerate(sweep.variants):
+        xs, means, lo_err, hi_err = [], [], [], []
+        for j, p in enumerate(sweep.profiles):
+            x = j + (i - (nv - 1) / 2) * width
+            s = cells.get((v, p))
+            vals = [r["measures"][measure] for r in sweep.runs
+                    if r["variant"] == v and r["profile"] == p and r["measures"].get(measure) is not None]
+            if vals:
+                jitter = [x + width * 0.3 * (((k * 7919) % 11) / 10 - 0.5) for k in range(len(vals))]
+                ax.scatter(jitter, vals, s=10, color=cmap(i % 10), edgecolors="black", linewidths=0.4,
+                           alpha=0.8, zorder=2)
+            if s is not None and s.mean is not None:
+                xs.append(x)
+                means.append(s.mean)
+                lo_err.append(0.0 if s.ci_lo is None else s.mean - s.ci_lo)
+                hi_err.append(0.0 if s.ci_hi is None else s.ci_hi - s.mean)
+        label = v + ("  (thesis)" if v == sweep.reference else "")
+        ax.bar(xs, means, width=width * 0.9, color=cmap(i % 10), alpha=0.55, label=label, zorder=1)
+        ax.errorbar(xs, means, yerr=[lo_err, hi_err], fmt="none", ecolor="black", capsize=3, lw=1, zorder=3)
+    for j, p in enumerate(sweep.profiles):
+        if not any(r["measures"].get(measure) is not None for r in sweep.runs if r["profile"] == p):
+            ax.text(j, 0.5, "not defined\nfor this profile", ha="center", va="center", fontsize=8,
+                    color="grey", transform=ax.get_xaxis_transform())
+    ax.set_xticks(range(npf))
+    ax.set_xticklabels(sweep.profiles)
+    ax.set_xlabel("human profile")
+    ax.set_ylabel(f"{measure} ({unit})")
+    ax.set_title(f"{measure}{'' if req == '-' else f' ({req})'}: {doc}", fontsize=9)
+    ax.grid(axis="y", alpha=0.3)
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2, frameon=False,
+              title="variant: bar = mean, whisker = 95 % CI (t), dots = runs", title_fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+@dataclass(frozen=True)
+class ReportFiles:
+    runs_csv: Path
+    summary_csv: Path
+    effects_csv: Path
+    figures: list[Path]
+
+
+def write_report(sweep: SweepRuns, out_dir: Path, figures: bool = True) -> tuple[list[Summary], list[Effect], ReportFiles]:
+    if out_dir.exists() and not out_dir.is_dir():
+        raise UsageError(f"--out {out_dir} is a file; allowed: a folder (created if missing)")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    summary = summarize(sweep)
+    eff = effects(sweep)
+    runs_csv = write_csv(out_dir / "runs.csv", run_table(sweep),
+                         ["participant_id", "variant", "profile", "seed", *MEASURES])
+    summary_csv = write_csv(out_dir / "summary.csv", summary, list(Summary.__dataclass_fields__))
+    effects_csv = write_csv(out_dir / "effects.csv", eff, list(Effect.__dataclass_fields__))
+    paths = []
+    if figures and sweep.runs:
+        for m in MEASURES:
+            if m == "episodes":
+                continue
+            paths.append(figure(sweep, summary, m, out_dir / f"{m}.png"))
+    return summary, eff, ReportFiles(runs_csv, summary_csv, effects_csv, paths)

@@ -1,0 +1,72 @@
+"""The per-run measures and the report's statistics, on hand-made episode sequences."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from colearn_cli.sweep_measures import WINDOW, readaptation, run_measures, switch_episode
+from colearn_cli.sweep_report import hedges_g, mean_ci, t_quantile
+
+
+def rows(outcomes: str, sets: int = 2, strategy: str = "S1", liability: str = "robot"):
+    """One row per character: s = success, f = failure; split evenly into sets."""
+    per = math.ceil(len(outcomes) / sets)
+    return [{"episode": i + 1, "set_index": i // per + 1, "outcome": "success" if c == "s" else "failure",
+             "strategy": strategy if c == "s" else None, "liability": None if c == "s" else liability,
+             "p_palm_up": 1.0, "p_palm_down": -1.0} for i, c in enumerate(outcomes)]
+
+
+def test_learning_pace_is_the_episode_the_window_first_reaches_the_criterion():
+    m = run_measures(rows("ffff" + "s" * 12), "trainer")
+    # windows of 10 ending at episodes 10..: episode 12 holds 8 successes of 10 for the first time
+    assert m["learning_pace"] == 12
+    assert run_measures(rows("sf" * 20), "trainer")["learning_pace"] is None  # 50 %: never
+
+
+def test_the_switcher_switches_after_30_episodes_and_only_it():
+    assert switch_episode("switcher") == 31
+    assert switch_episode("trainer") is None
+
+
+def test_readaptation_counts_post_switch_episodes_until_the_rate_recovers():
+    before = "s" * 30
+    # five failures after the switch: the window of post-switch episodes 4..13 holds 8 of 10
+    assert readaptation([_o(c) for c in before + "fffff" + "s" * 20], 31) == 13
+    assert readaptation([_o(c) for c in before + "s" * 20], 31) == WINDOW  # no dip: one full window
+    assert readaptation([_o(c) for c in before + "f" * 20], 31) is None  # never recovers
+    assert readaptation([_o(c) for c in "s" * 20], 31) is None  # never reaches the switch
+
+
+def _o(c: str) -> str:
+    return "success" if c == "s" else "failure"
+
+
+def test_strategy_convergence_and_liability_balance():
+    r = rows("ssff" * 4, sets=2)
+    for x in r[8:]:
+        if x["outcome"] == "success":
+            x["strategy"] = "S2" if x["episode"] % 2 else "S1"
+        else:
+            x["liability"] = "human"
+    m = run_measures(r, "trainer")
+    assert m["final_performance"] == 50.0
+    assert m["dominant_strategy_share"] == 0.5 and m["strategy_entropy"] == pytest.approx(1.0)
+    assert m["robot_liability_share"] == 0.5
+    assert m["liability_trend"] == pytest.approx(-1.0)  # set 1 all robot, set 2 all human
+    assert m["ps_sign_changes"] == 0
+
+
+def test_t_quantiles_match_the_tables():
+    for df, q in ((1, 12.7062), (2, 4.3027), (5, 2.5706), (10, 2.2281), (30, 2.0423)):
+        assert t_quantile(0.975, df) == pytest.approx(q, abs=1e-4)
+
+
+def test_mean_ci_and_hedges_g():
+    mean, sd, lo, hi = mean_ci([1.0, 2.0, 3.0])
+    assert (mean, sd) == (2.0, 1.0) and hi - mean == pytest.approx(4.3027 / math.sqrt(3), abs=1e-4)
+    d, g, glo, ghi = hedges_g([1, 2, 3, 4], [2, 3, 4, 5])
+    assert d == pytest.approx(1 / math.sqrt(5 / 3)) and g == pytest.approx(d * (1 - 3 / 23))
+    assert glo < g < ghi
+    assert hedges_g([1, 1], [1, 1])[1] == 0.0 and hedges_g([1], [2, 3]) == (None, None, None, None)
