@@ -475,10 +475,10 @@ class GameApp(App[None]):
         field.radius = self.settings.track_radius
         if task is None:
             field.asteroid = None
-            episode.update("colearn · " + ("watching a simulated participant" if self.mode == VIEW else "asteroid game"))
-            cue.update("")
-            cue.set_classes("")
-            hint.update(HINT_WAIT)
+            self._put(episode, "colearn · " + ("watching a simulated participant" if self.mode == VIEW else "asteroid game"))
+            self._put(cue, "")
+            self._set_classes(cue, "")
+            self._put(hint, HINT_WAIT)
             bar.colour, bar.fraction, bar.label = "grey23", 0.0, ""
             field.refresh()
             return
@@ -486,23 +486,36 @@ class GameApp(App[None]):
         field.tracking = tracking
         field.ghost = self._ghost(t) if self.mode == VIEW else None
         who = "Simulated participant · " if self.mode == VIEW else ""
-        episode.update(f"{who}Episode {self.episode}")
+        self._put(episode, f"{who}Episode {self.episode}")
         if stage != DONE:
             lost = "" if tracking else self._lost_text(t)
-            cue.update("● TRACKING" if tracking else f"○ NOT TRACKING{lost}")
-            cue.set_classes("tracking" if tracking else "lost")
+            self._put(cue, "● TRACKING" if tracking else f"○ NOT TRACKING{lost}")
+            self._set_classes(cue, "tracking" if tracking else "lost")
         if stage == BUTTON:
-            hint.update(HINT_HOLD.format(key=self.hold_name))
+            self._put(hint, HINT_HOLD.format(key=self.hold_name))
             bar.colour, bar.fraction = "blue", hold
             bar.label = "hold" if hold < 1.0 else "full: let go!"
         elif stage in (RUNNING, "failed"):
-            hint.update(HINT_RUN if stage == RUNNING else HINT_FAILED)
+            self._put(hint, HINT_RUN if stage == RUNNING else HINT_FAILED)
             bar.colour, bar.fraction = "red", left / max(1e-9, self.settings.episode_seconds)
             bar.label = f"{left:4.1f} s"
         else:
-            hint.update("Press Enter for another practice round" if self.practice else HINT_WAIT)
+            self._put(hint, "Press Enter for another practice round" if self.practice else HINT_WAIT)
             bar.colour, bar.fraction, bar.label = "grey23", 0.0, ""
         field.refresh()
+
+    @staticmethod
+    def _put(widget: Static, text: str) -> None:
+        """Update a line only when it changes: an update costs a layout pass."""
+        if getattr(widget, "_shown", None) != text:
+            widget._shown = text  # type: ignore[attr-defined]
+            widget.update(text)
+
+    @staticmethod
+    def _set_classes(widget: Widget, classes: str) -> None:
+        if getattr(widget, "_shown_classes", None) != classes:
+            widget._shown_classes = classes  # type: ignore[attr-defined]
+            widget.set_classes(classes)
 
     def _lost_text(self, t: float) -> str:
         if self.mode == VIEW and self._view:
