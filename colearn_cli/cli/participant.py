@@ -1,0 +1,167 @@
+"""`colearn participant`: enrol, list, show and withdraw pseudonymous participants."""
+
+from __future__ import annotations
+
+import time
+from typing import Annotated
+
+import typer
+
+from colearn_cli.cli.common import DbOption, ProtocolOption, handle_errors
+from colearn_cli.participants import ID_PATTERN
+
+PRIVACY = (
+    "The database holds pseudonymous IDs only (like P-7K3Q): never names or contact data. "
+    "Keep the key between people and IDs on paper, outside colearn."
+)
+
+participant_app = typer.Typer(
+    name="participant",
+    help=f"Enrol, list, show and withdraw participants.\n\n{PRIVACY}",
+    no_args_is_help=True,
+)
+
+
+def register(app: typer.Typer) -> None:
+    app.add_typer(participant_app, name="participant")
+
+
+def _when(wall: float | None) -> str:
+    return "-" if wall is None else time.strftime("%Y-%m-%d %H:%M", time.localtime(wall))
+
+
+def _pct(x: float | None) -> str:
+    return "-" if x is None else f"{x:.0f} %"
+
+
+@participant_app.command("add")
+@handle_errors
+def add_command(
+    participant_id: Annotated[str | None, typer.Argument(
+        metavar="[ID]", help=f"Pseudonymous ID matching {ID_PATTERN} (e.g. P-7K3Q); generated when left out.",
+        show_default=False)] = None,
+    condition: Annotated[str | None, typer.Option("--condition", help="The study condition or group label.")] = None,
+    note: Annotated[str | None, typer.Option("--note", help="One line for the experimenter (no names or contact data).")] = None,
+    protocol: ProtocolOption = "thesis",
+    db: DbOption = None,
+) -> None:
+    """Enrol a live participant and print the ID.
+
+    IDs are pseudonyms: P- and 3 to 8 capitals or digits. A generated ID uses letters that
+    cannot be mistaken for one another (no 0/O, 1/I/L, 2/Z, 5/S, 8/B, U/V). The participant
+    keeps the protocol's values from now on, even if the protocol file changes later.
+    The database holds no names or contact data.
+
+    Example:
+
+        colearn participant add --condition shared-reward
+        colearn participant add P-7K3Q --note "left-handed"
+    """
+    from colearn_cli.core.protocol import load_protocol
+    from colearn_cli.participants import enrol
+    from colearn_cli.store import Store
+
+    proto = load_protocol(protocol)
+    with Store(db) as store:
+        pid = enrol(store, proto, participant_id, condition=condition, note=note)
+    typer.echo(pid)
+
+
+@participant_app.command("list")
+@handle_errors
+def list_command(
+    all_kinds: Annotated[bool, typer.Option("--all", help="Include simulated participants.")] = False,
+    db: DbOption = None,
+) -> None:
+    """List the participants: ID, condition, status, sets finished, episodes.
+
+    Example:
+
+        colearn participant list --db study.db
+    """
+    from colearn_cli.participants import summaries
+    from colearn_cli.store import Store
+
+    with Store(db) as store:
+        rows = summaries(store, kind=None if all_kinds else "live")
+        where = store.where
+    if not rows:
+        typer.echo(f"no participants in {where}", err=True)
+        return
+    typer.echo(f"{'ID':<12} {'condition':<16} {'status':<9} {'sets':>4} {'episodes':>8}  enrolled")
+    for r in rows:
+        typer.echo(f"{r.id:<12} {(r.condition or '-'):<16} {r.status:<9} {r.sets_done:>4} {r.episodes:>8}  {_when(r.created_wall)}")
+
+
+@participant_app.command("show")
+@handle_errors
+def show_command(
+    participant_id: Annotated[str, typer.Argument(metavar="ID", help="The participant's ID.")],
+    db: DbOption = None,
+) -> None:
+    """Show one participant: protocol, sets with performance and liability, sessions, pauses, notes.
+
+    Example:
+
+        colearn participant show P-7K3Q
+    """
+    from colearn_cli.participants import details
+    from colearn_cli.store import Store
+
+    with Store(db) as store:
+        d = details(store, participant_id)
+    p = d["participant"]
+    typer.echo(f"participant {p['id']} ({p['kind']}), status {p['status']}, enrolled {_when(p['created_wall'])}")
+    typer.echo(f"  protocol {p['protocol_name']}, table layout {p['layout']}"
+               + (f", condition {p['condition']}" if p["condition"] else ""))
+    if p["note"]:
+        typer.echo(f"  note: {p['note']}")
+    for s in d["sets"]:
+        m = s["measures"]
+        liab = m.liability
+        typer.echo(
+            f"  set {s['set_index']}: {s['status']}, {s['elapsed_s']:.0f}/{s['set_seconds']:.0f} s, "
+            f"{m.episodes} episodes ({m.aborted} aborted), performance {_pct(m.performance_rate)}, "
+            f"liability robot {liab.get('robot', 0)} / human {liab.get('human', 0)}"
+        )
+    m = d["overall"]
+    typer.echo(f"  all sets: {m.episodes} episodes, performance {_pct(m.performance_rate)}, "
+               f"strategies S1 {m.strategies.get('S1', 0)} S2 {m.strategies.get('S2', 0)} S3 {m.strategies.get('S3', 0)}")
+    for s in d["sessions"]:
+        typer.echo(f"  session {s['id']}: {_when(s['started_wall'])} world {s['world']} human {s['human'] or 'person'}"
+                   + (" (resumed)" if s["resumed"] else ""))
+    for pz in d["pauses"]:
+        length = "open" if pz["ended_mono"] is None else f"{pz['ended_mono'] - pz['started_mono']:.1f} s"
+        typer.echo(f"  pause in set {pz['set_index']}: {pz['reason']}, {length}")
+    for n in d["notes"]:
+        typer.echo(f"  note {_when(n['at_wall'])} (set {n['set_index']}, episode {n['episode']}): {n['text']}")
+    for live in d["in_progress"]:
+        typer.echo(f"  interrupted: episode {live['episode']} of set {live['set_index']} was in progress; "
+                   "`colearn run --resume` records it as aborted")
+
+
+@participant_app.command("withdraw")
+@handle_errors
+def withdraw_command(
+    participant_id: Annotated[str, typer.Argument(metavar="ID", help="The participant's ID.")],
+    reason: Annotated[str | None, typer.Option("--reason", help="Why (kept in the audit log).")] = None,
+    yes: Annotated[bool, typer.Option("--yes", "-y", help="Do not ask for confirmation.")] = False,
+    db: DbOption = None,
+) -> None:
+    """Withdraw a participant: delete every row of theirs; the audit log keeps only the deletion.
+
+    Example:
+
+        colearn participant withdraw P-7K3Q --reason "asked to withdraw" --yes
+    """
+    from colearn_cli.participants import require, withdraw
+    from colearn_cli.store import Store
+
+    with Store(db) as store:
+        require(store, participant_id)
+        if not yes and not typer.confirm(f"Delete every row of {participant_id} from {store.where}?", err=True):
+            typer.echo("nothing deleted", err=True)
+            raise typer.Exit(1)
+        counts = withdraw(store, participant_id, reason)
+    total = sum(counts.values())
+    typer.echo(f"withdrew {participant_id}: {total} rows deleted; the audit log keeps the deletion only")

@@ -1,0 +1,72 @@
+"""`colearn run`: a live participant through the protocol's sets, with the experimenter's console."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+import typer
+
+from colearn_cli.cli.common import DbOption, ParticipantOption, handle_errors
+
+
+def register(app: typer.Typer) -> None:
+    app.command("run")(run_command)
+
+
+@handle_errors
+def run_command(
+    participant: ParticipantOption,
+    protocol: Annotated[str | None, typer.Option(
+        "--protocol", help="Protocol name or TOML path; only before the first set (default: the one the participant was enrolled with).",
+        show_default=False)] = None,
+    world: Annotated[str, typer.Option("--world", help="events (no physics), pybullet (physics) or ros (the real robot).")] = "events",
+    human: Annotated[str | None, typer.Option(
+        "--human", help="Who plays the human in a simulated world: keyboard (a person at the keys), a profile (trainer, puller, taker, overloaded, switcher, explorer) or module:Class. Default: keyboard.",
+        show_default=False)] = None,
+    set_no: Annotated[int | None, typer.Option("--set", help="Start at this set (1..sets) with its full time.", show_default=False)] = None,
+    resume: Annotated[bool, typer.Option("--resume", help="Continue where the last run stopped (after a quit or a crash).")] = False,
+    speed: Annotated[float, typer.Option("--speed", help="Real-time factor of a simulated world: 1 real time, 4 four times faster, 0 as fast as possible.")] = 1.0,
+    hardware: Annotated[str | None, typer.Option("--hardware", help="--world ros: the hardware profile (protocols/hardware/NAME or a TOML path).", show_default=False)] = None,
+    gui: Annotated[bool, typer.Option("--gui", help="--world pybullet: open the physics window.")] = False,
+    headless: Annotated[bool, typer.Option("--headless", help="No console: start every set at once and print one line per stored episode.")] = False,
+    db: DbOption = None,
+) -> None:
+    """Run a participant's sets in one console: set, questionnaire, next set, ..., interview.
+
+    Every finished episode is stored at once with its steps and the robot's state, so a crash
+    loses at most the episode in progress; `--resume` records that one as aborted and goes on
+    in the same set with the time that was left. Keys: space start/pause/resume, a abort the
+    episode, o override the last failure's liability, n note, e emergency stop, q quit.
+    With --human keyboard: h hand in/out, u palm up/down, g grasp, p pull, t lose the asteroid.
+
+    Example:
+
+        colearn run --participant P-7K3Q --human keyboard
+        colearn run --participant P-7K3Q --human puller --speed 4
+        colearn run --participant P-7K3Q --resume
+    """
+    from colearn_cli.runner import RunOptions, open_run, run_headless
+
+    opts = RunOptions(
+        participant=participant, db=db, protocol=protocol, world=world, human=human, set_index=set_no,
+        resume=resume, speed=None if speed == 0 else speed, hardware=hardware, gui=gui, autostart=headless,
+    )
+    if headless and (human or "keyboard") == "keyboard" and world != "ros":
+        from colearn_cli.errors import UsageError
+
+        raise UsageError("--headless needs a simulated human (--human PROFILE); the keyboard needs the console")
+    run = open_run(opts)
+    try:
+        if headless:
+            run_headless(run, out=lambda line: typer.echo(line))
+        else:
+            from colearn_cli.tui.console import make_console
+
+            make_console(run).run()
+    finally:
+        run.close()
+    if run.state == "finished":
+        typer.echo(f"{participant}: finished every set", err=True)
+    else:
+        typer.echo(f"{participant}: stopped in set {run.study.set_index}; continue with "
+                   f"`colearn run --participant {participant} --resume`", err=True)
