@@ -40,7 +40,7 @@ def game_command(
     down while the robot hands the object over. The result screen shows the score the robot
     gets too (10 + seconds left, or -10), with a sound. Settings come from the runner when
     connected, else from --protocol. Terminals send no key-release events, so a held key is
-    seen through its auto-repeat (see docs/game.md). Quit with ctrl+c.
+    seen through its auto-repeat (see docs/game.md). Quit with ctrl+q.
 
     Example:
 
