@@ -58,10 +58,12 @@ def load_human(spec: str) -> HumanModel:
         cls = getattr(module, cls_name, None)
         if cls is None:
             raise WiringError(f"--human {spec}: module {module_name!r} has no {cls_name!r}")
-        human = cls()
-        if not isinstance(human, HumanModel):
+        if not (isinstance(cls, type) and issubclass(cls, HumanModel)):
             raise WiringError(f"--human {spec}: {cls_name} is not a colearn HumanModel subclass")
-        return human
+        try:
+            return cls()
+        except TypeError as exc:
+            raise WiringError(f"--human {spec}: {cls_name}() cannot be built without arguments ({exc})") from None
     raise WiringError(f"unknown human {spec!r}; allowed: {', '.join(PROFILES)}, or module:Class")
 
 
