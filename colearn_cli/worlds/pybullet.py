@@ -818,8 +818,8 @@ class PyBulletWorld(World):
 
     # -- pictures -------------------------------------------------------------------------------
     def render(self, width: int = 480, height: int = 360,
-               eye: tuple[float, float, float] = (1.75, -1.25, 1.45),
-               target: tuple[float, float, float] = (0.55, 0.05, 0.75)) -> np.ndarray:
+               eye: tuple[float, float, float] = (1.40, -1.00, 1.20),
+               target: tuple[float, float, float] = (0.50, 0.02, 0.58)) -> np.ndarray:
         """The scene as an RGB image (height, width, 3), rendered without a window."""
         pb = self._pb
         view = pb.computeViewMatrix(eye, target, (0, 0, 1))
