@@ -16,6 +16,7 @@ Targets (issue 3): the participant >= 50x real time; our loop >= 0.5x the bare s
 from __future__ import annotations
 
 import argparse
+import math
 import time
 
 from colearn_cli.core.agent import make_agent
@@ -44,6 +45,9 @@ def participant(protocol_name: str, profile: str, seed: int) -> tuple[float, flo
             successes += res.success
     wall, sim = time.perf_counter() - wall0, world.now() - sim0
     physics = world.physics_wall_s
+    r = world.reach_report()
+    print(f"IK: {r['solutions']} solutions, worst reach error {r['max_position_error_m'] * 1000:.3f} mm, "
+          f"{math.degrees(r['max_rotation_error_rad']):.3f} deg")
     world.close()
     return sim, wall, physics, episodes, successes
 

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import deque
 from dataclasses import dataclass
 from typing import Any, Final
 
@@ -201,7 +202,7 @@ class PyBulletWorld(World):
         self.cid = pb.connect(pb.GUI if gui else pb.DIRECT)
         self._ik_cid = pb.connect(pb.DIRECT)  # a kinematic twin for IK and FK checks
         self._human_every = max(1, round(protocol.human_tick_s / CONTROL_DT))
-        self.reaches: list[Reach] = []  # every IK solution this world has used, with its error
+        self.reaches: deque[Reach] = deque(maxlen=1000)  # the IK solutions used lately, with their errors
         self._build(pybullet_data.getDataPath())
         self._ticks = 0  # control ticks since the world was built: the world's clock
         self.physics_wall_s = 0.0  # wall seconds spent inside stepSimulation (the benchmark's baseline)
@@ -405,6 +406,16 @@ class PyBulletWorld(World):
             pb.resetJointState(self._ik_robot, j, float(q[j]), physicsClientId=ik)
         st = pb.getLinkState(self._ik_robot, FLANGE_LINK, computeForwardKinematics=True, physicsClientId=ik)
         return pb.multiplyTransforms(st[4], st[5], (0, 0, TCP_OFFSET), (0, 0, 0, 1))
+
+    def reach_report(self) -> dict[str, float]:
+        """The IK solutions used so far (the last 1000): how many, and the worst errors."""
+        if not self.reaches:
+            return {"solutions": 0, "max_position_error_m": 0.0, "max_rotation_error_rad": 0.0}
+        return {
+            "solutions": len(self.reaches),
+            "max_position_error_m": max(r.position_error_m for r in self.reaches),
+            "max_rotation_error_rad": max(r.rotation_error_rad for r in self.reaches),
+        }
 
     def _tcp_pose(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
         """Where the arm carries the tool centre point (the commanded hand pose)."""

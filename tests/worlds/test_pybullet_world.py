@@ -248,3 +248,12 @@ def test_state_dict_round_trips_the_random_streams(world):
     a = world.rng.random()
     world.load_state_dict(state_)
     assert world.rng.random() == a
+
+
+def test_importing_the_world_module_does_not_import_pybullet():
+    import subprocess
+    import sys
+
+    code = ("import sys, colearn_cli.worlds.pybullet, colearn_cli.worlds.snapshot, colearn_cli.cli.snapshot; "
+            "sys.exit(1 if 'pybullet' in sys.modules else 0)")
+    assert subprocess.run([sys.executable, "-c", code]).returncode == 0
