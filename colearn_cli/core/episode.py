@@ -183,6 +183,185 @@ class _Watch:
         return False  # "release": the robot's part is over, only the end stops the advance
 
 
+@dataclass(frozen=True, slots=True)
+class Transition:
+    """What one action led to (the agent-free half of a Step)."""
+
+    reward: float
+    done: bool
+    next_phase: str  # FINAL when done
+    next_state: str  # FINAL when done
+    t_start: float  # episode clock seconds at the decision
+    t_end: float
+    end_cause: str | None
+
+
+@dataclass(frozen=True, slots=True)
+class EpisodeEnd:
+    """The outcome of a finished (not aborted) episode and its labels."""
+
+    success: bool
+    score: float  # the shared score the human sees
+    robot_reward: float  # the terminal reward the robot learned from
+    seconds_left: float
+    duration_s: float
+    strategy: str | None
+    liability: str | None
+    end_cause: str
+
+
+class EpisodeStepper:
+    """One episode, one decision at a time, with the decisions made outside.
+
+    `run_episode` drives it with a QLearner; the Gymnasium environment (colearn_cli.gym) with
+    any agent. Use: `reset()`, `wait_for_button()`, then `decision()` / `act(action)` until a
+    transition is done, then `end()`. After an abort (`aborted` is set) the episode is over.
+    """
+
+    def __init__(self, world: World, protocol: Protocol, rules: DetectRules, *,
+                 first_phase: str, next_phase: Callable[[str, str], str | None],
+                 initial_rows: bool, abort: Callable[[], str | None] | None = None) -> None:
+        self.world = world
+        self.protocol = protocol
+        self.rules = rules
+        self.rewards = Rewards.from_protocol(protocol)
+        self.first_phase = first_phase
+        self.next_phase_of = next_phase
+        self.initial_rows = initial_rows
+        self.abort = abort
+        self.phase = first_phase
+        self.sig: Signals | None = None
+        self.t_reset = self.t0 = self.deadline = 0.0
+        self.watch: _Watch | None = None
+        self.det: Detection | None = None
+        self.observation: Observation | None = None
+        self.state = ""
+        self.aborted: str | None = None
+        self.abort_t_start = self.abort_t_now = 0.0
+        self.released = False  # the robot opened its hand (partly or fully) at some step
+        self.last_action = ""
+        self.last_observation: Observation | None = None
+        self.end_cause: str | None = None
+        self.seconds_left = 0.0
+
+    def _abort(self, cause: str, t_start: float, t_now: float) -> None:
+        self.world.stop()
+        self.aborted = cause
+        self.abort_t_start, self.abort_t_now = t_start, t_now
+
+    def reset(self) -> Signals:
+        """1. The robot home with the object, the button stage begins."""
+        self.sig = sig = self.world.reset()
+        self.t_reset = sig.t
+        return sig
+
+    def wait_for_button(self) -> bool:
+        """2. Until the button is released: the episode clock starts. False if aborted."""
+        abort = self.abort
+        button_abort: list[str] = []
+
+        def button_done(s: Signals) -> bool:
+            if abort is not None:
+                cause = abort()
+                if cause:
+                    button_abort.append(cause)
+                    return True
+            return s.task.stage != BUTTON
+
+        try:
+            sig = self.world.advance(button_done, BUTTON_STAGE_LIMIT_S)
+        except WorldError as exc:
+            now = self.world.now()
+            self._abort(exc.cause, now, now)
+            return False
+        if button_abort:
+            self._abort(button_abort[0], sig.t, sig.t)
+            return False
+        self.sig = sig
+        self.t0 = sig.t
+        self.deadline = self.t0 + self.protocol.episode_seconds
+        det = detect(sig, self.rules)
+        self.watch = _Watch(self.rules, self.deadline, abort, det.bits(), self.initial_rows)
+        self.watch.human_touched = HUMAN_HAND in sig.object_contacts
+        self.phase = self.first_phase
+        return True
+
+    def decision(self) -> tuple[str, str, Observation]:
+        """The phase, the state and the observation the next decision is made in."""
+        assert self.sig is not None and self.watch is not None
+        det = detect(self.sig, self.rules)
+        watch = self.watch
+        if not watch.changed and det.bits() != watch.initial_bits:
+            watch.changed = True
+        self.observation = obs = det.observation(not watch.changed)
+        self.state = phase_state(self.phase, obs, self.initial_rows)
+        return self.phase, self.state, obs
+
+    def act(self, action: str) -> Transition | None:
+        """3-5. Execute one action until the next decision or the end; None if aborted."""
+        assert self.sig is not None and self.watch is not None and self.observation is not None
+        world, watch, rules = self.world, self.watch, self.rules
+        phase, state, sig = self.phase, self.state, self.sig
+        t_dec = sig.t
+        nxt = self.next_phase_of(phase, action)
+        motion = physical_action(action)
+        world.start(motion)
+        watch.phase, watch.state = phase, state
+        watch.mode = "wait" if motion == WAIT else ("release" if nxt is None else "motion")
+        left = max(0.0, self.deadline - sig.t)
+        timeout = min(self.protocol.decision_timeout_s, left) if motion == WAIT else left
+        try:
+            sig = world.advance(watch, timeout)
+        except WorldError as exc:
+            self._abort(exc.cause, self.t0, world.now())
+            return None
+        if watch.aborted:
+            self._abort(watch.aborted, self.t0, sig.t)
+            return None
+        self.sig = sig
+        self.det = det = detect(sig, rules)
+        if not watch.changed and det.bits() != watch.initial_bits:
+            watch.changed = True
+        seconds_left = max(0.0, self.deadline - sig.t)
+        end_cause = None
+        if is_success(det):
+            end_cause = CAUGHT_OR_TAKEN
+        elif is_dropped(det):
+            end_cause = DROPPED
+        elif sig.task.failed:
+            end_cause = SECONDARY_TASK
+        elif sig.t >= self.deadline - 1e-9:
+            end_cause = TIMEOUT
+            seconds_left = 0.0
+        done = end_cause is not None
+        reward = self.rewards.step
+        self.last_action, self.last_observation = action, self.observation
+        self.released = self.released or action in (OPEN_FULL, "open_partial")
+        if done:
+            reward += self.rewards.terminal(end_cause == CAUGHT_OR_TAKEN, seconds_left)
+            next_phase = next_state = FINAL
+            self.end_cause, self.seconds_left = end_cause, seconds_left
+        else:
+            next_phase = nxt if nxt is not None else phase
+            next_state = phase_state(next_phase, det.observation(not watch.changed), self.initial_rows)
+            self.phase = next_phase
+        return Transition(reward, done, next_phase, next_state, t_dec - self.t0, sig.t - self.t0, end_cause)
+
+    def end(self) -> EpisodeEnd:
+        """6. The labels of the finished episode; the world (its human) learns the score."""
+        assert self.end_cause is not None and self.det is not None and self.watch is not None
+        assert self.sig is not None and self.last_observation is not None
+        success = self.end_cause == CAUGHT_OR_TAKEN
+        det = self.det
+        strategy = label_strategy(self.last_action, self.last_observation, det.partly_open) if success else None
+        liability = None if success else label_liability(self.end_cause, det, self.watch.human_touched,
+                                                          self.released)
+        score = self.rewards.score(success, self.seconds_left)
+        self.world.end_episode(score)
+        return EpisodeEnd(success, score, self.rewards.terminal(success, self.seconds_left), self.seconds_left,
+                          self.sig.t - self.t0, strategy, liability, self.end_cause)
+
+
 def run_episode(
     world: World,
     agent: QLearner,
@@ -197,21 +376,21 @@ def run_episode(
     episode: the world stops, nothing is learned (Q and traces are restored), and the result
     is kept as aborted. A WorldError from the world aborts the same way.
     """
-    rewards = Rewards.from_protocol(protocol)
-    initial_rows = getattr(agent, "initial_rows", False)
+    stepper = EpisodeStepper(world, protocol, rules, first_phase=agent.first_phase(),
+                             next_phase=agent.next_phase, initial_rows=getattr(agent, "initial_rows", False),
+                             abort=abort)
     q_before = agent.q.copy()
     eps_before = agent.epsilon
-    sig = world.reset()
-    t_reset = sig.t
+    sig = stepper.reset()
     steps: list[Step] = []
 
-    def aborted_result(cause: str, t_start: float, t_now: float) -> EpisodeResult:
-        world.stop()
+    def aborted_result() -> EpisodeResult:
         agent.q[:] = q_before
         agent.e.fill(0.0)
+        t_start, t_now = stepper.abort_t_start, stepper.abort_t_now
         res = EpisodeResult(
-            ABORTED, None, None, 0.0, max(0.0, t_now - t_start), None, None, f"aborted: {cause}",
-            tuple(steps), eps_before, agent.epsilon, t_reset, t_start, t_now,
+            ABORTED, None, None, 0.0, max(0.0, t_now - t_start), None, None, f"aborted: {stepper.aborted}",
+            tuple(steps), eps_before, agent.epsilon, stepper.t_reset, t_start, t_now,
             getattr(getattr(world, "human", None), "strategy", None), _prefs(agent),
         )
         if emit:
@@ -219,104 +398,39 @@ def run_episode(
         return res
 
     # 1-2. the button stage: the episode clock starts when the button is released
-    button_abort: list[str] = []
-
-    def button_done(s: Signals) -> bool:
-        if abort is not None:
-            cause = abort()
-            if cause:
-                button_abort.append(cause)
-                return True
-        return s.task.stage != BUTTON
-
     if emit:
         emit("button_stage", {"t": sig.t})
-    try:
-        sig = world.advance(button_done, BUTTON_STAGE_LIMIT_S)
-    except WorldError as exc:
-        return aborted_result(exc.cause, world.now(), world.now())
-    if button_abort:
-        return aborted_result(button_abort[0], sig.t, sig.t)
-    t0 = sig.t
-    deadline = t0 + protocol.episode_seconds
+    if not stepper.wait_for_button():
+        return aborted_result()
     agent.begin_episode()
-    det = detect(sig, rules)
-    watch = _Watch(rules, deadline, abort, det.bits(), initial_rows)
-    watch.human_touched = HUMAN_HAND in sig.object_contacts
-    phase = agent.first_phase()
     if emit:
-        emit("episode_start", {"t0": t0, "deadline": deadline})
+        emit("episode_start", {"t0": stepper.t0, "deadline": stepper.deadline})
 
     while True:
-        det = detect(sig, rules)
-        if not watch.changed and det.bits() != watch.initial_bits:
-            watch.changed = True
-        obs = det.observation(not watch.changed)
-        state = phase_state(phase, obs, initial_rows)
+        phase, state, obs = stepper.decision()
         choice = agent.choose(phase, state)
-        t_dec = sig.t
         if emit:
-            emit("decision", {"phase": phase, "state": state, "choice": choice, "t": t_dec - t0,
-                              "observation": obs})
-        nxt = agent.next_phase(phase, choice.action)
-        motion = physical_action(choice.action)
-        world.start(motion)
-        watch.phase, watch.state = phase, state
-        watch.mode = "wait" if motion == WAIT else ("release" if nxt is None else "motion")
-        left = max(0.0, deadline - sig.t)
-        timeout = min(protocol.decision_timeout_s, left) if motion == WAIT else left
-        try:
-            sig = world.advance(watch, timeout)
-        except WorldError as exc:
-            return aborted_result(exc.cause, t0, world.now())
-        if watch.aborted:
-            return aborted_result(watch.aborted, t0, sig.t)
-
-        det = detect(sig, rules)
-        if not watch.changed and det.bits() != watch.initial_bits:
-            watch.changed = True
-        seconds_left = max(0.0, deadline - sig.t)
-        end_cause = None
-        if is_success(det):
-            end_cause = CAUGHT_OR_TAKEN
-        elif is_dropped(det):
-            end_cause = DROPPED
-        elif sig.task.failed:
-            end_cause = SECONDARY_TASK
-        elif sig.t >= deadline - 1e-9:
-            end_cause = TIMEOUT
-            seconds_left = 0.0
-        done = end_cause is not None
-        success = end_cause == CAUGHT_OR_TAKEN
-        reward = rewards.step
-        if done:
-            reward += rewards.terminal(success, seconds_left)
-            next_phase = next_state = FINAL
-        else:
-            next_phase = nxt if nxt is not None else phase
-            next_state = phase_state(next_phase, det.observation(not watch.changed), initial_rows)
-        delta = agent.update(phase, state, choice.action, reward,
-                             None if done else next_phase, None if done else next_state, done)
+            emit("decision", {"phase": phase, "state": state, "choice": choice,
+                              "t": stepper.sig.t - stepper.t0, "observation": obs})
+        tr = stepper.act(choice.action)
+        if tr is None:
+            return aborted_result()
+        delta = agent.update(phase, state, choice.action, tr.reward,
+                             None if tr.done else tr.next_phase, None if tr.done else tr.next_state, tr.done)
         step = Step(len(steps) + 1, phase, state, choice.action, choice.explored, choice.epsilon,
-                    reward, next_phase, next_state, done, t_dec - t0, sig.t - t0, delta, obs)
+                    tr.reward, tr.next_phase, tr.next_state, tr.done, tr.t_start, tr.t_end, delta, obs)
         steps.append(step)
         if emit:
             emit("step", {"step": step})
-        if done:
+        if tr.done:
             break
-        phase = next_phase
 
-    last = steps[-1]
-    strategy = label_strategy(last.action, last.observation, det.partly_open) if success else None
-    released = any(s.action in (OPEN_FULL, "open_partial") for s in steps)
-    liability = None if success else label_liability(end_cause, det, watch.human_touched, released)
-    score = rewards.score(success, seconds_left)
-    eps_after = agent.end_episode(success)
-    world.end_episode(score)
+    eps_after = agent.end_episode(stepper.end_cause == CAUGHT_OR_TAKEN)
+    end = stepper.end()
     res = EpisodeResult(
-        SUCCESS if success else FAILURE, score, rewards.terminal(success, seconds_left),
-        seconds_left, sig.t - t0, strategy, liability, end_cause, tuple(steps), eps_before,
-        eps_after, t_reset, t0, sig.t, getattr(getattr(world, "human", None), "strategy", None),
+        SUCCESS if end.success else FAILURE, end.score, end.robot_reward,
+        end.seconds_left, end.duration_s, end.strategy, end.liability, end.end_cause, tuple(steps), eps_before,
+        eps_after, stepper.t_reset, stepper.t0, stepper.sig.t, getattr(getattr(world, "human", None), "strategy", None),
         _prefs(agent),
     )
     if emit:
