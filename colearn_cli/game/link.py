@@ -117,6 +117,7 @@ class GameLink:
         self._status = TaskStatus()
         self._lost_at: float | None = None  # runner's clock when tracking_lost arrived
         self._seq = 0
+        self._drained = 0
 
     # -- lifecycle ------------------------------------------------------------------
     async def start(self) -> int:
@@ -291,6 +292,14 @@ class GameLink:
         """Every logged event of one episode, in order (what the store keeps with it)."""
         with self._lock:
             return [e for e in self._events if e["episode"] == episode]
+
+    def drain(self) -> list[dict[str, Any]]:
+        """Every event logged since the last drain, in order: what the runner stores with the
+        episode it has just committed (store/game_events.write_game_events)."""
+        with self._lock:
+            fresh = self._events[self._drained:]
+            self._drained = len(self._events)
+            return fresh
 
     def subscribe(self, listener: Callable[[dict[str, Any]], None]) -> None:
         """Call `listener(event)` for every event logged from now on (on the link's thread)."""
