@@ -539,7 +539,9 @@ class PyBulletWorld(World):
     # -- time -------------------------------------------------------------------------------
     def advance(self, until: Until, timeout: float) -> Signals:
         pb, cid = self._pb, self.cid
-        ticks = max(0, int(math.floor(max(0.0, timeout) / CONTROL_DT + 1e-9)))
+        # whole control ticks, rounded up: an advance always makes progress, overshooting a
+        # timeout that is not a multiple of the tick by less than one tick
+        ticks = max(0, math.ceil(max(0.0, timeout) / CONTROL_DT - 1e-6))
         wall0, sim0 = time.monotonic(), self._t
         sig = self.signals()
         if until(sig):

@@ -257,3 +257,13 @@ def test_importing_the_world_module_does_not_import_pybullet():
     code = ("import sys, colearn_cli.worlds.pybullet, colearn_cli.worlds.snapshot, colearn_cli.cli.snapshot; "
             "sys.exit(1 if 'pybullet' in sys.modules else 0)")
     assert subprocess.run([sys.executable, "-c", code]).returncode == 0
+
+
+def test_an_advance_always_makes_progress_even_for_less_than_a_tick(world):
+    begin(world, Absent())
+    t = world.now()
+    sig = world.advance(lambda s: False, 0.001)
+    assert sig.t > t
+    assert world.advance(lambda s: False, 0.0).t == sig.t
+    sig2 = world.advance(lambda s: False, 2.0)
+    assert sig2.t - sig.t == pytest.approx(2.0, abs=1e-9)
