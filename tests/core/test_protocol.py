@@ -87,3 +87,18 @@ def test_overrides_are_validated_like_files():
         p.with_overrides({"alpha": "2.0"}, origin="--vary")
     with pytest.raises(ProtocolError, match="unknown key 'alhpa'"):
         p.with_overrides({"alhpa": 1})
+
+
+def test_protocol_check_command_says_ok_or_one_line_and_exit_2(tmp_path):
+    from typer.testing import CliRunner
+
+    from colearn_cli.cli.main import app
+
+    runner = CliRunner()
+    ok = runner.invoke(app, ["protocol", "check", str(PROTOCOL_DIR / "quick.toml")])
+    assert ok.exit_code == 0 and "ok (quick: 4 sets x 60 s" in ok.output
+    bad = write(tmp_path, "[learning]\nalpha = 1.5\n")
+    res = runner.invoke(app, ["protocol", "check", str(bad)])
+    assert res.exit_code == 2 and "alpha = 1.5 is out of range" in res.output
+    shown = runner.invoke(app, ["protocol", "show", "thesis"])
+    assert shown.exit_code == 0 and "epsilon_rule" in shown.output
