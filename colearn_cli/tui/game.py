@@ -319,7 +319,8 @@ class GameApp(App[None]):
         """View mode: show a simulated human's task status (the same screen, no input)."""
         if episode != self.episode or self.game is None:
             self.begin_episode(episode, episode)
-        self._view = {"status": status, "hold_fraction": hold_fraction, "time_left": time_left}
+        self._view = {"status": status, "hold_fraction": hold_fraction, "time_left": time_left,
+                      "at": self.clock()}
         self.refresh_screen()
 
     def pause(self, reason: str = "") -> None:
@@ -456,6 +457,9 @@ class GameApp(App[None]):
                 hold = 1.0 if status.stage != BUTTON else 0.0
             if left is None:
                 left = self.settings.episode_seconds
+            elif status.stage == RUNNING and not status.failed:
+                # between two updates the red bar runs on (a simulated world reports at events)
+                left = max(0.0, left - (t - self._view["at"]))
             stage = "failed" if status.failed else status.stage
             return (stage, status.tracking, hold, left)
         stage = "failed" if task.failed_at is not None and task.stage != DONE else task.stage
