@@ -202,6 +202,9 @@ class PyBulletWorld(World):
         self.cid = pb.connect(pb.GUI if gui else pb.DIRECT)
         self._ik_cid = pb.connect(pb.DIRECT)  # a kinematic twin for IK and FK checks
         self._human_every = max(1, round(protocol.human_tick_s / CONTROL_DT))
+        # the hand's rest pose must lie outside the workspace, whatever box the protocol sets
+        hi = self.rules.workspace.hi
+        self.rest = HUMAN_REST if not self.rules.workspace.contains(HUMAN_REST) else (hi[0] + 0.3, HUMAN_REST[1], HUMAN_REST[2])
         self.reaches: deque[Reach] = deque(maxlen=1000)  # the IK solutions used lately, with their errors
         self._build(pybullet_data.getDataPath())
         self._ticks = 0  # control ticks since the world was built: the world's clock
@@ -289,7 +292,7 @@ class PyBulletWorld(World):
             visualFrameOrientations=[(0, 0, 0, 1), (0, math.sqrt(0.5), 0, math.sqrt(0.5)), (0, 0, 0, 1)],
             physicsClientId=cid,
         )
-        self.human_hand = pb.createMultiBody(HUMAN_MASS, h_col, h_vis, HUMAN_REST, _human_quat(math.pi),
+        self.human_hand = pb.createMultiBody(HUMAN_MASS, h_col, h_vis, self.rest, _human_quat(math.pi),
                                              physicsClientId=cid)
         for body in (self.robot_hand, self.human_hand):
             pb.changeDynamics(body, -1, lateralFriction=1.0, physicsClientId=cid)
@@ -309,7 +312,7 @@ class PyBulletWorld(World):
             childFrameOrientation=self._carried[1], physicsClientId=cid)
         pb.changeConstraint(self._coupling, maxForce=WRIST_YIELD_N, physicsClientId=cid)
         self._driver = pb.createConstraint(
-            self.human_hand, -1, -1, -1, pb.JOINT_FIXED, (0, 0, 0), (0, 0, 0), HUMAN_REST,
+            self.human_hand, -1, -1, -1, pb.JOINT_FIXED, (0, 0, 0), (0, 0, 0), self.rest,
             childFrameOrientation=_human_quat(math.pi), physicsClientId=cid)
         pb.changeConstraint(self._driver, maxForce=HUMAN_FORCE_N, physicsClientId=cid)
         self._grip: int | None = None
@@ -329,9 +332,9 @@ class PyBulletWorld(World):
         for body in (self.robot_hand, self.object):
             pb.resetBasePositionAndOrientation(body, pos, orn, physicsClientId=cid)
             pb.resetBaseVelocity(body, (0, 0, 0), (0, 0, 0), physicsClientId=cid)
-        pb.resetBasePositionAndOrientation(self.human_hand, HUMAN_REST, _human_quat(math.pi), physicsClientId=cid)
+        pb.resetBasePositionAndOrientation(self.human_hand, self.rest, _human_quat(math.pi), physicsClientId=cid)
         pb.resetBaseVelocity(self.human_hand, (0, 0, 0), (0, 0, 0), physicsClientId=cid)
-        pb.changeConstraint(self._driver, HUMAN_REST, jointChildFrameOrientation=_human_quat(math.pi),
+        pb.changeConstraint(self._driver, self.rest, jointChildFrameOrientation=_human_quat(math.pi),
                             maxForce=HUMAN_FORCE_N, physicsClientId=cid)
         if self._human_grip is not None:
             pb.removeConstraint(self._human_grip, physicsClientId=cid)
@@ -445,7 +448,7 @@ class PyBulletWorld(World):
         self._q_cmd = self.q_home.copy()
         self._handover: tuple[float, float, float] | None = None
         self._intent = Intent(hand_in_ws=False, hold_button=True)
-        self._hand_cmd: tuple[float, float, float] = HUMAN_REST
+        self._hand_cmd: tuple[float, float, float] = self.rest
         self._hand_roll = math.pi
         self._grip_anchor: tuple[float, float, float] | None = None
         self._stage = BUTTON
@@ -666,7 +669,7 @@ class PyBulletWorld(World):
         elif hand_in:
             target = self._spot
         else:
-            target = HUMAN_REST
+            target = self.rest
         roll_target = 0.0 if palm_up else math.pi
         # out along x (towards the person) first, in along x last: the hand goes round the
         # robot's hand instead of through it
