@@ -11,7 +11,7 @@ from colearn_cli.cli.common import DbOption, ProtocolOption, handle_errors
 from colearn_cli.participants import ID_PATTERN
 
 PRIVACY = (
-    "The database holds pseudonymous IDs only (like P-7K3Q): never names or contact data. "
+    "The database holds no names or contact data: only pseudonymous IDs (like P-7K3Q). "
     "Keep the key between people and IDs on paper, outside colearn."
 )
 

@@ -187,7 +187,7 @@ class ConsoleApp(App[None]):
     #setclock { width: auto; }
     #episode-box { width: 1fr; border: round $accent; padding: 0 1; }
     #status { height: 1; padding: 0 1; }
-    #now { height: 3; padding: 0 1; border: round $panel; }
+    #now { height: 4; padding: 0 1; border: round $panel; }
     #qtables { height: auto; max-height: 12; padding: 0 1; border: round $panel; }
     .qtable { width: auto; margin: 0 2 0 0; }
     #bottom { height: 1fr; }
@@ -215,7 +215,7 @@ class ConsoleApp(App[None]):
 
     def __init__(self, run: LiveRun, *, tick_s: float = 0.1) -> None:
         super().__init__()
-        self.run = run
+        self.live = run
         self.tick_s = tick_s
         self.keyboard = getattr(run.human, "name", None) == "keyboard"
         self.rows: list[dict[str, Any]] = []
@@ -248,7 +248,7 @@ class ConsoleApp(App[None]):
             yield Static("", id="episode-box")
         yield Static("", id="now")
         with Horizontal(id="qtables"):
-            shape = self.run.agent.shape
+            shape = self.live.agent.shape
             for phase in shape.phases:
                 yield Static("", id=f"q-{phase}", classes="qtable")
         if self.keyboard:
@@ -266,8 +266,8 @@ class ConsoleApp(App[None]):
         log.can_focus = False
         plot = self.query_one("#pref")
         plot.plt.title("P = Q(drop) - Q(serve)")
-        self.run.listener = self._listen
-        self.run.after_set = self._after_set
+        self.live.listener = self._listen
+        self.live.after_set = self._after_set
         self._draw_all()
         self.set_interval(self.tick_s, self._tick)
         self._study()
@@ -281,12 +281,12 @@ class ConsoleApp(App[None]):
 
     def _after_set(self, set_index: int, last: bool) -> None:
         """In the study thread: the boundary screens run in the console; wait until done."""
-        self.run.between_done.wait()
+        self.live.between_done.wait()
 
     @work(thread=True, exclusive=True, name="study")
     def _study(self) -> None:
         try:
-            self.run.run()
+            self.live.run()
         except Exception as exc:  # shown on the console; the stored episodes are safe
             self.post_message(m.RunEnded(mono=time.monotonic(), finished=False, error=f"{type(exc).__name__}: {exc}"))
 
@@ -355,7 +355,7 @@ class ConsoleApp(App[None]):
         self._draw_episode()
 
     def _draw_status(self) -> None:
-        run = self.run
+        run = self.live
         state = "finished" if self.finished else run.state
         text, style = STATE_TEXT.get(state, (state, ""))
         if self.ended and not self.finished and not self.error:
@@ -365,13 +365,13 @@ class ConsoleApp(App[None]):
         self.query_one("#status", Static).update(line)
 
     def _draw_clock(self) -> None:
-        left = self.run.set_left()
+        left = self.live.set_left()
         self.query_one("#setclock-label", Static).update(
-            f"Set {self.set_index} of {self.run.protocol.sets} · left")
+            f"Set {self.set_index} of {self.live.protocol.sets} · left")
         self.query_one("#setclock", Digits).update(mmss(left))
 
     def _draw_episode(self) -> None:
-        used, length = self.run.episode_clock()
+        used, length = self.live.episode_clock()
         stage = STAGE_TEXT.get(self.stage, self.stage)
         if self.stage == "done" and self.last_score is not None:
             stage = f"score shown: {self.last_score:+.1f}"
@@ -397,7 +397,7 @@ class ConsoleApp(App[None]):
         self.query_one("#now", Static).update(Text.assemble(*parts))
 
     def _draw_q(self) -> None:
-        agent = self.run.agent
+        agent = self.live.agent
         for phase in agent.shape.phases:
             title = f"{phase}{' ◀' if phase == self.phase else ''}"
             self.query_one(f"#q-{phase}", Static).update(
@@ -406,7 +406,7 @@ class ConsoleApp(App[None]):
     def _draw_keyboard(self) -> None:
         if not self.keyboard:
             return
-        k = self.run.human.keys
+        k = self.live.human.keys
         state = (f"your hand: {'IN' if k.hand else 'out'} · palm {'up' if k.palm_up else 'down'} · "
                  f"{'grasping' if k.grasp else 'not grasping'} · {'PULLING' if k.pull else 'not pulling'} · "
                  f"asteroid {'tracked' if k.tracking else 'LOST'}   (h u g p t)")
@@ -429,7 +429,7 @@ class ConsoleApp(App[None]):
         lines = []
         sets = sorted({r["set_index"] for r in self.rows})
         for s in sets:
-            ms = measures([r for r in self.rows if r["set_index"] == s], self.run.pid, s)
+            ms = measures([r for r in self.rows if r["set_index"] == s], self.live.pid, s)
             rate = "-" if ms.performance_rate is None else f"{ms.performance_rate:.0f} %"
             lr, lh = ms.liability_shares.get("robot"), ms.liability_shares.get("human")
             split = "-" if lr is None else f"robot {lr * 100:.0f} % / human {lh * 100:.0f} %"
@@ -449,7 +449,7 @@ class ConsoleApp(App[None]):
 
     # -- set boundaries ---------------------------------------------------------------------
     def _boundary(self, set_index: int, last: bool) -> None:
-        run = self.run
+        run = self.live
 
         def done(_: Any = None) -> None:
             run.between_done.set()
@@ -466,7 +466,7 @@ class ConsoleApp(App[None]):
             interview()
 
     def _push_questionnaire(self, set_index: int, then: Any) -> None:
-        run = self.run
+        run = self.live
         try:
             from colearn_cli.core.questionnaire import load_questionnaire
             from colearn_cli.tui.questionnaire import QuestionnaireScreen
@@ -486,7 +486,7 @@ class ConsoleApp(App[None]):
                                              save=lambda a: run.save_questionnaire(set_index, a)), after)
 
     def _push_interview(self, then: Any) -> None:
-        run = self.run
+        run = self.live
         try:
             from colearn_cli.core.interview import load_interview
             from colearn_cli.store import questionnaire as qs
@@ -510,34 +510,34 @@ class ConsoleApp(App[None]):
         return True
 
     def action_toggle(self) -> None:
-        if not self.run.toggle():
-            self.notify(f"nothing to start or pause now ({self.run.state})", severity="warning")
+        if not self.live.toggle():
+            self.notify(f"nothing to start or pause now ({self.live.state})", severity="warning")
         self._draw_status()
 
     def action_abort(self) -> None:
-        if self.run.abort_episode():
+        if self.live.abort_episode():
             self.notify(f"episode {self.episode} aborted: kept as aborted, not learned from")
         else:
             self.notify("no episode in progress", severity="warning")
 
     def action_estop(self) -> None:
-        self.run.emergency_stop()
+        self.live.emergency_stop()
         self._draw_status()
 
     def action_note(self) -> None:
-        wall, mono = self.run.clock.wall(), self.run.clock.now()
+        wall, mono = self.live.clock.wall(), self.live.clock.now()
         stamp = time.strftime("%H:%M:%S", time.localtime(time.time()))
         heading = f"Note at {stamp} (set {self.set_index}, episode {self.episode or '-'})"
 
         def save(text: str | None) -> None:
             if text:
-                self.run.add_note(text, wall=wall, mono=mono)
+                self.live.add_note(text, wall=wall, mono=mono)
                 self.notify(f"note stored ({stamp})")
 
         self.push_screen(NoteScreen(heading), save)
 
     def action_override(self) -> None:
-        last = self.run.last_failure()
+        last = self.live.last_failure()
         if last is None:
             self.notify("no failure to override yet", severity="warning")
             return
@@ -550,7 +550,7 @@ class ConsoleApp(App[None]):
         def save(reason: str | None) -> None:
             if reason is None:
                 return
-            self.run.override_liability(last["episode"], other, reason or None)
+            self.live.override_liability(last["episode"], other, reason or None)
             for r in self.rows:
                 if r["episode"] == last["episode"]:
                     r["liability_override"] = other
@@ -569,20 +569,20 @@ class ConsoleApp(App[None]):
         if len(self.screen_stack) > 1 and not isinstance(self.screen, ConfirmQuit):
             self.notify("finish or cancel this screen first", severity="warning")
             return
-        if not self.run.can_quit():
+        if not self.live.can_quit():
             self.notify("quit is possible between episodes: space pauses after this episode, e stops now",
                         severity="warning", timeout=6)
             return
 
         def answer(yes: bool | None) -> None:
-            if yes and self.run.quit():
+            if yes and self.live.quit():
                 self._quitting = True
                 self._draw_status()
 
         self.push_screen(ConfirmQuit(), answer)
 
     def action_key_human(self, what: str) -> None:
-        self.run.human.toggle(what)
+        self.live.human.toggle(what)
         self._draw_keyboard()
 
 
