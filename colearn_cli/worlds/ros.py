@@ -591,15 +591,16 @@ class RosWorld(World):
             self._action = None
         self._publish_hand(1.0)
         self._move_to("home")
-        reset_task = getattr(self.task_source, "reset", None)
-        if callable(reset_task):
-            reset_task()
         deadline = self.clock() + max(30.0, float(getattr(self.protocol, "reset_seconds", 8.0)) * 4)
         sig = self.advance(lambda s: s.motion_done, timeout=deadline - self.clock())
         if not sig.motion_done:
             self.stop()
             raise WorldError("the arm did not reach home in time")
-        return sig
+        # the secondary task's button stage begins once the robot is home with the object
+        reset_task = getattr(self.task_source, "reset", None)
+        if callable(reset_task):
+            reset_task()
+        return self.signals()
 
     def _move_to(self, pose: str) -> None:
         hw = self.hw

@@ -355,7 +355,13 @@ class Lab:
     """A test bridge, the kinematic laboratory behind it and a RosWorld connected through roslibpy."""
 
     def __init__(
-        self, profile: HardwareProfile | None = None, world: bool = True, updates: dict | None = None, **world_kw: Any
+        self,
+        profile: HardwareProfile | None = None,
+        world: bool = True,
+        updates: dict | None = None,
+        human: Any = None,
+        protocol_overrides: dict | None = None,
+        **world_kw: Any,
     ) -> None:
         from colearn_cli.core.protocol import load_protocol
         from colearn_cli.worlds.hardware import default_profile
@@ -367,11 +373,116 @@ class Lab:
         self.robot = KinematicLab(self.server, self.hw)
         # the hand starts out of the workspace, palm down, beside the participant
         self.robot.set_glove_base((0.2, 0.6, 0.3), palm_up=False, jump=True, wait=False)
-        self.protocol = load_protocol("thesis")
+        self.protocol = load_protocol("thesis").with_overrides(protocol_overrides or {})
+        self.person = None
+        if human is not None:
+            self.person = LabPerson(self.robot, human, float(self.protocol.episode_seconds))
+            world_kw.setdefault("task_source", self.person)
         self.world = RosWorld(self.protocol, self.hw, **world_kw) if world else None
 
     def close(self) -> None:
+        if self.person is not None:
+            self.person.close()
         if self.world is not None:
             self.world.close()
         self.robot.close()
         self.server.close()
+
+
+class LabPerson:
+    """A simulated participant at the test lab's table: a HumanModel that moves the glove and pulls.
+
+    It is also the world's task source (the stand-in secondary task: running from the reset on).
+    What it perceives comes from the lab's ground truth (where the commanded arm is, its
+    orientation, the hand closure); what it does moves the glove and pulls the compliant arm:
+    a grasp on a closed hand displaces the arm, a pull on a partly open hand slides the
+    object out and the hand leaves with it.
+    """
+
+    REST = (0.2, 0.6, 0.3)  # beside the participant, out of the workspace
+    WAIT = (0.6, 0.0, 0.68)  # in the workspace, below the handover position
+    PULL_M = 0.05  # a pull displaces the held arm this far
+    CARRY_M = 0.2  # the object taken out of a partly open hand leaves this far with the hand
+    CATCH_BELOW_M = 0.06
+
+    def __init__(self, lab: KinematicLab, human: Any, episode_seconds: float, tick_s: float = 0.05) -> None:
+        self.lab = lab
+        self.human = human
+        self.episode_seconds = episode_seconds
+        self.tick_s = tick_s
+        self.t0: float | None = None
+        self._rng = np.random.default_rng(0)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="test-lab-person", daemon=True)
+        self._thread.start()
+
+    # the task source
+    def reset(self) -> None:
+        self.human.begin_episode(self._rng)
+        self.t0 = time.monotonic()
+
+    def status(self) -> Any:
+        from colearn_cli.core.signals import RUNNING, TaskStatus
+
+        return TaskStatus(stage=RUNNING)
+
+    def _perceive(self, t: float, stage: str, own: Any) -> Any:
+        from colearn_cli.core.humans import AT_HUMAN, HOME, MOVING, Perception
+
+        hw = self.lab.hw
+        with self.lab.lock:
+            ee, q, closure = self.lab.ee.copy(), self.lab.ee_q, self.lab.closure
+        if np.linalg.norm(ee - np.array(hw["poses.home_position"])) < 0.02:
+            where = HOME
+        elif np.linalg.norm(ee - np.array(hw["poses.handover_position"])) < 0.02:
+            where = AT_HUMAN
+        else:
+            where = MOVING
+        orientation = None
+        for name in ("drop", "serve"):
+            if rosmsg.quat_angle(q, hw[f"poses.{name}_orientation"]) < 0.05:
+                orientation = name
+        return Perception(
+            t=t, time_left=max(0.0, self.episode_seconds - t), robot_location=where,
+            robot_orientation=orientation, closure=closure,
+            object_state="held_by_robot" if closure > 0.2 else "in_air", object_falling=False,
+            hand_in_ws=own.hand_in_ws, palm_up=own.palm_up, grasping=own.grasp, pulling=own.pull, task_stage=stage,
+        )
+
+    def _run(self) -> None:
+        from colearn_cli.core.humans import AT_HUMAN
+
+        from colearn_cli.core.humans import Intent
+
+        carrying = False
+        own = Intent()  # what the person knows of their own hand: what they last meant to do
+        while not self._stop.wait(self.tick_s):
+            # before the reset the person waits at the button (the scripted humans hold their palm)
+            t = 0.0 if self.t0 is None else time.monotonic() - self.t0
+            p = self._perceive(t, "button" if self.t0 is None else "running", own)
+            intent = own = self.human.act(p, t)
+            with self.lab.lock:
+                ee = self.lab.ee.copy()
+            there = p.robot_location == AT_HUMAN
+            if not intent.hand_in_ws:
+                carrying = False
+                self.lab.pull_goal = np.zeros(3)
+                goal = self.REST
+            elif intent.grasp and there:
+                if intent.pull and (carrying or p.closure <= 0.95):
+                    carrying = True  # the object slides out of the partly open hand
+                    self.lab.pull_goal = np.zeros(3)
+                    goal = (ee[0] + self.CARRY_M, ee[1], ee[2])
+                else:
+                    self.lab.pull_goal = np.array([self.PULL_M if intent.pull else 0.0, 0.0, 0.0])
+                    pulled = ee + self.lab.pull
+                    goal = (pulled[0], pulled[1], pulled[2])
+            elif there and intent.palm_up:
+                goal = (ee[0], ee[1], ee[2] - self.CATCH_BELOW_M)
+            else:
+                goal = self.WAIT
+            self.lab.set_glove_base(tuple(float(x) for x in goal), palm_up=intent.palm_up, wait=False)
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=2)

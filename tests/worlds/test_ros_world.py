@@ -162,12 +162,15 @@ def test_ros2_joint_position_driver_reaches_the_same_poses():
         assert np.allclose(lab.robot.q, lab.hw["poses.home_joints"], atol=0.05)
         lab.server.received.clear()
         w.start("go_to_human")
-        sig = w.advance(done, timeout=10)
-        assert np.allclose(lab.robot.q, lab.hw["poses.handover_joints"], atol=0.05)
+        w.advance(done, timeout=10)
+        w.advance(lambda s: s.ee_displacement_m < 1e-6, timeout=5)
+        assert np.allclose(lab.robot.q, lab.hw["poses.handover_joints"], atol=1e-9)
         assert np.allclose(lab.robot.actual_ee(), lab.hw["poses.handover_position"], atol=0.01)
         cmds = [np.array(m["joint_position"]) for _, m in lab.server.messages(lab.hw["arm.command_topic"])]
         max_step = lab.hw["limits.max_joint_speed_rad_s"] / lab.hw["arm.command_rate_hz"]
         assert max(float(np.max(np.abs(b - a))) for a, b in zip(cmds, cmds[1:])) <= max_step + 1e-9
+        # once the last set-point has arrived, measured (forward kinematics) and commanded agree
+        sig = w.advance(lambda s: s.ee_displacement_m < 1e-6, timeout=5)
         assert sig.ee_displacement_m < 1e-6
     finally:
         lab.close()
