@@ -60,10 +60,7 @@ def interview_command(
             n = qs.import_interview_notes(store, participant, interview, notes)
             typer.echo(f"stored interview notes for {participant}: {n} question(s) from {from_file}")
             return
-        from colearn_cli.tui.interview import InterviewApp
+        from colearn_cli.tui.interview import InterviewApp, interview_screen
 
-        def save(note) -> None:  # noqa: ANN001 - a core Note
-            qs.save_interview_note(store, participant, interview, note)
-
-        InterviewApp(interview, participant=participant, save=save, notes=qs.interview_notes(store, participant)).run()
+        InterviewApp(screen=interview_screen(store, participant)).run()
         typer.echo(f"interview notes for {participant} saved in {store.where}")

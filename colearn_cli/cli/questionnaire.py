@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from typing import Annotated
 
 import typer
@@ -41,20 +40,16 @@ def questionnaire_command(
 
         colearn questionnaire --participant P-7K3Q --set 2 --answers 6,6,5,6,5,4,5,5,6,3,4,2,4,2,6
     """
-    from colearn_cli.core.questionnaire import AnswerError, QuestionnaireError, load_questionnaire
-    from colearn_cli.store import Store, StoreError
+    from colearn_cli.core.questionnaire import AnswerError, QuestionnaireError
+    from colearn_cli.store import Store
     from colearn_cli.store import questionnaire as qs
     from colearn_cli.tui.questionnaire import LAYOUTS
 
     if layout not in LAYOUTS:
         raise fail(f"--layout {layout!r}: allowed {', '.join(LAYOUTS)}")
     with Store(db) as store:
-        row = store.participant(participant)
-        if row is None:
-            raise StoreError(f"unknown participant {participant} in {store.where}")
-        name = json.loads(row["protocol_json"]).get("questionnaire") or "fluency-15"
         try:
-            q = load_questionnaire(name)
+            q = qs.questionnaire_for(store, participant)
         except QuestionnaireError as exc:
             raise fail(str(exc)) from None
         if answers is not None:
@@ -65,20 +60,15 @@ def questionnaire_command(
                 raise fail(f"--answers: {exc}") from None
             _print_scores(q, participant, set_no, scores)
             return
-        # refuse before the participant fills in 15 items that could not be stored
-        qs.check_can_answer(store, participant, set_no, replace=replace)
-        from colearn_cli.tui.questionnaire import QuestionnaireApp
+        from colearn_cli.tui.questionnaire import QuestionnaireApp, questionnaire_screen
 
-        stored: list = []
-
-        def save(values: tuple[int, ...]) -> None:
-            stored.append(qs.record_questionnaire(store, participant, set_no, q, values, replace=replace))
-
-        QuestionnaireApp(q, participant=participant, set_no=set_no, save=save, layout=layout).run()
-        if not stored:
+        # refuses before the participant fills in 15 items that could not be stored
+        form = questionnaire_screen(store, participant, set_no, replace=replace, layout=layout)
+        answered = QuestionnaireApp(screen=form).run()
+        if answered is None:
             typer.echo(f"questionnaire for {participant}, set {set_no}: cancelled, nothing stored", err=True)
             raise typer.Exit(1)
-        _print_scores(q, participant, set_no, stored[0])
+        _print_scores(q, participant, set_no, q.score(answered))
 
 
 def _print_scores(q, participant: str, set_no: int, scores) -> None:  # noqa: ANN001 - core types

@@ -218,3 +218,11 @@ def interview_notes(store: Store, pid: str) -> dict[str, Note]:
             "SELECT question, text, followup FROM interview_notes WHERE participant_id = ? ORDER BY question", [pid]
         )
     }
+
+
+def questionnaire_for(store: Store, pid: str) -> Questionnaire:
+    """The questionnaire of the participant's protocol (`questionnaire = "fluency-15"`)."""
+    from colearn_cli.core.questionnaire import FLUENCY_15, load_questionnaire
+
+    participant = _require_participant(store, pid)
+    return load_questionnaire(json.loads(participant["protocol_json"]).get("questionnaire") or FLUENCY_15)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Mapping
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 from textual import on
 from textual.app import App, ComposeResult
@@ -21,6 +21,9 @@ from textual.timer import Timer
 from textual.widgets import Footer, Static, TextArea
 
 from colearn_cli.core.interview import Interview, Note
+
+if TYPE_CHECKING:
+    from colearn_cli.store import Store
 
 SaveNote = Callable[[Note], None]
 
@@ -142,6 +145,24 @@ class InterviewScreen(Screen[dict[str, Note]]):
                     pass
 
 
+def interview_screen(store: Store, participant: str, *, autosave_s: float = 0.5) -> InterviewScreen:
+    """The interview wired to the store (notes so far loaded), for `colearn interview` and `colearn run`."""
+    from colearn_cli.core.interview import load_interview
+    from colearn_cli.store import StoreError
+    from colearn_cli.store import questionnaire as qs
+
+    if store.participant(participant) is None:
+        raise StoreError(f"unknown participant {participant} in {store.where}")
+    interview = load_interview()
+
+    def save(note: Note) -> None:
+        qs.save_interview_note(store, participant, interview, note)
+
+    return InterviewScreen(
+        interview, participant=participant, save=save, notes=qs.interview_notes(store, participant), autosave_s=autosave_s
+    )
+
+
 class InterviewApp(App[dict[str, Note]]):
     """`colearn interview` without --from-file: the interview screen alone."""
 
@@ -149,17 +170,20 @@ class InterviewApp(App[dict[str, Note]]):
 
     def __init__(
         self,
-        interview: Interview,
+        interview: Interview | None = None,
         *,
-        participant: str,
-        save: SaveNote,
+        participant: str = "",
+        save: SaveNote | None = None,
         notes: Mapping[str, Note] | None = None,
         autosave_s: float = 0.5,
+        screen: InterviewScreen | None = None,
     ) -> None:
         super().__init__()
-        self._screen = InterviewScreen(
-            interview, participant=participant, save=save, notes=notes, autosave_s=autosave_s
-        )
+        if screen is None:
+            if interview is None or save is None:
+                raise ValueError("InterviewApp needs an interview and save, or a screen")
+            screen = InterviewScreen(interview, participant=participant, save=save, notes=notes, autosave_s=autosave_s)
+        self._interview_screen = screen
 
     def on_mount(self) -> None:
-        self.push_screen(self._screen, self.exit)
+        self.push_screen(self._interview_screen, self.exit)

@@ -15,7 +15,7 @@ everything is answered. A mouse click on a point answers that item.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 from textual import on
 from textual.app import App, ComposeResult
@@ -27,6 +27,9 @@ from textual.screen import Screen
 from textual.widgets import Button, Footer, Static
 
 from colearn_cli.core.questionnaire import Item, Questionnaire, Scale
+
+if TYPE_CHECKING:
+    from colearn_cli.store import Store
 
 ITEM = "item"
 PAGE = "page"
@@ -300,6 +303,27 @@ class QuestionnaireScreen(Screen[Answers | None]):
         self.dismiss(None)
 
 
+def questionnaire_screen(
+    store: Store, participant: str, set_no: int, *, replace: bool = False, layout: str = ITEM, allow_cancel: bool = True
+) -> QuestionnaireScreen:
+    """The form wired to the store, for `colearn questionnaire` and between the sets of `colearn run`.
+
+    Raises StoreError at once (before the participant answers anything) if the answers could
+    not be stored: unknown participant, a set not done, or already answered without `replace`.
+    """
+    from colearn_cli.store import questionnaire as qs
+
+    questionnaire = qs.questionnaire_for(store, participant)
+    qs.check_can_answer(store, participant, set_no, replace=replace)
+
+    def save(answers: Answers) -> None:
+        qs.record_questionnaire(store, participant, set_no, questionnaire, answers, replace=replace)
+
+    return QuestionnaireScreen(
+        questionnaire, participant=participant, set_no=set_no, save=save, layout=layout, allow_cancel=allow_cancel
+    )
+
+
 class QuestionnaireApp(App[Answers | None]):
     """`colearn questionnaire` without --answers: the form alone, exits after saving."""
 
@@ -307,16 +331,20 @@ class QuestionnaireApp(App[Answers | None]):
 
     def __init__(
         self,
-        questionnaire: Questionnaire,
+        questionnaire: Questionnaire | None = None,
         *,
-        participant: str,
-        set_no: int,
+        participant: str = "",
+        set_no: int = 0,
         save: SaveAnswers | None = None,
         layout: str = ITEM,
+        screen: QuestionnaireScreen | None = None,
     ) -> None:
         super().__init__()
-        self._screen_args = dict(participant=participant, set_no=set_no, save=save, layout=layout)
-        self.questionnaire = questionnaire
+        if screen is None:
+            if questionnaire is None:
+                raise ValueError("QuestionnaireApp needs a questionnaire or a screen")
+            screen = QuestionnaireScreen(questionnaire, participant=participant, set_no=set_no, save=save, layout=layout)
+        self._form = screen
 
     def on_mount(self) -> None:
-        self.push_screen(QuestionnaireScreen(self.questionnaire, **self._screen_args), self.exit)
+        self.push_screen(self._form, self.exit)

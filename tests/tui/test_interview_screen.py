@@ -38,3 +38,17 @@ async def test_existing_notes_are_shown_for_editing() -> None:
         assert saved == []  # the autosave delay has not passed
         await pilot.press("ctrl+s")
     assert saved[-1] == Note("Q2", "pulled first", "then waited, later pulled")
+
+
+async def test_the_wired_screen_autosaves_into_the_study_file() -> None:
+    from colearn_cli.store import Store
+    from colearn_cli.store import questionnaire as qs
+    from colearn_cli.tui.interview import interview_screen
+
+    store = Store(memory=True)
+    store.add_participant("P-INT", protocol_name="thesis", protocol_values={"sets": 4}, layout="phase27")
+    app = InterviewApp(screen=interview_screen(store, "P-INT", autosave_s=0.05))
+    async with app.run_test(size=(110, 40)) as pilot:
+        await pilot.press(*"score")
+        await pilot.pause(0.2)
+        assert qs.interview_notes(store, "P-INT")["Q1"].text == "score"  # saved while the screen is open

@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import pytest
+
 from colearn_cli.core.questionnaire import load_questionnaire
-from colearn_cli.tui.questionnaire import PAGE, QuestionnaireApp, QuestionnaireScreen
+from colearn_cli.store import Store, StoreError
+from colearn_cli.store import questionnaire as qs
+from colearn_cli.tui.questionnaire import PAGE, QuestionnaireApp, QuestionnaireScreen, questionnaire_screen
 
 Q = load_questionnaire()
 SIZE = (110, 40)
@@ -105,3 +109,39 @@ async def test_a_refused_save_keeps_the_form_open_with_the_answers() -> None:
         screen = _screen(app)
         assert "already answered" in str(screen.query_one("#q-error").render())
         assert screen.answers == [4] * 15 and screen.saved is None
+
+
+# --- wired to the store, as `colearn questionnaire` and `colearn run` use it ------------------
+
+
+@pytest.fixture
+def store() -> Store:
+    s = Store(memory=True)
+    s.add_participant("P-FORM", protocol_name="thesis", protocol_values={"sets": 4, "questionnaire": "fluency-15"},
+                      layout="phase27")
+    s.upsert_set("P-FORM", 1, session_id=None, status="finished", set_seconds=600, elapsed_s=600, episodes=0)
+    return s
+
+
+async def test_the_form_stores_the_answers_in_the_study_file_only_on_confirmation(store: Store) -> None:
+    app = QuestionnaireApp(screen=questionnaire_screen(store, "P-FORM", 1))
+    async with app.run_test(size=SIZE) as pilot:
+        for key in "76543217654321":
+            await pilot.press(key)
+        assert qs.questionnaire_answers(store) == []  # 14 of 15: nothing stored
+        await pilot.press("7")
+        assert qs.questionnaire_answers(store) == []  # all answered, not yet confirmed
+        await pilot.press("enter")
+        await pilot.pause()
+    rows = qs.questionnaire_answers(store, "P-FORM", 1)
+    assert [r["raw"] for r in rows] == [7, 6, 5, 4, 3, 2, 1, 7, 6, 5, 4, 3, 2, 1, 7]
+    assert [r["scored"] for r in rows][9:14] == [3, 4, 5, 2, 7]  # items 10, 12, 14 reversed
+    assert {r["source"] for r in rows} == {"form"}
+    assert qs.questionnaire_scores(store)[("P-FORM", 1)]["overall"] == pytest.approx(89 / 18)
+
+
+def test_an_answered_set_is_refused_before_the_form_opens(store: Store) -> None:
+    qs.record_questionnaire(store, "P-FORM", 1, Q, [4] * 15)
+    with pytest.raises(StoreError, match="--replace"):
+        questionnaire_screen(store, "P-FORM", 1)
+    assert questionnaire_screen(store, "P-FORM", 1, replace=True).set_no == 1
