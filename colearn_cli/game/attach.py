@@ -141,16 +141,18 @@ def attach_game(run: Any, *, port: int | None = None, view: bool = False, host: 
     emit = run.study.emit
 
     def emit_with_game(kind: str, payload: dict[str, Any]) -> None:
+        if emit is not None:
+            emit(kind, payload)  # first the run's own bookkeeping (it marks the episode begun)
         if kind == "episode_begin" and viewer is not None:
             viewer.begin(int(payload["episode"]))
         link.study_listener(kind, payload)
+        if kind == "episode_begin" and not view and not link.connected:
+            dropped(True)  # no game to play the episode: abort it and wait for the game
         if kind in ("committed", "episode_done"):
             events = link.drain()
             if events:
                 with run.store.atomic():
                     write_game_events(run.store, events, participant=run.pid)
-        if emit is not None:
-            emit(kind, payload)
 
     run.study.emit = emit_with_game
     return link

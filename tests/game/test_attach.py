@@ -163,3 +163,14 @@ def test_a_real_participants_game_dropping_mid_episode_aborts_and_pauses_then_re
         assert run.emitted == ["episode_begin", "episode_end"]  # the run's own listener hears everything
         dropped = [e for e in link.events if e["type"] == "disconnected"][0]
         assert json.loads(dropped["payload"])["mid_episode"] is True
+
+
+def test_an_episode_that_begins_with_no_game_connected_is_aborted_and_the_set_paused(db: Path):
+    with Store(db) as store:
+        run = StubRun(store)
+        link = attach_game(run, port=0)
+        try:
+            run.study.emit("episode_begin", {"episode": 1, "set": 1})
+        finally:
+            link.close()
+        assert run.calls == [("abort", GAME_DISCONNECTED), ("pause",)]
