@@ -186,13 +186,16 @@ class PyBulletWorld(World):
     def __init__(self, protocol: Protocol, human: HumanModel,
                  rng: int | np.random.Generator | None = None, gui: bool = False,
                  human_rng: np.random.Generator | None = None,
-                 rules: DetectRules | None = None) -> None:
+                 rules: DetectRules | None = None, realtime: bool = False) -> None:
         import pybullet as pb
         import pybullet_data
 
         self.protocol = protocol
         self.human = human
         self.gui = gui
+        # keep simulated time from running ahead of the wall clock (a demonstration from Python;
+        # `colearn run` paces the world itself, at its --speed)
+        self.realtime = realtime
         self.rng, self.human_rng = _rngs(rng, human_rng)
         self.rules = rules or DetectRules(
             Workspace(tuple(protocol.workspace_lo), tuple(protocol.workspace_hi)),
@@ -559,7 +562,7 @@ class PyBulletWorld(World):
             self._ticks += 1
             self._t = self._ticks * CONTROL_DT
             self._after_step()
-            if self.gui:
+            if self.realtime:
                 lag = (self._t - sim0) - (time.monotonic() - wall0)
                 if lag > 0:
                     time.sleep(lag)
@@ -854,9 +857,14 @@ class PyBulletWorld(World):
 
 def make_pybullet_world(protocol: Protocol, human: HumanModel,
                         rng: int | np.random.Generator | None = None, gui: bool = False,
-                        human_rng: np.random.Generator | None = None) -> PyBulletWorld:
-    """The PyBullet world as `--world pybullet` builds it (wiring.py calls this)."""
-    return PyBulletWorld(protocol, human, rng, gui=gui, human_rng=human_rng)
+                        human_rng: np.random.Generator | None = None,
+                        realtime: bool = False) -> PyBulletWorld:
+    """The PyBullet world as `--world pybullet` builds it (wiring.py calls this).
+
+    `rng`: the world's random stream (a Generator, or a seed from which the world's and the
+    human's streams are spawned); `human_rng`: the human's stream; `gui`: a window;
+    `realtime`: pace `advance` to the wall clock (for a window driven from Python)."""
+    return PyBulletWorld(protocol, human, rng, gui=gui, human_rng=human_rng, realtime=realtime)
 
 
 def debug_state(world: PyBulletWorld) -> dict[str, Any]:
