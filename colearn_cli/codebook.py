@@ -37,7 +37,7 @@ FILES: dict[str, dict[str, Column]] = {
         "human": Column("code", "simulated human profile or module:Class; empty for a person"),
         "world": Column("code", "events, pybullet or ros"),
         "protocol": Column("code", "protocol name (protocols/NAME.toml); every value in protocol_values.csv"),
-        "seed": Column("count", "seed of every random stream (simulated participants)"),
+        "seed": Column("integer", "seed of every random stream (simulated participants)"),
         "layout": Column("code", "Q-table layout: phase27, phase20 or flat112"),
         "status": Column("code", "enrolled, running or finished"),
         "sets_planned": Column("count", "sets in the participant's protocol"),
