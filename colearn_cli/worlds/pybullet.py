@@ -22,6 +22,8 @@ pybullet is imported inside the constructor only (DESIGN.md: optional heavy impo
 from __future__ import annotations
 
 import math
+import os
+import sys
 import time
 from collections import deque
 from dataclasses import dataclass
@@ -201,6 +203,12 @@ class PyBulletWorld(World):
             Workspace(tuple(protocol.workspace_lo), tuple(protocol.workspace_hi)),
             displacement_m=protocol.displacement_m,
         )
+        if gui and sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+            # pybullet would print "cannot connect to X server" and end the whole process
+            from colearn_cli.errors import UsageError
+
+            raise UsageError("--gui: no display (DISPLAY is not set); allowed: run without --gui, "
+                             "or `colearn snapshot` for a picture")
         self._pb = pb
         self.cid = pb.connect(pb.GUI if gui else pb.DIRECT)
         self._ik_cid = pb.connect(pb.DIRECT)  # a kinematic twin for IK and FK checks

@@ -267,3 +267,13 @@ def test_an_advance_always_makes_progress_even_for_less_than_a_tick(world):
     assert world.advance(lambda s: False, 0.0).t == sig.t
     sig2 = world.advance(lambda s: False, 2.0)
     assert sig2.t - sig.t == pytest.approx(2.0, abs=1e-9)
+
+
+def test_a_window_without_a_display_is_one_clear_error(monkeypatch):
+    from colearn_cli.errors import UsageError
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setattr("sys.platform", "linux")
+    with pytest.raises(UsageError, match="--gui: no display"):
+        pw.make_pybullet_world(P, Absent(), 0, gui=True)
