@@ -46,6 +46,8 @@ HINT_HOLD = "Hold {key} until the bar is full, then let go. Keep the mouse on th
 HINT_RUN = "Keep the mouse on the asteroid. The robot hands you the object."
 HINT_FAILED = "Asteroid lost!"
 HINT_WAIT = "Waiting for the next episode..."
+HINT_VIEW_HOLD = "The simulated participant holds the button until the bar is full."
+HINT_VIEW_RUN = "The simulated participant tracks the asteroid; the robot hands the object over."
 
 
 def field_aspect(width: int, height: int) -> float:
@@ -496,11 +498,12 @@ class GameApp(App[None]):
             self._put(cue, "● TRACKING" if tracking else f"○ NOT TRACKING{lost}")
             self._set_classes(cue, "tracking" if tracking else "lost")
         if stage == BUTTON:
-            self._put(hint, HINT_HOLD.format(key=self.hold_name))
+            self._put(hint, HINT_VIEW_HOLD if self.mode == VIEW else HINT_HOLD.format(key=self.hold_name))
             bar.colour, bar.fraction = "blue", hold
             bar.label = "hold" if hold < 1.0 else "full: let go!"
         elif stage in (RUNNING, "failed"):
-            self._put(hint, HINT_RUN if stage == RUNNING else HINT_FAILED)
+            running_hint = HINT_VIEW_RUN if self.mode == VIEW else HINT_RUN
+            self._put(hint, running_hint if stage == RUNNING else HINT_FAILED)
             bar.colour, bar.fraction = "red", left / max(1e-9, self.settings.episode_seconds)
             bar.label = f"{left:4.1f} s"
         else:

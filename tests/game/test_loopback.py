@@ -7,16 +7,8 @@ from the same seeded path. Everything crosses a real loopback socket.
 
 from __future__ import annotations
 
-import fcntl
-import os
-import pty
-import signal
-import struct
 import sys
-import termios
-import threading
 import time
-from pathlib import Path
 
 import pytest
 
@@ -24,8 +16,8 @@ from colearn_cli.core.asteroid import AsteroidPath, TaskSettings
 from colearn_cli.core.signals import RUNNING
 from colearn_cli.game.link import GameLink
 from colearn_cli.tui.game import field_aspect
+from tests.game.terminal import COLS, ROWS, Terminal, colearn_exe
 
-COLS, ROWS = 80, 24
 FIELD_TOP, FIELD_ROWS = 1, ROWS - 3  # the top line, the field, the hint, the bar
 
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="needs a POSIX pseudo-terminal")
@@ -38,64 +30,6 @@ def wait_for(predicate, timeout: float = 20.0) -> None:
             return
         time.sleep(0.01)
     raise AssertionError("condition not reached")
-
-
-class Terminal:
-    """The game's terminal: a pty of COLS x ROWS whose output is drained in a thread."""
-
-    def __init__(self, argv: list[str]) -> None:
-        pid, fd = pty.fork()
-        if pid == 0:  # the child: become the game
-            os.environ["TERM"] = "xterm-256color"
-            os.environ.pop("TEXTUAL", None)
-            try:
-                os.execv(argv[0], argv)
-            finally:
-                os._exit(127)
-        self.pid, self.fd = pid, fd
-        fcntl.ioctl(fd, termios.TIOCSWINSZ, struct.pack("HHHH", ROWS, COLS, 0, 0))
-        self.output = bytearray()
-        self._reader = threading.Thread(target=self._drain, daemon=True)
-        self._reader.start()
-
-    def _drain(self) -> None:
-        while True:
-            try:
-                chunk = os.read(self.fd, 65536)
-            except OSError:
-                return
-            if not chunk:
-                return
-            self.output += chunk
-
-    def write(self, data: str) -> None:
-        os.write(self.fd, data.encode())
-
-    def mouse_to(self, col: int, row: int) -> None:
-        """An SGR mouse motion report with no button pressed (1-based cells)."""
-        self.write(f"\x1b[<35;{col + 1};{row + 1}M")
-
-    def close(self) -> None:
-        try:
-            os.kill(self.pid, signal.SIGTERM)
-        except ProcessLookupError:
-            pass
-        for _ in range(200):
-            done, _status = os.waitpid(self.pid, os.WNOHANG)
-            if done:
-                break
-            time.sleep(0.01)
-        else:
-            os.kill(self.pid, signal.SIGKILL)
-            os.waitpid(self.pid, 0)
-        os.close(self.fd)
-
-
-def colearn_exe() -> str:
-    exe = Path(sys.executable).with_name("colearn")
-    if not exe.exists():
-        pytest.skip("the colearn script is not installed beside this Python")
-    return str(exe)
 
 
 def test_a_real_game_process_plays_an_episode_over_loopback():

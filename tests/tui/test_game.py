@@ -264,7 +264,8 @@ async def test_view_mode_shows_a_simulated_participants_status():
         app.show_status(TaskStatus(RUNNING, False, 0.4, False), episode=4, time_left=15.0)
         await tick(app, clock, pilot, 0.1)
         assert cue(app) == "○ NOT TRACKING 0.4 s"
-        assert bar(app).colour == "red" and bar(app).label.strip() == "15.0 s"
+        # between two updates the red bar runs on with the game's own clock
+        assert bar(app).colour == "red" and bar(app).label.strip() == "14.9 s"
         # input does not play in view mode
         await pilot.press("space")
         assert app.sent == []
