@@ -193,7 +193,7 @@ def game_event_table(store: Store, pids: Sequence[str]) -> tuple[tuple[str, ...]
     rename = {"participant_id": "participant", "set_index": "set"}
     columns = tuple(rename.get(c, c) for c in stored if c != "id")
     pid_col = "participant_id" if "participant_id" in stored else "participant"
-    order = ", ".join(c for c in ("episode", "seq") if c in stored) or "rowid"
+    order = "id" if "id" in stored else "rowid"  # the order logged (seq restarts with each session)
     selected = ", ".join(f"[{c}]" for c in stored if c != "id")
     rows = [
         tuple(r.values())

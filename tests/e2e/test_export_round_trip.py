@@ -42,11 +42,8 @@ def study(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[str]]:
         store.override_liability(failure["participant_id"], failure["episode"], "robot", "+ it let go early")
         # the game's table (migration 0004 of the game issue), as the game link writes it
         store.conn.execute(
-            "CREATE TABLE IF NOT EXISTS game_events (participant_id TEXT, episode INTEGER, seq INTEGER, type TEXT,"
-            " t_monotonic REAL, t_wall REAL, payload TEXT)"
-        )
-        store.conn.execute(
-            "INSERT INTO game_events VALUES (?, 1, 1, 'hello', 3.5, 1.7e9, ?)", (pids[0], json.dumps({"mode": "play"}))
+            "INSERT INTO game_events (participant_id, episode, seq, type, t_monotonic, t_wall, payload)"
+            " VALUES (?, 1, 1, 'hello', 3.5, 1.7e9, ?)", (pids[0], json.dumps({"mode": "play"}))
         )
     return db, pids
 
