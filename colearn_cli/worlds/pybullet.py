@@ -258,8 +258,11 @@ class PyBulletWorld(World):
                                         rgbaColor=(0.1, 0.1, 0.12, 1), physicsClientId=cid)
         pb.createMultiBody(0, -1, screen_v, (tx + 0.2, ty, 2 * hz + 0.14), physicsClientId=cid)
 
-        flags = pb.URDF_USE_SELF_COLLISION_EXCLUDE_ALL_PARENTS
-        self.robot = pb.loadURDF(ROBOT_URDF, useFixedBase=True, flags=flags, physicsClientId=cid)
+        # no self-collision (the predetermined motions never fold the arm onto itself), and the
+        # arm never reaches the floor it stands on: both would only cost collision checks
+        self.robot = pb.loadURDF(ROBOT_URDF, useFixedBase=True, physicsClientId=cid)
+        for link in range(-1, N_JOINTS):
+            pb.setCollisionFilterPair(self.robot, self.floor, link, -1, 0, physicsClientId=cid)
         self._ik_robot = pb.loadURDF(ROBOT_URDF, useFixedBase=True, physicsClientId=self._ik_cid)
         info = [pb.getJointInfo(self.robot, j, physicsClientId=cid) for j in range(N_JOINTS)]
         self.q_lo = np.array([i[8] for i in info])
@@ -488,7 +491,6 @@ class PyBulletWorld(World):
         # the button stage: pressed after a reaction, full after hold_seconds, released after a reaction
         down = self.human.reaction_time(self.human_rng)
         self._release_at = self._t + down + self.protocol.hold_seconds + self.human.reaction_time(self.human_rng)
-        self._button_from = self._t + down
         return self.signals()
 
     def now(self) -> float:
