@@ -52,12 +52,12 @@ def game_command(
     from colearn_cli.game.protocol import PLAY, VIEW
     from colearn_cli.tui.game import make_game_app
 
+    if view and connect is None:
+        raise fail("--view watches a runner's simulated participant; give --connect HOST:PORT")
     if connect is None and not practice:
         raise fail("give --connect HOST:PORT (the runner's address) or --practice")
     if connect is not None and practice:
         raise fail("--practice plays alone; leave out --connect")
-    if view and connect is None:
-        raise fail("--view watches a runner's simulated participant; give --connect HOST:PORT")
     address = None
     if connect is not None:
         try:
