@@ -23,16 +23,21 @@ from colearn_cli.store import questionnaire as qs
 FORMULA_STARTS = ("=", "+", "-", "@", "\t", "\r")
 
 
+def _formula_like(text: str) -> bool:
+    # "'=x" is escaped too, so that unescaping is exact for every text
+    return text.lstrip("'").startswith(FORMULA_STARTS)
+
+
 def escape_formula(value: Any) -> Any:
     """Text that a spreadsheet would evaluate gets a leading apostrophe; numbers are left alone."""
-    if isinstance(value, str) and value.startswith(FORMULA_STARTS):
+    if isinstance(value, str) and _formula_like(value):
         return "'" + value
     return value
 
 
 def unescape_formula(value: Any) -> Any:
-    """The inverse of escape_formula, for reading an export back."""
-    if isinstance(value, str) and value.startswith("'") and value[1:].startswith(FORMULA_STARTS):
+    """The exact inverse of escape_formula, for reading an export back."""
+    if isinstance(value, str) and value.startswith("'") and _formula_like(value):
         return value[1:]
     return value
 

@@ -200,6 +200,11 @@ def draw_liability(ax: Any, d: ParticipantData, legend: bool = True) -> None:
         ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=2, fontsize=8, frameon=False)
 
 
+def _no_data(ax: Any, text: str) -> None:
+    ax.text(0.5, 0.72, text, transform=ax.transAxes, ha="center", va="center", fontsize=9, color="0.3",
+            bbox=dict(facecolor="white", edgecolor="0.7", boxstyle="round"))
+
+
 def _integer_ticks() -> Any:
     from matplotlib.ticker import MaxNLocator
 
@@ -233,10 +238,16 @@ def draw_preference(ax: Any, d: ParticipantData, legend: bool = True) -> None:
         lo, hi = ax.get_ylim()
         span = max(abs(lo), abs(hi), 1.0)
         ax.set_ylim(-span * 1.15, span * 1.25)
-    on_zero = ax.get_yaxis_transform()  # x in axes fraction, y in data: the hints sit on the null line
-    ax.text(0.005, 0, "↑ drop preferred", transform=on_zero, ha="left", va="bottom", fontsize=7, color="0.35")
-    ax.text(0.005, 0, "↓ serve preferred", transform=on_zero, ha="left", va="top", fontsize=7, color="0.35")
     ax.grid(alpha=0.25)
+    if not episodes:
+        ax.set_xticks([])
+        _no_data(ax, "no episodes yet")
+    elif all(r[2] is None and r[3] is None for r in series):
+        _no_data(ax, "no P_s: a flat Q-table\nhas no approach phase")
+    else:
+        on_zero = ax.get_yaxis_transform()  # x in axes fraction, y in data: the hints sit on the null line
+        ax.text(0.005, 0, "↑ drop preferred", transform=on_zero, ha="left", va="bottom", fontsize=7, color="0.35")
+        ax.text(0.005, 0, "↓ serve preferred", transform=on_zero, ha="left", va="top", fontsize=7, color="0.35")
     if legend:
         ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2, fontsize=8, frameon=False)
 
@@ -279,6 +290,9 @@ def draw_strip(ax: Any, d: ParticipantData, legend: bool = True) -> None:
     ax.set_xlim(0.3, longest + 0.7)
     ax.xaxis.set_major_locator(_integer_ticks())
     ax.set_xlabel("episode within the set")
+    if not d.episodes:
+        ax.set_xticks([])
+        _no_data(ax, "no episodes yet")
     ax.grid(axis="x", alpha=0.2)
     if legend:
         order = [k for k in ("S1", "S2", "S3", "S?", "robot", "human", "unknown", "aborted") if k in points]

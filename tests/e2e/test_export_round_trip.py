@@ -7,6 +7,8 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 from typer.testing import CliRunner
 
 from colearn_cli.cli.main import app
@@ -171,4 +173,12 @@ def test_formula_starts_are_escaped_and_unescaped(text: str) -> None:
 
 def test_numbers_and_plain_text_are_left_alone() -> None:
     assert escape_formula(-10.0) == -10.0 and escape_formula("took it") == "took it"
-    assert unescape_formula("'quoted") == "'quoted"
+    assert unescape_formula("'quoted") == "'quoted" and escape_formula("'quoted") == "'quoted"
+    assert escape_formula("'=x") == "''=x"
+
+
+@given(st.text())
+def test_escaping_any_text_is_undone_exactly_and_leaves_no_formula_start(text: str) -> None:
+    escaped = escape_formula(text)
+    assert unescape_formula(escaped) == text
+    assert not str(escaped).startswith(("=", "+", "-", "@", "\t", "\r"))

@@ -98,3 +98,19 @@ def test_strip_categories() -> None:
     assert strip_category({"outcome": "success", "strategy": "S2"}) == "S2"
     assert strip_category({"outcome": "failure", "liability": "robot", "liability_override": "human"}) == "human"
     assert strip_category({"outcome": "aborted"}) == "aborted"
+
+
+def test_a_participant_without_episodes_and_a_flat_table_still_get_every_figure(tmp_path: Path) -> None:
+    db = tmp_path / "edge.db"
+    with Store(db) as store:
+        protocol = load_protocol("quick").with_overrides({"decomposition": "false"}, origin="test")
+        flat = simulate(store, protocol, ["puller"], participants=1, seed=2)[0].participant_id
+        store.add_participant("P-EMPTY", protocol_name="thesis", protocol_values={"sets": 4, "set_seconds": 600.0},
+                              layout="phase27")
+    out = tmp_path / "report"
+    result = runner.invoke(app, ["report", "--db", str(db), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    for pid in (flat, "P-EMPTY"):
+        for name in FIGURES:
+            _check_figure(out / pid / name)
+    assert "P-EMPTY (live)" in (out / "summary.md").read_text(encoding="utf-8")
