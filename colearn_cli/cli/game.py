@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from typing import Annotated
 
 import typer
@@ -65,6 +66,9 @@ def game_command(
         except ValueError as exc:
             raise fail(str(exc)) from None
     settings = TaskSettings.from_mapping(load_protocol(protocol))
+    if not re.fullmatch(r"mouse|[a-z0-9_]+(\+[a-z0-9_]+)*", settings.hold_key):
+        raise fail(f"task.hold_key = {settings.hold_key!r} is not a key name; allowed: mouse, or a "
+                   "Textual key name in lower case (space, enter, f, ctrl+b, ...)")
     app = make_game_app(settings, connect=address, mode=VIEW if view else PLAY, practice=practice,
                         sound=sound, seed=seed)
     app.run()

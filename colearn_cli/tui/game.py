@@ -369,6 +369,15 @@ class GameApp(App[None]):
     def on_violation(self, violation: Violation) -> None:
         self.violations.append(violation)
 
+    def on_resize(self, event: events.Resize) -> None:
+        # the judge measures in the field's current proportions, as the ring is drawn
+        if self.game is not None:
+            self.call_after_refresh(self._match_aspect)
+
+    def _match_aspect(self) -> None:
+        if self.game is not None:
+            self.game.judge.aspect = self.field.aspect
+
     # -- input ----------------------------------------------------------------------
     _pointer: Point | None = None
 

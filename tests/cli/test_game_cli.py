@@ -24,3 +24,10 @@ def test_bad_game_requests_get_one_line_and_exit_2(args, says):
     assert res.exit_code == 2, res.output
     lines = [line for line in res.output.splitlines() if line.strip()]
     assert len(lines) == 1 and says in lines[0], res.output
+
+
+def test_a_hold_key_that_is_no_key_name_is_refused(tmp_path):
+    proto = tmp_path / "p.toml"
+    proto.write_text('extends = "thesis"\n[task]\nhold_key = "Space Bar"\n')
+    res = CliRunner().invoke(app, ["game", "--practice", "--protocol", str(proto)])
+    assert res.exit_code == 2 and "hold_key" in res.output and "allowed" in res.output
