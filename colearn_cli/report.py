@@ -232,7 +232,7 @@ def draw_preference(ax: Any, d: ParticipantData, legend: bool = True) -> None:
         ax.text(first, top, f" set {set_index}", transform=ax.get_xaxis_transform(), va="top", ha="left", fontsize=8, color="0.3")
     ax.set_xlabel("episode")
     ax.xaxis.set_major_locator(_integer_ticks())
-    ax.set_ylabel("P_s = Q(drop) - Q(serve)")
+    ax.set_ylabel("P_s = Q(drop) - Q(serve)\n> 0 drop preferred, < 0 serve")
     if episodes:
         ax.set_xlim(min(episodes) - 0.5, max(episodes) + 0.5)
         lo, hi = ax.get_ylim()
@@ -244,10 +244,7 @@ def draw_preference(ax: Any, d: ParticipantData, legend: bool = True) -> None:
         _no_data(ax, "no episodes yet")
     elif all(r[2] is None and r[3] is None for r in series):
         _no_data(ax, "no P_s: a flat Q-table\nhas no approach phase")
-    else:
-        on_zero = ax.get_yaxis_transform()  # x in axes fraction, y in data: the hints sit on the null line
-        ax.text(0.005, 0, "↑ drop preferred", transform=on_zero, ha="left", va="bottom", fontsize=7, color="0.35")
-        ax.text(0.005, 0, "↓ serve preferred", transform=on_zero, ha="left", va="top", fontsize=7, color="0.35")
+
     if legend:
         ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2, fontsize=8, frameon=False)
 
