@@ -134,16 +134,23 @@ SCHEMA: dict[str, Key] = {
     "calibration.workspace_hi": _k("calibration", "vec3", [0.85, 0.35, 1.15], "workspace box, upper corner, robot base frame"),
     "calibration.grasp_radius_m": _k("calibration", "float", 0.12, "glove this close to the robot hand is at the object", lo=0.01, hi=1),
     "calibration.take_away_m": _k("calibration", "float", 0.12, "a grasping glove this far from the open hand has taken the object", lo=0.01, hi=1),
-    # the predetermined motions (robot base frame; quaternions x, y, z, w)
-    "poses.home_position": _k("poses", "vec3", [0.45, 0.0, 0.75], "home, holding the object"),
-    "poses.home_orientation": _k("poses", "quat", [-0.5, 0.5, -0.5, 0.5], "home orientation (tool z toward the human, palm down)"),
-    "poses.handover_position": _k("poses", "vec3", [0.62, 0.0, 0.80], "where go_to_human goes"),
+    # the predetermined motions (robot base frame; quaternions x, y, z, w). The defaults are the
+    # PyBullet world's (tests/worlds/test_ros_hardware.py keeps them equal): tool frame z out of
+    # the flange towards the human, y the SoftHand's palm normal.
+    "poses.home_position": _k("poses", "vec3", [0.35, -0.25, 0.75], "home, holding the object"),
+    "poses.home_orientation": _k("poses", "quat", [0.0, 0.7071068, 0.0, 0.7071068], "home and en route: palm sideways"),
+    "poses.handover_position": _k("poses", "vec3", [0.60, 0.0, 0.92], "the handover point when no hand is in the workspace"),
     "poses.drop_orientation": _k("poses", "quat", [-0.5, 0.5, -0.5, 0.5], "robot palm down (drop)"),
     "poses.serve_orientation": _k("poses", "quat", [0.5, 0.5, 0.5, 0.5], "robot palm up (serve)"),
+    "poses.en_route": _k("poses", "float", 0.6, "go_to_human goes this fraction of the way; drop / serve arrive", lo=0.0, hi=1.0),
+    "poses.follow_hand": _k("poses", "bool", True, "hand over above the tracked hand when it is in the workspace (Cartesian commands only)"),
+    "poses.catch_above_m": _k("poses", "float", 0.14, "the object this far above a hand in the workspace", lo=0.0, hi=0.5),
+    "poses.reach_lo": _k("poses", "vec3", [0.50, -0.25, 0.85], "handover targets are clamped into this box, lower corner"),
+    "poses.reach_hi": _k("poses", "vec3", [0.70, 0.25, 0.98], "handover targets are clamped into this box, upper corner"),
     "poses.home_joints": _k("poses", "joints", [], "home, joint space (joint commands only)", optional=True),
-    "poses.handover_joints": _k("poses", "joints", [], "after go_to_human, joint space", optional=True),
-    "poses.drop_joints": _k("poses", "joints", [], "drop, joint space", optional=True),
-    "poses.serve_joints": _k("poses", "joints", [], "serve, joint space", optional=True),
+    "poses.handover_joints": _k("poses", "joints", [], "at the handover point, palm sideways, joint space", optional=True),
+    "poses.drop_joints": _k("poses", "joints", [], "drop at the handover point, joint space", optional=True),
+    "poses.serve_joints": _k("poses", "joints", [], "serve at the handover point, joint space", optional=True),
     # limits colearn never exceeds (the controller's own limits stay in charge)
     "limits.max_speed_m_s": _k("limits", "float", 0.25, "end-effector speed of the set-points", lo=0.001, hi=1.0),
     "limits.max_angular_speed_rad_s": _k("limits", "float", 0.8, "end-effector rotation speed", lo=0.001, hi=3.0),
@@ -220,7 +227,8 @@ def _coerce(key: str, raw: Any, origin: str) -> Any:
         norm = math.sqrt(sum(float(x) ** 2 for x in raw))
         if abs(norm - 1.0) > 1e-3:
             raise _fail(origin, key, raw, f"has norm {norm:.4f}")
-        return [float(x) / norm for x in raw]
+        # renormalise only what needs it, so that a profile written back reads back the same
+        return [float(x) / norm for x in raw] if abs(norm - 1.0) > 1e-9 else [float(x) for x in raw]
     if kind == "mat3":
         if len(raw) != 3 or not all(isinstance(r, list) and len(r) == 3 and all(_number(x) for x in r) for r in raw):
             raise _fail(origin, key, raw, "has the wrong shape")
@@ -256,7 +264,15 @@ def _check_relations(values: dict[str, Any], origin: str) -> None:
     axis = values["calibration.palm_axis"]
     if math.sqrt(sum(x * x for x in axis)) < 1e-6:
         raise HardwareError(f"{origin}: calibration.palm_axis = {axis} is zero; allowed: a non-zero vector")
+    rlo, rhi = values["poses.reach_lo"], values["poses.reach_hi"]
+    if not all(a <= b for a, b in zip(rlo, rhi)):
+        raise HardwareError(f"{origin}: poses.reach_lo = {rlo} is above poses.reach_hi = {rhi}; allowed: lo <= hi on every axis")
     if normalise_type(values["arm.command_type"]) in JOINT_COMMAND_TYPES:
+        if values["poses.follow_hand"]:
+            raise HardwareError(
+                f"{origin}: poses.follow_hand = true but arm.command_type = {values['arm.command_type']!r} "
+                "sends joint positions (colearn solves no inverse kinematics); allowed: false"
+            )
         for name in ("home", "handover", "drop", "serve"):
             key = f"poses.{name}_joints"
             if not values[key]:
@@ -333,7 +349,7 @@ def _toml(v: Any) -> str:
     if isinstance(v, list):
         return "[" + ", ".join(_toml(x) for x in v) + "]"
     if isinstance(v, float):
-        return repr(round(v, 6))
+        return repr(v)
     return repr(v)
 
 

@@ -26,6 +26,7 @@ from typing import Any, Protocol as TypingProtocol
 import numpy as np
 
 from colearn_cli.core import spaces
+from colearn_cli.core.humans import AT_HUMAN, HOME, MOVING
 from colearn_cli.core.signals import (
     FLOOR,
     HUMAN_HAND,
@@ -301,6 +302,9 @@ class RosWorld(World):
         self._taken = False
         self._was_at_object_open = False
         self._action: str | None = None
+        self._loc = HOME  # home | moving | at_human, as the simulated worlds name it
+        self._orient: str | None = None
+        self._handover: tuple[float, float, float] | None = None
 
         self.bridge = bridge if bridge is not None else RoslibpyBridge(
             hardware["bridge.host"], int(hardware["bridge.port"]), float(hardware["bridge.connect_timeout_s"])
@@ -590,7 +594,7 @@ class RosWorld(World):
             self._was_at_object_open = False
             self._action = None
         self._publish_hand(1.0)
-        self._move_to("home")
+        self._go_home()
         deadline = self.clock() + max(30.0, float(getattr(self.protocol, "reset_seconds", 8.0)) * 4)
         sig = self.advance(lambda s: s.motion_done, timeout=deadline - self.clock())
         if not sig.motion_done:
@@ -602,48 +606,105 @@ class RosWorld(World):
             reset_task()
         return self.signals()
 
-    def _move_to(self, pose: str) -> None:
+    def _move_to(self, goal: tuple[float, ...], orientation: tuple[float, ...] | None = None) -> None:
+        """A speed-limited straight motion from the current set-point to `goal` (a tool position
+        with `orientation`, or 7 joint angles in joint mode)."""
         hw = self.hw
         with self.lock:
             if self.joint_mode:
                 start = self.setpoint or self.joints
-                goal = tuple(hw[f"poses.{pose}_joints"])
                 if start is None:
                     raise WorldError("no arm state yet: cannot plan a joint motion")
                 self.motion = joint_motion(start, goal, float(hw["limits.max_joint_speed_rad_s"]), self.rate_hz)
-            else:
-                p0 = self.setpoint or (tuple(self.ee_position) if self.ee_position is not None else None)
-                q0 = self.setpoint_q or self.ee_orientation or tuple(hw["poses.home_orientation"])
-                if p0 is None:
-                    raise WorldError("no arm state yet: cannot plan a Cartesian motion")
-                if pose == "home":
-                    p1, q1 = hw["poses.home_position"], hw["poses.home_orientation"]
-                elif pose == "handover":
-                    p1, q1 = hw["poses.handover_position"], q0
-                else:  # drop / serve: the orientation at the handover position
-                    p1, q1 = hw["poses.handover_position"], hw[f"poses.{pose}_orientation"]
-                self.motion = cartesian_motion(
-                    p0, q0, tuple(p1), tuple(q1),
-                    float(hw["limits.max_speed_m_s"]), float(hw["limits.max_angular_speed_rad_s"]), self.rate_hz,
-                )
-                if self.setpoint_q is None:
-                    self.setpoint_q = tuple(q0)
+                return
+            p0 = self.setpoint or (tuple(self.ee_position) if self.ee_position is not None else None)
+            q0 = self.setpoint_q or self.ee_orientation or tuple(hw["poses.home_orientation"])
+            if p0 is None:
+                raise WorldError("no arm state yet: cannot plan a Cartesian motion")
+            q1 = tuple(orientation) if orientation is not None else tuple(q0)
+            self.motion = cartesian_motion(
+                p0, q0, tuple(goal), q1,
+                float(hw["limits.max_speed_m_s"]), float(hw["limits.max_angular_speed_rad_s"]), self.rate_hz,
+            )
+            if self.setpoint_q is None:
+                self.setpoint_q = tuple(q0)
+
+    def _go_home(self) -> None:
+        hw = self.hw
+        with self.lock:
+            self._loc, self._orient, self._handover = HOME, None, None
+        if self.joint_mode:
+            self._move_to(tuple(hw["poses.home_joints"]))
+        else:
+            self._move_to(tuple(hw["poses.home_position"]), tuple(hw["poses.home_orientation"]))
+
+    def _handover_target(self) -> tuple[float, float, float]:
+        """Above the human hand if it is in the workspace (follow_hand), else the fixed handover
+        point; clamped into the reach box, and kept once chosen (the PyBullet world's rule)."""
+        hw = self.hw
+        with self.lock:
+            if self._handover is not None:
+                return self._handover
+            hand = self.glove.position if self.glove.valid else None
+        target = tuple(hw["poses.handover_position"])
+        if hw["poses.follow_hand"] and hand is not None and self.rules.workspace.contains(hand):
+            target = (hand[0], hand[1], hand[2] + float(hw["poses.catch_above_m"]))
+        lo, hi = hw["poses.reach_lo"], hw["poses.reach_hi"]
+        clamped = tuple(min(max(v, a), b) for v, a, b in zip(target, lo, hi))
+        with self.lock:
+            self._handover = clamped  # type: ignore[assignment]
+        return clamped  # type: ignore[return-value]
 
     def start(self, action: str) -> None:
+        """The seven actions as the simulation moves: go_to_human sets off `en_route` of the way
+        towards the handover point; drop / serve arrive there turned palm down / up (at home,
+        for the flat learner, they only turn); the hand opens to partial_closure or fully."""
         self._raise_if_tripped()
         action = spaces.physical_action(action)
         if action not in spaces.ACTIONS:
             raise ValueError(f"unknown action {action!r}; allowed: {', '.join(spaces.ACTIONS)}")
+        hw = self.hw
         with self.lock:
             self._action = action
+            loc = self._loc
         if action == spaces.WAIT:
             return
         if action == spaces.GO_TO_HUMAN:
-            self._move_to("handover")
+            if loc != HOME:
+                return  # already on the way or there: nothing to do
+            f = float(hw["poses.en_route"])
+            if self.joint_mode:
+                home, there = np.array(hw["poses.home_joints"]), np.array(hw["poses.handover_joints"])
+            else:
+                home, there = np.array(hw["poses.home_position"]), np.array(self._handover_target())
+            via = tuple(float(x) for x in home + f * (there - home))
+            self._move_to(via, None)
+            with self.lock:
+                self._loc = MOVING
         elif action in (spaces.DROP, spaces.SERVE):
-            self._move_to(action)
+            if self.joint_mode:
+                goal = tuple(hw[f"poses.{action}_joints"])
+                self._move_to(goal)
+                with self.lock:
+                    self._loc, self._orient = (AT_HUMAN if loc != HOME else HOME), action
+                return
+            orientation = tuple(hw[f"poses.{action}_orientation"])
+            if loc == HOME:
+                self._move_to(tuple(hw["poses.home_position"]), orientation)
+            else:
+                if loc == MOVING:
+                    with self.lock:
+                        self._handover = None  # the hand may have come in since the robot set off
+                self._move_to(self._handover_target(), orientation)
+                with self.lock:
+                    self._loc = AT_HUMAN
+            with self.lock:
+                self._orient = action
         elif action == spaces.OPEN_PARTIAL:
-            self._publish_hand(self.partial_closure)
+            with self.lock:
+                already = self.closure_target <= self.partial_closure
+            if not already:
+                self._publish_hand(self.partial_closure)
         elif action == spaces.OPEN_FULL:
             self._publish_hand(0.0)
 

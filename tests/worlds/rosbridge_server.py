@@ -175,6 +175,10 @@ class KinematicLab:
         self.ee = np.array(hw["poses.home_position"], float)
         self.ee_q = tuple(hw["poses.home_orientation"])
         self.q = tuple(hw["poses.home_joints"]) if self.joint_mode else (0.0,) * 7
+        if self.joint_mode:
+            pos, rot = rosmsg.iiwa7_fk(self.q, hw["arm.tool_offset_m"])
+            self.ee, self.ee_q = pos, rosmsg.matrix_to_quat(rot)
+        self.last_command_t = 0.0
         self.pull = np.zeros(3)  # the human's pull displaces the compliant arm from its set-point
         self.pull_goal = np.zeros(3)
         self.pull_speed = 0.5  # m/s
@@ -200,6 +204,7 @@ class KinematicLab:
     # ---------------------------------------------------------- commands in
     def _on_arm_command(self, msg: dict) -> None:
         with self.lock:
+            self.last_command_t = time.monotonic()
             if self.joint_mode:
                 t = normalise_type(self.hw["arm.command_type"])
                 if t == "lbr_fri_idl/LBRJointPositionCommand":
@@ -432,16 +437,17 @@ class LabPerson:
         hw = self.lab.hw
         with self.lab.lock:
             ee, q, closure = self.lab.ee.copy(), self.lab.ee_q, self.lab.closure
-        if np.linalg.norm(ee - np.array(hw["poses.home_position"])) < 0.02:
-            where = HOME
-        elif np.linalg.norm(ee - np.array(hw["poses.handover_position"])) < 0.02:
-            where = AT_HUMAN
-        else:
-            where = MOVING
+            still = time.monotonic() - self.lab.last_command_t > 0.1
         orientation = None
         for name in ("drop", "serve"):
             if rosmsg.quat_angle(q, hw[f"poses.{name}_orientation"]) < 0.05:
                 orientation = name
+        if np.linalg.norm(ee - np.array(hw["poses.home_position"])) < 0.02:
+            where = HOME
+        elif still and orientation is not None:
+            where = AT_HUMAN  # arrived, turned for the handover
+        else:
+            where = MOVING
         return Perception(
             t=t, time_left=max(0.0, self.episode_seconds - t), robot_location=where,
             robot_orientation=orientation, closure=closure,
@@ -454,7 +460,7 @@ class LabPerson:
 
         from colearn_cli.core.humans import Intent
 
-        carrying = False
+        carrying = reaching = False
         own = Intent()  # what the person knows of their own hand: what they last meant to do
         while not self._stop.wait(self.tick_s):
             # before the reset the person waits at the button (the scripted humans hold their palm)
@@ -464,19 +470,25 @@ class LabPerson:
             with self.lab.lock:
                 ee = self.lab.ee.copy()
             there = p.robot_location == AT_HUMAN
+            if not (intent.grasp and there):
+                reaching = False
             if not intent.hand_in_ws:
                 carrying = False
                 self.lab.pull_goal = np.zeros(3)
                 goal = self.REST
             elif intent.grasp and there:
-                if intent.pull and (carrying or p.closure <= 0.95):
+                # the hand reaches the object first; only a hand at the object can pull it
+                with self.lab.lock:
+                    at_object = reaching and self.lab.glove_position == self.lab.glove_goal
+                if carrying or (intent.pull and at_object and p.closure <= 0.95):
                     carrying = True  # the object slides out of the partly open hand
                     self.lab.pull_goal = np.zeros(3)
                     goal = (ee[0] + self.CARRY_M, ee[1], ee[2])
                 else:
-                    self.lab.pull_goal = np.array([self.PULL_M if intent.pull else 0.0, 0.0, 0.0])
+                    self.lab.pull_goal = np.array([self.PULL_M if intent.pull and at_object else 0.0, 0.0, 0.0])
                     pulled = ee + self.lab.pull
                     goal = (pulled[0], pulled[1], pulled[2])
+                    reaching = True
             elif there and intent.palm_up:
                 goal = (ee[0], ee[1], ee[2] - self.CATCH_BELOW_M)
             else:

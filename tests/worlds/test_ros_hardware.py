@@ -49,7 +49,8 @@ def _write(tmp_path: Path, text: str) -> Path:
         ("[calibration]\nrotation = [[1,0,0],[0,1,0],[0,0,-1]]\n", "is a reflection"),
         ("[poses]\nhome_orientation = [0, 0, 0, 2]\n", "has norm 2.0000; allowed: a unit quaternion"),
         ("[calibration]\nworkspace_lo = [1, 0, 0]\nworkspace_hi = [0.5, 1, 1]\n", "is not below calibration.workspace_hi"),
-        ("[arm]\ncommand_type = \"lbr_fri_idl/msg/LBRJointPositionCommand\"\n", "poses.home_joints is empty but arm.command_type"),
+        ("[arm]\ncommand_type = \"lbr_fri_idl/msg/LBRJointPositionCommand\"\n[poses]\nfollow_hand = false\n", "poses.home_joints is empty but arm.command_type"),
+        ("[arm]\ncommand_type = \"lbr_fri_idl/msg/LBRJointPositionCommand\"\n", "poses.follow_hand = true but arm.command_type"),
         ("[watchdog]\nquiet_limit_s = \"fast\"\n", "watchdog.quiet_limit_s = 'fast' has the wrong type; allowed: a number"),
         ("[glove]\nsource = \"vicon\"\n", "glove.source = 'vicon' is not allowed; allowed: one of ros, natnet"),
         ("[bridge\n", "not valid TOML"),
@@ -78,3 +79,18 @@ def test_ros2_spellings_of_message_types_are_accepted():
 def test_quaternions_are_normalised_and_sections_read_as_attributes():
     p = default_profile().with_values({"poses.serve_orientation": [0.0, 0.0, 0.0, 1.0005]})
     assert p.poses.serve_orientation == pytest.approx([0.0, 0.0, 0.0, 1.0])
+
+
+def test_the_default_poses_are_the_pybullet_worlds():
+    """The real robot moves as the simulation does: same points, same orientations, same rule."""
+    pb = pytest.importorskip("colearn_cli.worlds.pybullet")
+    from colearn_cli.worlds import rosmsg
+
+    p = default_profile()
+    assert p.poses.home_position == pytest.approx(pb.HOME_TCP)
+    assert p.poses.handover_position == pytest.approx(pb.HANDOVER_TCP)
+    assert p.poses.reach_lo == pytest.approx(pb.TCP_REACH_LO) and p.poses.reach_hi == pytest.approx(pb.TCP_REACH_HI)
+    assert p.poses.en_route == pytest.approx(pb.EN_ROUTE)
+    assert p.poses.catch_above_m == pytest.approx(pb.CATCH_BELOW)
+    for key, name in (("home_orientation", None), ("drop_orientation", "drop"), ("serve_orientation", "serve")):
+        assert rosmsg.quat_angle(p.poses.values[key], rosmsg.matrix_to_quat(pb.ORIENTATIONS[name])) < 1e-6

@@ -10,6 +10,7 @@ from tests.worlds.rosbridge_server import Lab
 
 from colearn_cli.core import signals as sg
 from colearn_cli.core.signals import detect
+from colearn_cli.worlds import rosmsg
 from colearn_cli.worlds.hardware import load_hardware
 from colearn_cli.worlds.ros import DROP, SUCCESS, protocol_overrides
 
@@ -37,18 +38,45 @@ def test_reset_goes_home_with_the_hand_closed_and_the_clock_running(lab):
     assert not det.hand_in_ws and not det.palm_up
 
 
-def test_go_to_human_reaches_the_handover_pose_within_the_speed_limit(lab):
+def test_go_to_human_sets_off_towards_the_handover_point_within_the_speed_limit(lab):
     lab.world.reset()
     lab.server.received.clear()
     lab.world.start("go_to_human")
     sig = lab.world.advance(done, timeout=10)
     assert sig.motion_done
-    assert np.allclose(lab.robot.actual_ee(), lab.hw["poses.handover_position"], atol=0.01)
+    home, there = np.array(lab.hw["poses.home_position"]), np.array(lab.hw["poses.handover_position"])
+    assert np.allclose(lab.robot.actual_ee(), home + lab.hw["poses.en_route"] * (there - home), atol=0.01)
     points = [np.array([m["pose"]["position"][k] for k in "xyz"]) for _, m in lab.server.messages(lab.hw["arm.command_topic"])]
     assert len(points) >= 2
     max_step = lab.hw["limits.max_speed_m_s"] / lab.hw["arm.command_rate_hz"]
     steps = [float(np.linalg.norm(b - a)) for a, b in zip(points, points[1:])]
     assert max(steps) <= max_step + 1e-9
+
+
+def test_drop_and_serve_arrive_turned_palm_down_or_up(lab):
+    w = lab.world
+    w.reset()
+    w.start("go_to_human")
+    w.advance(done, timeout=10)
+    w.start("drop")
+    w.advance(done, timeout=10)
+    assert np.allclose(lab.robot.actual_ee(), lab.hw["poses.handover_position"], atol=0.01)
+    assert rosmsg.quat_angle(lab.robot.ee_q, lab.hw["poses.drop_orientation"]) < 0.05
+    w.start("serve")  # already there: only the wrist turns
+    w.advance(done, timeout=10)
+    assert rosmsg.quat_angle(lab.robot.ee_q, lab.hw["poses.serve_orientation"]) < 0.05
+
+
+def test_the_handover_point_is_above_a_hand_in_the_workspace(lab):
+    w = lab.world
+    w.reset()
+    lab.robot.set_glove_base((0.62, 0.1, 0.75), palm_up=True)
+    w.start("go_to_human")
+    w.advance(done, timeout=10)
+    w.start("serve")
+    w.advance(done, timeout=10)
+    # above the hand by catch_above_m, clamped into the reach box (z >= 0.85)
+    assert np.allclose(lab.robot.actual_ee(), (0.62, 0.1, 0.89), atol=0.01)
 
 
 def test_the_glove_gives_hand_in_workspace_and_palm_up_in_the_base_frame(lab):
@@ -164,14 +192,18 @@ def test_ros2_joint_position_driver_reaches_the_same_poses():
         w.start("go_to_human")
         w.advance(done, timeout=10)
         w.advance(lambda s: s.ee_displacement_m < 1e-6, timeout=5)
-        assert np.allclose(lab.robot.q, lab.hw["poses.handover_joints"], atol=1e-9)
-        assert np.allclose(lab.robot.actual_ee(), lab.hw["poses.handover_position"], atol=0.01)
+        home, there = np.array(lab.hw["poses.home_joints"]), np.array(lab.hw["poses.handover_joints"])
+        assert np.allclose(lab.robot.q, home + lab.hw["poses.en_route"] * (there - home), atol=1e-9)
         cmds = [np.array(m["joint_position"]) for _, m in lab.server.messages(lab.hw["arm.command_topic"])]
         max_step = lab.hw["limits.max_joint_speed_rad_s"] / lab.hw["arm.command_rate_hz"]
         assert max(float(np.max(np.abs(b - a))) for a, b in zip(cmds, cmds[1:])) <= max_step + 1e-9
+        w.start("serve")
+        w.advance(done, timeout=10)
         # once the last set-point has arrived, measured (forward kinematics) and commanded agree
         sig = w.advance(lambda s: s.ee_displacement_m < 1e-6, timeout=5)
         assert sig.ee_displacement_m < 1e-6
+        assert np.allclose(lab.robot.q, lab.hw["poses.serve_joints"], atol=1e-9)
+        assert np.allclose(lab.robot.actual_ee(), lab.hw["poses.handover_position"], atol=1e-3)
     finally:
         lab.close()
 
