@@ -118,6 +118,7 @@ class GameLink:
         self._lost_at: float | None = None  # runner's clock when tracking_lost arrived
         self._seq = 0
         self._drained = 0
+        self._serving: set[asyncio.Task] = set()
 
     # -- lifecycle ------------------------------------------------------------------
     async def start(self) -> int:
@@ -131,9 +132,18 @@ class GameLink:
         writer = self._writer
         if writer is not None:
             self._send(wire.make(wire.BYE, self._mono(), self._wall(), reason="runner closing"))
+            try:
+                await asyncio.wait_for(writer.drain(), 1.0)
+            except (ConnectionError, OSError, asyncio.TimeoutError):
+                pass
             writer.close()
         if self._server is not None:
             self._server.close()
+        for task in list(self._serving):
+            task.cancel()
+        if self._serving:
+            await asyncio.gather(*self._serving, return_exceptions=True)
+        if self._server is not None:
             await self._server.wait_closed()
             self._server = None
 
@@ -361,6 +371,10 @@ class GameLink:
             self._log(msg, RUNNER)
 
     async def _serve(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+        task = asyncio.current_task()
+        if task is not None:
+            self._serving.add(task)
+            task.add_done_callback(self._serving.discard)
         peer = writer.get_extra_info("peername")
         if self._writer is not None:
             self._log(REJECTED, "link", peer=str(peer), reason="a game is already connected")
@@ -386,7 +400,7 @@ class GameLink:
                 self._receive(line)
                 if self._order.stage == "closed":
                     break
-        except (ConnectionError, OSError):
+        except (ConnectionError, OSError, asyncio.CancelledError):
             pass
         finally:
             self._drop(writer)

@@ -502,7 +502,10 @@ class GameApp(App[None]):
         field.ghost = self._ghost(t) if self.mode == VIEW else None
         who = "Simulated participant · " if self.mode == VIEW else ""
         self._put(episode, f"{who}Episode {self.episode}")
-        if stage != DONE:
+        if stage == DONE:
+            self._put(cue, "")
+            self._set_classes(cue, "")
+        else:
             lost = "" if tracking else self._lost_text(t)
             self._put(cue, "● TRACKING" if tracking else f"○ NOT TRACKING{lost}")
             self._set_classes(cue, "tracking" if tracking else "lost")
