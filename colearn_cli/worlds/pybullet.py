@@ -80,6 +80,7 @@ HUMAN_TURN: Final = 2.0 * math.pi  # rad/s: the palm turns over in 0.5 s
 PULL_M: Final = 0.15  # m, a pull draws the grasping hand this far away from the robot
 CATCH_BELOW: Final = 0.14  # m, a palm held up waits this far beneath the object
 SIDE_GAP: Final = 0.025  # m, a palm held down waits this far beside the object
+MISS_M: Final = 0.12  # m, a misplaced palm-up hand is this far to the side: the object misses it
 
 # -- poses, robot base frame (the world frame; the floor is z = 0) ------------------------------
 HOME_TCP: Final = (0.35, -0.25, 0.75)
@@ -465,6 +466,7 @@ class PyBulletWorld(World):
         self._hand_cmd: tuple[float, float, float] = self.rest
         self._hand_roll = math.pi
         self._grip_anchor: tuple[float, float, float] | None = None
+        self._catch_offset = 0.0
         self._stage = BUTTON
         self._t0 = math.inf
         self._tracking = True
@@ -488,6 +490,12 @@ class PyBulletWorld(World):
         spot = (0.62 + self.rng.uniform(-0.04, 0.04), self.rng.uniform(-0.08, 0.08),
                 0.80 + self.rng.uniform(-0.04, 0.04))
         self._spot = _clamp(spot, tuple(a + 0.05 for a in lo), tuple(b - 0.05 for b in hi))
+        # a palm held up beneath the object fumbles the catch with the human's 1 - catch_skill (as
+        # the event world samples a catch): as the robot opens fully, the hand drifts off to one
+        # side, where the falling object misses it
+        skill = float(getattr(self.human, "catch_skill", 0.9))
+        miss = self.rng.random() >= skill
+        self._catch_offset = (MISS_M if self.rng.random() < 0.5 else -MISS_M) if miss else 0.0
         # the button stage: pressed after a reaction, full after hold_seconds, released after a reaction
         down = self.human.reaction_time(self.human_rng)
         self._release_at = self._t + down + self.protocol.hold_seconds + self.human.reaction_time(self.human_rng)
@@ -676,9 +684,10 @@ class PyBulletWorld(World):
                 rx, ry, rz = self._pb.getBasePositionAndOrientation(self.object, physicsClientId=self.cid)[0]
             level = math.hypot(self._hand_cmd[1] - ry, self._hand_cmd[2] - rz) < 0.005
             target = (rx + reach_x + (0.002 if level else SIDE_GAP), ry, rz)
-        elif hand_in and self._loc == AT_HUMAN and self._motion_done:
+        elif hand_in and self._loc == AT_HUMAN and self._motion is None:  # the arm is there, still
             tx, ty, tz = self._handover or HANDOVER_TCP
-            target = (tx, ty, tz - CATCH_BELOW) if palm_up else (tx + reach_x + SIDE_GAP, ty, tz)
+            fumble = self._catch_offset if self._closure_target == 0.0 else 0.0
+            target = (tx, ty + fumble, tz - CATCH_BELOW) if palm_up else (tx + reach_x + SIDE_GAP, ty, tz)
         elif hand_in:
             target = self._spot
         else:

@@ -20,6 +20,8 @@ from colearn_cli.core.signals import RUNNING, Signals, detect
 class _Scripted(HumanModel):
     """A participant who plays one fixed part (no learning, no randomness)."""
 
+    catch_skill = 1.0  # the palm-up hand is always where the object falls
+
     def __init__(self, name: str, enter: bool, palm_up: bool,
                  grasp_when: Callable[[Perception], bool] | None = None, pull: bool = True) -> None:
         self.name = name

@@ -277,3 +277,17 @@ def test_a_window_without_a_display_is_one_clear_error(monkeypatch):
     monkeypatch.setattr("sys.platform", "linux")
     with pytest.raises(UsageError, match="--gui: no display"):
         pw.make_pybullet_world(P, Absent(), 0, gui=True)
+
+
+class Clumsy(Catcher):
+    catch_skill = 0.0  # the palm is never quite beneath the object
+
+
+def test_a_clumsy_catcher_misses_the_dropped_object(world):
+    begin(world, Clumsy())
+    act(world, "go_to_human")
+    act(world, "drop")
+    world.start("open_full")
+    sig = world.advance(lambda s: state(world, s).object_state in (HELD_BY_HUMAN, ON_FLOOR), 4.0)
+    assert state(world, sig).object_state == ON_FLOOR
+    assert state(world, sig).hand_in_ws and state(world, sig).palm_up
