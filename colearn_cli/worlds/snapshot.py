@@ -70,7 +70,7 @@ def _scripts(rules_state: Callable[[Signals], str]) -> list[Script]:
         (CATCHER, (
             (None, None, "1 start: the robot home with the object;\nthe hand out, the button held"),
             (None, lambda s: s.task.stage == RUNNING and rules_state(s) == "held_by_robot", ""),
-            ("go_to_human", None, "2 start -> go_to_human: on the way,\nthe palm-up hand in the workspace"),
+            ("go_to_human", None, "2 start -> go_to_human: on the way,\nthe palm-up hand coming in"),
             ("drop", None, "3 approach -> drop: palm down\nover the palm-up hand"),
             ("open_full", lambda s: rules_state(s) in ("held_by_human", "on_floor"),
              "4 transfer -> open_full: caught (S1)"),
