@@ -163,6 +163,10 @@ class RoslibpyBridge(Bridge):
 
 # ---------------------------------------------------------------- the secondary task
 class TaskSource(TypingProtocol):
+    """The secondary task as the game reports it (game.link.GameLink is one). Optional extras
+    the world calls when present: `reset()` when the robot is home for a new episode, and
+    `check()` at every look, which raises a WorldError when the game has gone away."""
+
     def status(self) -> TaskStatus: ...
 
 
@@ -245,13 +249,14 @@ class RosWorld(World):
         bridge: Bridge | None = None,
         task_source: TaskSource | None = None,
         rules: DetectRules | None = None,
-        clock: Callable[[], float] = time.monotonic,
+        clock: Any = time.monotonic,
         natnet_receiver: Any = None,
         wait_first_s: float | None = None,
     ) -> None:
         self.protocol = protocol
         self.hw = hardware
-        self.clock = clock
+        # a core Clock (its monotonic now()) or a plain callable; time.monotonic by default
+        self.clock = clock.now if hasattr(clock, "now") else clock
         self.task_source = task_source if task_source is not None else ImmediateTask()
         ws = Workspace(tuple(hardware["calibration.workspace_lo"]), tuple(hardware["calibration.workspace_hi"]))
         self.rules = rules or DetectRules(workspace=ws, displacement_m=float(protocol.displacement_m))
@@ -710,8 +715,11 @@ class RosWorld(World):
 
     def advance(self, until: Until, timeout: float) -> Signals:
         deadline = self.clock() + max(0.0, timeout)
+        check_task = getattr(self.task_source, "check", None)  # the game link raises if the game went away
         while True:
             self._raise_if_tripped()
+            if callable(check_task):
+                check_task()
             sig = self.signals()
             if until(sig) or self.clock() >= deadline:
                 return sig

@@ -213,3 +213,39 @@ def test_the_calibrated_workspace_goes_to_the_protocol():
     over = protocol_overrides(hw)
     assert over["workspace_lo"] == [0.4, -0.2, 0.6]
     assert all(math.isfinite(x) for x in over["workspace_hi"])
+
+
+def test_a_task_source_that_went_away_aborts_the_advance():
+    from colearn_cli.core.signals import TaskStatus
+    from colearn_cli.worlds.base import WorldError
+
+    class Game:
+        gone = False
+
+        def status(self):
+            return TaskStatus(stage=sg.RUNNING)
+
+        def check(self):
+            if self.gone:
+                raise WorldError("game disconnected")
+
+    game = Game()
+    lab = Lab(task_source=game)
+    try:
+        lab.world.reset()
+        game.gone = True
+        with pytest.raises(WorldError, match="game disconnected"):
+            lab.world.advance(lambda s: False, timeout=2)
+    finally:
+        lab.close()
+
+
+def test_the_world_takes_the_studys_clock():
+    from colearn_cli.core.clock import RealClock
+
+    lab = Lab(clock=RealClock())
+    try:
+        sig = lab.world.reset()
+        assert sig.t == pytest.approx(RealClock().now(), abs=5.0)
+    finally:
+        lab.close()
