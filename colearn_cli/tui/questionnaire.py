@@ -118,9 +118,9 @@ class QuestionnaireScreen(Screen[Answers | None]):
         Binding("left,up", "back", "Back"),
         Binding("right,down", "forward", "Forward"),
         Binding("enter", "enter", "Next / confirm", show=False),
-        Binding("ctrl+s", "confirm", "Confirm and save"),
-        Binding("tab", "toggle_layout", "One item / all items", priority=True),
-        Binding("escape", "cancel", "Cancel (nothing saved)"),
+        Binding("ctrl+s", "confirm", "Save"),
+        Binding("tab", "toggle_layout", "One item / all", priority=True),
+        Binding("escape", "cancel", "Cancel"),
     ]
 
     current: reactive[int] = reactive(0)  # index into the items; == n_items means the review
