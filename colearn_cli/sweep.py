@@ -32,7 +32,7 @@ DASK = "dask"
 EXECUTORS = (LOCAL, DASK)
 BASE_LABEL = "base"
 
-#: tables whose INTEGER PRIMARY KEY `id` is re-numbered when a run is copied into the database
+#: parents before children when a run's rows are copied into the database (others: 5)
 _WRITE_ORDER = {"participants": 0, "sessions": 1, "sets": 2, "episodes": 3, "audit_log": 9}
 
 
@@ -259,7 +259,11 @@ def write_run(store: Store, result: RunResult) -> None:
     if old is not None:
         if old["kind"] != "simulated":
             raise UsageError(f"participant {pid} in {store.where} is a live participant; not replacing it")
+        # withdraw deletes every row naming the participant, the sweeps' plan rows too: keep those
+        plan_rows = store.conn.execute("SELECT * FROM sweep_runs WHERE participant_id = ?", (pid,)).fetchall()
         store.withdraw(pid, reason="replaced by a sweep run with the same variant, profile and seed")
+        with store.atomic():
+            store.conn.executemany(f"INSERT INTO sweep_runs VALUES ({', '.join('?' * 8)})", plan_rows)
     conn = store.conn
     tables = sorted(result.tables.items(), key=lambda kv: _WRITE_ORDER.get(kv[0], 5))
     with store.atomic():

@@ -158,6 +158,8 @@ def report_command(
                     row.append("-" if e.hedges_g is None else f"{e.hedges_g:+.2f}")
                 et.add_row(*row)
         console.print(et)
+    elif len(sweep.variants) == 1:
+        typer.echo("no effect sizes: the sweep has one variant only", err=True)
     else:
         typer.echo("no effect sizes: no variant is the thesis configuration (use --reference LABEL)", err=True)
     typer.echo(f"wrote {files.runs_csv}, {files.summary_csv}, {files.effects_csv} and {len(files.figures)} figures to {out}", err=True)

@@ -88,6 +88,15 @@ def test_resume_skips_finished_runs(serial, tmp_path):
     assert len(kept) == 8 and sum(kept[k] == v for k, v in stamped.items()) == 7  # not rewritten
     third = sweep(path, seeds=3)
     assert (third.ran, third.skipped) == (0, 12)
+    # a run left unfinished (not by a sweep: each run is one transaction) is replaced whole
+    with Store(path) as store:
+        pid = store.participants()[0]["id"]
+        store.set_status(pid, "running")
+    fourth = sweep(path, seeds=3)
+    assert (fourth.ran, fourth.skipped) == (1, 11)
+    with Store(path) as store:
+        assert store.participant(pid)["status"] == "finished"
+        assert store.conn.execute("SELECT COUNT(*) FROM sweep_runs").fetchone()[0] == 12
     # a resumed sweep holds the same data as one run straight through (row order aside)
     a, b = content(path), content(serial)
     assert {t: sorted(map(repr, v)) for t, v in a.items() if t not in ("sessions", "sets", "episodes")} == \
