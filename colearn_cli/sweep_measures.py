@@ -28,6 +28,7 @@ CRITERION: Final = 0.8
 MEASURES: Final[dict[str, tuple[str, str, str]]] = {
     "learning_pace": ("episodes", "R2", "episodes until the 10-episode success rate first reaches 80 %"),
     "readaptation": ("episodes", "R4", "episodes after the human's strategy switch until the rate recovers"),
+    "switch_uptake": ("episodes", "R4", "episodes after the switch until S2 (the pulled handover) is the majority of the window's successes"),
     "final_performance": ("%", "-", "successes / episodes in the last set"),
     "dominant_strategy_share": ("share", "R1", "share of the most used strategy among the last set's successes"),
     "strategy_entropy": ("bits", "R1", "entropy of S1/S2/S3 among the last set's successes (0 = one strategy)"),
@@ -59,6 +60,25 @@ def readaptation(outcomes: Sequence[str], switch_at: int | None, window: int = W
     return None if n is None else float(n)
 
 
+#: the strategy a switching human trains the robot to (the switcher turns to pulling: S2)
+SWITCH_TARGET: Final = "S2"
+
+
+def switch_uptake(rows: Sequence[Mapping[str, Any]], switch_at: int | None, window: int = WINDOW,
+                  target: str = SWITCH_TARGET) -> float | None:
+    """Episodes after the switch until, in a full window of post-switch episodes, more than
+    half of the successes are the strategy the human now trains (the robot has taken it up)."""
+    done = [r for r in rows if r["outcome"] != "aborted"]
+    if switch_at is None or switch_at > len(done):
+        return None
+    after = done[switch_at - 1:]
+    for k in range(window, len(after) + 1):
+        succ = [r for r in after[k - window:k] if r["outcome"] == "success"]
+        if succ and sum(r.get("strategy") == target for r in succ) > len(succ) / 2:
+            return float(k)
+    return None
+
+
 def _entropy(counts: Sequence[int]) -> float | None:
     total = sum(counts)
     if total == 0:
@@ -86,6 +106,7 @@ def run_measures(rows: Sequence[Mapping[str, Any]], profile: str) -> dict[str, f
     pace = episodes_to_criterion(outcomes, WINDOW, CRITERION)
     out["learning_pace"] = None if pace is None else float(pace)
     out["readaptation"] = readaptation(outcomes, switch_episode(profile))
+    out["switch_uptake"] = switch_uptake(done, switch_episode(profile))
 
     last_set = max(r["set_index"] for r in done)
     last = [r for r in done if r["set_index"] == last_set]

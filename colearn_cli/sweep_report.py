@@ -287,6 +287,7 @@ def figure(sweep: SweepRuns, summary: Sequence[Summary], measure: str, path: Pat
         if not any(r["measures"].get(measure) is not None for r in sweep.runs if r["profile"] == p):
             ax.text(j, 0.5, "not defined\nfor this profile", ha="center", va="center", fontsize=8,
                     color="grey", transform=ax.get_xaxis_transform())
+    ax.set_xlim(-0.5, npf - 0.5)
     ax.set_xticks(range(npf))
     ax.set_xticklabels(sweep.profiles)
     ax.set_xlabel("human profile")

@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from colearn_cli.sweep_measures import WINDOW, readaptation, run_measures, switch_episode
+from colearn_cli.sweep_measures import WINDOW, readaptation, run_measures, switch_episode, switch_uptake
 from colearn_cli.sweep_report import hedges_g, mean_ci, t_quantile
 
 
@@ -70,3 +70,13 @@ def test_mean_ci_and_hedges_g():
     assert d == pytest.approx(1 / math.sqrt(5 / 3)) and g == pytest.approx(d * (1 - 3 / 23))
     assert glo < g < ghi
     assert hedges_g([1, 1], [1, 1])[1] == 0.0 and hedges_g([1], [2, 3]) == (None, None, None, None)
+
+
+def test_switch_uptake_counts_post_switch_episodes_until_s2_is_the_majority():
+    r = rows("s" * 60, sets=4)
+    for x in r[30 + 12:]:
+        x["strategy"] = "S2"  # from post-switch episode 13 on the handovers are pulled
+    # the window of post-switch episodes 8..17 holds 5 x S1 and 5 x S2: not yet a majority; 9..18 is
+    assert switch_uptake(r, 31) == 18
+    assert switch_uptake(rows("s" * 60), 31) is None
+    assert switch_uptake(r, None) is None
