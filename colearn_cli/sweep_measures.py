@@ -28,7 +28,7 @@ CRITERION: Final = 0.8
 MEASURES: Final[dict[str, tuple[str, str, str]]] = {
     "learning_pace": ("episodes", "R2", "episodes until the 10-episode success rate first reaches 80 %"),
     "readaptation": ("episodes", "R4", "episodes after the human's strategy switch until the rate recovers"),
-    "switch_uptake": ("episodes", "R4", "episodes after the switch until S2 (the pulled handover) is the majority of the window's successes"),
+    "switch_uptake": ("episodes", "R4", "episodes after the switch until S2 (pulled) is most of a window's successes"),
     "final_performance": ("%", "-", "successes / episodes in the last set"),
     "dominant_strategy_share": ("share", "R1", "share of the most used strategy among the last set's successes"),
     "strategy_entropy": ("bits", "R1", "entropy of S1/S2/S3 among the last set's successes (0 = one strategy)"),

@@ -7,6 +7,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import textwrap
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -275,6 +276,9 @@ def figure(sweep: SweepRuns, summary: Sequence[Summary], measure: str, path: Pat
                 jitter = [x + width * 0.3 * (((k * 7919) % 11) / 10 - 0.5) for k in range(len(vals))]
                 ax.scatter(jitter, vals, s=10, color=cmap(i % 10), edgecolors="black", linewidths=0.4,
                            alpha=0.8, zorder=2)
+            if s is not None and 0 < s.n < s.runs:  # the measure is defined in some runs only
+                ax.text(x, 0.01, f"n={s.n}/{s.runs}", ha="center", va="bottom", fontsize=6, rotation=90,
+                        transform=ax.get_xaxis_transform())
             if s is not None and s.mean is not None:
                 xs.append(x)
                 means.append(s.mean)
@@ -292,7 +296,8 @@ def figure(sweep: SweepRuns, summary: Sequence[Summary], measure: str, path: Pat
     ax.set_xticklabels(sweep.profiles)
     ax.set_xlabel("human profile")
     ax.set_ylabel(f"{measure} ({unit})")
-    ax.set_title(f"{measure}{'' if req == '-' else f' ({req})'}: {doc}", fontsize=9)
+    title = f"{measure}{'' if req == '-' else f' ({req})'}: {doc}"
+    ax.set_title("\n".join(textwrap.wrap(title, 95)), fontsize=9)
     ax.grid(axis="y", alpha=0.3)
     ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2, frameon=False,
               title="variant: bar = mean, whisker = 95 % CI (t), dots = runs", title_fontsize=7)
