@@ -95,6 +95,7 @@ SCHEMA: dict[str, Key] = {
     "bridge.host": _k("bridge", "str", "127.0.0.1", "rosbridge host"),
     "bridge.port": _k("bridge", "int", 9090, "rosbridge websocket port", lo=1, hi=65535),
     "bridge.connect_timeout_s": _k("bridge", "float", 5.0, "give up connecting after", lo=0.1, hi=120),
+    "bridge.action_topic": _k("bridge", "str", "/colearn/action", "colearn announces each action it starts here (std_msgs/String, for rosbag records)", optional=True),
     # the arm
     "arm.driver": _k("arm", "str", "iiwa_stack", "the ROS driver", choices=("iiwa_stack", "lbr_fri_ros2", "other")),
     "arm.command_topic": _k("arm", "str", "/iiwa/command/CartesianPose", "where set-points go"),
@@ -132,7 +133,7 @@ SCHEMA: dict[str, Key] = {
     "calibration.palm_axis": _k("calibration", "vec3", [0.0, 0.0, -1.0], "the palm normal in the glove's body frame"),
     "calibration.workspace_lo": _k("calibration", "vec3", [0.35, -0.35, 0.55], "workspace box, lower corner, robot base frame"),
     "calibration.workspace_hi": _k("calibration", "vec3", [0.85, 0.35, 1.15], "workspace box, upper corner, robot base frame"),
-    "calibration.grasp_radius_m": _k("calibration", "float", 0.12, "glove this close to the robot hand is at the object", lo=0.01, hi=1),
+    "calibration.grasp_radius_m": _k("calibration", "float", 0.16, "glove this close to the robot hand is at the object (a palm held up to catch waits 14 cm below)", lo=0.01, hi=1),
     "calibration.take_away_m": _k("calibration", "float", 0.12, "a grasping glove this far from the open hand has taken the object", lo=0.01, hi=1),
     # the predetermined motions (robot base frame; quaternions x, y, z, w). The defaults are the
     # PyBullet world's (tests/worlds/test_ros_hardware.py keeps them equal): tool frame z out of

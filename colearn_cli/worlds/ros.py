@@ -327,6 +327,8 @@ class RosWorld(World):
         b = self.bridge
         self._pub_arm = b.publisher(hw["arm.command_topic"], hw["arm.command_type"])
         self._pub_hand = b.publisher(hw["hand.command_topic"], hw["hand.command_type"])
+        string_type = "std_msgs/msg/String" if "/msg/" in hw["arm.state_type"] else "std_msgs/String"  # ROS 2 spelling
+        self._pub_action = b.publisher(hw["bridge.action_topic"], string_type) if hw["bridge.action_topic"] else None
         b.subscribe(hw["arm.state_topic"], hw["arm.state_type"], self._on_arm)
         if hw["arm.wrench_topic"]:
             b.subscribe(hw["arm.wrench_topic"], hw["arm.wrench_type"], self._on_wrench)
@@ -672,6 +674,8 @@ class RosWorld(World):
         with self.lock:
             self._action = action
             loc = self._loc
+        if self._pub_action is not None:
+            self._pub_action({"data": action})
         if action == spaces.WAIT:
             return
         if action == spaces.GO_TO_HUMAN:

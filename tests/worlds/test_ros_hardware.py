@@ -43,7 +43,7 @@ def _write(tmp_path: Path, text: str) -> Path:
     [
         ("[arm]\ncommand_type = \"std_msgs/String\"\n", "arm.command_type = 'std_msgs/String' is not a message type colearn speaks; allowed: one of"),
         ("[bridge]\nport = 70000\n", "bridge.port = 70000 is out of range; allowed: an integer, 1 <= value <= 65535"),
-        ("[bridge]\nprot = 9090\n", "unknown key bridge.prot; allowed in [bridge]: host, port, connect_timeout_s"),
+        ("[bridge]\nprot = 9090\n", "unknown key bridge.prot; allowed in [bridge]: host, port, connect_timeout_s, action_topic"),
         ("[robot]\nx = 1\n", "unknown section [robot]; allowed: bridge"),
         ("[calibration]\npalm_axis = [0, 1]\n", "calibration.palm_axis = [0, 1] has the wrong shape; allowed: a list of 3 numbers"),
         ("[calibration]\nrotation = [[1,0,0],[0,1,0],[0,0,-1]]\n", "is a reflection"),
