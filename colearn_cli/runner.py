@@ -290,6 +290,7 @@ class LiveRun:
         self.between_done = threading.Event()
         self.recovered: int | None = None
         self.closed = False
+        self._thread: threading.Thread | None = None
         self.session_id = store.begin_session(
             self.pid, world=opts.world, human=(opts.human or (KEYBOARD if opts.world != "ros" else None)),
             command=command_line(), wall=clock.wall(), mono=clock.now(), resumed=opts.resume,
@@ -319,6 +320,7 @@ class LiveRun:
     # -- running (the study thread) ----------------------------------------------------------
     def run(self) -> None:
         """Run the sets from the start point to the end (or until quit); in the calling thread."""
+        self._thread = threading.current_thread()
         try:
             if self.start_set > self.protocol.sets:
                 # killed after the last set, before its questionnaire or interview
@@ -506,6 +508,19 @@ class LiveRun:
             self.between_done.set()
         return True
 
+    def shutdown(self, cause: str = "console closed") -> None:
+        """Let the study thread end now, whatever it is doing: the episode in progress is
+        aborted (and stored as such), waits are released. For a console that is closing."""
+        with self._lock:
+            if self.state != FINISHED:
+                self.state = QUITTING
+            self.control.stop_after_episode = True
+            if self.in_episode:
+                self.control.abort(cause)
+            self.control.running.set()
+            self.between_done.set()
+            self._interrupt()
+
     def add_note(self, text: str, wall: float | None = None, mono: float | None = None) -> None:
         text = text.strip()
         if not text:
@@ -585,6 +600,10 @@ class LiveRun:
     def close(self) -> None:
         if self.closed:
             return
+        thread = self._thread
+        if thread is not None and thread is not threading.current_thread() and thread.is_alive():
+            self.shutdown("the run closed")
+            thread.join(timeout=30)
         self.closed = True
         try:
             self.store.end_session(self.session_id, self.clock.wall())

@@ -272,6 +272,10 @@ class ConsoleApp(App[None]):
         self.set_interval(self.tick_s, self._tick)
         self._study()
 
+    def on_unmount(self) -> None:
+        # however the app ends, the study thread must not be left waiting for it
+        self.live.shutdown()
+
     # -- the study thread -------------------------------------------------------------------
     def _listen(self, kind: str, payload: dict[str, Any]) -> None:
         """Called in the study thread: wrap and post, never wait."""

@@ -1,0 +1,41 @@
+"""Shared set-up of the console tests: a tiny protocol, a seeded participant, a LiveRun."""
+
+from __future__ import annotations
+
+import asyncio
+from collections.abc import Callable
+from pathlib import Path
+
+from colearn_cli.core.protocol import load_protocol
+from colearn_cli.participants import enrol
+from colearn_cli.runner import LiveRun, RunOptions, open_run
+from colearn_cli.store import Store
+
+TINY = """name = "tiny"
+extends = "thesis"
+[study]
+sets = 2
+set_seconds = 30.0
+reset_seconds = 1.0
+"""
+PID = "P-TE57"
+
+
+def live_run(tmp_path: Path, *, human: str = "puller", speed: float | None = None, seed: int = 7) -> LiveRun:
+    proto = tmp_path / "tiny.toml"
+    proto.write_text(TINY)
+    db = tmp_path / "console.db"
+    with Store(db) as store:
+        enrol(store, load_protocol(proto), PID)
+        store.conn.execute("UPDATE participants SET seed = ? WHERE id = ?", (seed, PID))
+    return open_run(RunOptions(PID, db=db, human=human, speed=speed))
+
+
+async def until(pilot, cond: Callable[[], bool], timeout: float = 20.0) -> None:  # noqa: ANN001
+    """Let the app run until cond() holds (fails the test after `timeout` s)."""
+    loop = asyncio.get_running_loop()
+    end = loop.time() + timeout
+    while not cond():
+        if loop.time() > end:
+            raise AssertionError("timed out waiting for the console")
+        await pilot.pause(0.02)

@@ -1,0 +1,181 @@
+"""Pilot tests of the experimenter's console: live updates, keys, and the set boundary."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from textual.widgets import DataTable
+
+from colearn_cli.runner import PAUSED, PAUSING, RUNNING, STOPPED, WAITING
+from colearn_cli.tui.console import ConfirmQuit, NoteScreen, OverrideScreen, make_console
+from colearn_cli.tui.questionnaire import QuestionnaireScreen
+from tests.tui.console_setup import PID, live_run, until
+
+SIZE = (160, 50)
+
+
+@pytest.fixture
+def closing():
+    runs = []
+    yield runs.append
+    for r in runs:
+        r.close()
+
+
+async def test_space_starts_the_set_and_the_console_fills_live(tmp_path: Path, closing) -> None:
+    run = live_run(tmp_path)
+    closing(run)
+    app = make_console(run)
+    async with app.run_test(size=SIZE) as pilot:
+        await until(pilot, lambda: run.state == WAITING and run.study.set_clock is not None)
+        assert app.query_one("#log", DataTable).row_count == 0
+        await pilot.press("space")
+        await until(pilot, lambda: len(app.rows) >= 2)
+        log = app.query_one("#log", DataTable)
+        assert log.row_count == len(app.rows)
+        assert app.q.any()  # the Q-tables moved
+        assert app.current is not None and app.last_action is not None
+        assert "set 1:" in str(app.query_one("#perf").render())
+
+
+async def test_the_set_boundary_moves_to_the_questionnaire_and_its_answers_are_stored(tmp_path: Path, closing) -> None:
+    run = live_run(tmp_path)
+    closing(run)
+    app = make_console(run)
+    async with app.run_test(size=SIZE) as pilot:
+        await until(pilot, lambda: run.state == WAITING)
+        await pilot.press("space")
+        await until(pilot, lambda: isinstance(app.screen, QuestionnaireScreen))
+        assert app.screen.set_no == 1
+        for _ in range(15):
+            await pilot.press("5")
+        await pilot.press("enter")
+        await until(pilot, lambda: not isinstance(app.screen, QuestionnaireScreen))
+        await until(pilot, lambda: run.state == WAITING and app.set_index == 2)
+        assert not run.questionnaire_due(1)
+        rows = list(run.ops.db.query("SELECT COUNT(*) AS n FROM questionnaire_answers WHERE participant_id = ?", [PID]))
+        assert rows[0]["n"] > 0
+
+
+async def test_abort_keeps_the_episode_as_aborted_and_learns_nothing(tmp_path: Path, closing) -> None:
+    run = live_run(tmp_path, speed=25)
+    closing(run)
+    app = make_console(run)
+    async with app.run_test(size=SIZE) as pilot:
+        await until(pilot, lambda: run.state == WAITING)
+        await pilot.press("space")
+        await until(pilot, lambda: run.in_episode and run.stage == "running" and app.last_action is not None)
+        episode = run.episode
+        await pilot.press("a")
+        await until(pilot, lambda: any(r["episode"] == episode for r in app.rows))
+        row = next(r for r in app.rows if r["episode"] == episode)
+        assert row["outcome"] == "aborted"
+        stored = list(run.ops.db.query("SELECT outcome, end_cause FROM episodes WHERE participant_id = ? AND episode = ?",
+                                       [PID, episode]))
+        assert stored[0]["outcome"] == "aborted" and stored[0]["end_cause"] == "aborted: operator"
+        assert episode not in [ep for ep, _ in run.ops.qtables(PID)]  # nothing learned from it
+
+
+async def test_pause_waits_for_the_episode_then_stops_the_set_clock_and_is_logged(tmp_path: Path, closing) -> None:
+    run = live_run(tmp_path, speed=25)
+    closing(run)
+    app = make_console(run)
+    async with app.run_test(size=SIZE) as pilot:
+        await until(pilot, lambda: run.state == WAITING)
+        await pilot.press("space")
+        await until(pilot, lambda: run.in_episode and run.state == RUNNING)
+        await pilot.press("space")
+        assert run.state in (PAUSING, PAUSED)
+        await until(pilot, lambda: run.state == PAUSED)
+        left = run.set_left()
+        await pilot.pause(0.3)
+        assert run.set_left() == left  # the set clock stands still while paused
+        pauses = list(run.ops.db.query("SELECT * FROM pauses WHERE participant_id = ?", [PID]))
+        assert len(pauses) == 1 and pauses[0]["reason"] == "operator" and pauses[0]["ended_mono"] is None
+        await pilot.press("space")
+        assert run.state == RUNNING
+        pauses = list(run.ops.db.query("SELECT * FROM pauses WHERE participant_id = ?", [PID]))
+        assert pauses[0]["ended_mono"] > pauses[0]["started_mono"] and pauses[0]["ended_wall"] > pauses[0]["started_wall"]
+
+
+async def test_emergency_stop_aborts_the_episode_and_pauses_the_set(tmp_path: Path, closing) -> None:
+    run = live_run(tmp_path, speed=25)
+    closing(run)
+    app = make_console(run)
+    async with app.run_test(size=SIZE) as pilot:
+        await until(pilot, lambda: run.state == WAITING)
+        await pilot.press("space")
+        await until(pilot, lambda: run.in_episode)
+        episode = run.episode
+        await pilot.press("e")
+        await until(pilot, lambda: run.state == STOPPED)
+        stored = list(run.ops.db.query("SELECT outcome, end_cause FROM episodes WHERE participant_id = ? AND episode = ?",
+                                       [PID, episode]))
+        assert stored[0]["outcome"] == "aborted" and "emergency stop" in stored[0]["end_cause"]
+        pauses = list(run.ops.db.query("SELECT reason FROM pauses WHERE participant_id = ?", [PID]))
+        assert pauses[-1]["reason"] == "emergency_stop"
+        assert "EMERGENCY STOP" in str(app.query_one("#status").render())
+
+
+async def test_quit_is_refused_during_an_episode_and_asks_after_a_stop(tmp_path: Path, closing) -> None:
+    run = live_run(tmp_path, speed=25)
+    closing(run)
+    app = make_console(run)
+    async with app.run_test(size=SIZE) as pilot:
+        await until(pilot, lambda: run.state == WAITING)
+        await pilot.press("space")
+        await until(pilot, lambda: run.in_episode)
+        await pilot.press("q")
+        assert not isinstance(app.screen, ConfirmQuit)  # refused: an episode is in progress
+        await pilot.press("e")
+        await until(pilot, lambda: run.state == STOPPED)
+        await pilot.press("q")
+        await until(pilot, lambda: isinstance(app.screen, ConfirmQuit))
+        await pilot.press("y")
+        await until(pilot, lambda: app.ended)
+    sessions = list(run.ops.db.query("SELECT * FROM checkpoints WHERE participant_id = ?", [PID]))
+    assert sessions and sessions[0]["set_index"] == 1 and sessions[0]["set_elapsed_s"] < 30.0
+
+
+async def test_a_note_and_an_override_are_stored_with_their_time(tmp_path: Path, closing) -> None:
+    run = live_run(tmp_path, human="overloaded", seed=3)
+    closing(run)
+    app = make_console(run)
+    async with app.run_test(size=SIZE) as pilot:
+        await until(pilot, lambda: run.state == WAITING)
+        await pilot.press("space")
+        await until(pilot, lambda: isinstance(app.screen, QuestionnaireScreen))
+        await pilot.press("escape")  # not answered now; the console goes on to set 2
+        await until(pilot, lambda: run.state == WAITING and app.set_index == 2)
+        await pilot.press("n")
+        await until(pilot, lambda: isinstance(app.screen, NoteScreen))
+        await pilot.press(*"hand slipped")
+        await pilot.press("enter")
+        notes = list(run.ops.db.query("SELECT * FROM notes WHERE participant_id = ?", [PID]))
+        assert notes[0]["text"] == "hand slipped" and notes[0]["at_mono"] is not None and notes[0]["set_index"] == 2
+        failure = run.last_failure()
+        assert failure is not None, "the overloaded profile failed no episode in set 1"
+        await pilot.press("o")
+        await until(pilot, lambda: isinstance(app.screen, OverrideScreen))
+        await pilot.press("enter")
+        await until(pilot, lambda: not isinstance(app.screen, OverrideScreen))
+        over = list(run.ops.db.query("SELECT * FROM liability_overrides WHERE participant_id = ?", [PID]))
+        assert over[0]["episode"] == failure["episode"] and over[0]["automatic"] == failure["liability"]
+        assert over[0]["override"] != failure["liability"]
+        row = next(r for r in app.rows if r["episode"] == failure["episode"])
+        assert row["liability_override"] == over[0]["override"]
+
+
+async def test_the_keyboard_moves_the_simulated_hand_into_the_workspace(tmp_path: Path, closing) -> None:
+    run = live_run(tmp_path, human="keyboard", speed=10)
+    closing(run)
+    app = make_console(run)
+    async with app.run_test(size=SIZE) as pilot:
+        await until(pilot, lambda: run.state == WAITING)
+        await pilot.press("space")
+        await until(pilot, lambda: run.stage == "running")
+        await pilot.press("h")
+        assert run.human.keys.hand
+        await until(pilot, lambda: app.observation.get("hand_in_ws") is True)
+        assert "IN" in str(app.query_one("#keyboard").render())
