@@ -19,6 +19,7 @@ import math
 import threading
 import time
 from abc import ABC, abstractmethod
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Protocol as TypingProtocol
@@ -298,7 +299,8 @@ class RosWorld(World):
         self.closure_target = 1.0
         self.hand_done_at = 0.0
         self.halted = False
-        self.commands: list[tuple[float, str, dict]] = []  # (t, kind, msg) of every command, for the record
+        #: (t, kind, msg) of the latest commands (set-points, hand, stops), for the record and the tests
+        self.commands: deque[tuple[float, str, dict]] = deque(maxlen=5000)
         self.stop_log: list[Trip] = []
 
         # the episode's inferred object state
@@ -315,8 +317,9 @@ class RosWorld(World):
             hardware["bridge.host"], int(hardware["bridge.port"]), float(hardware["bridge.connect_timeout_s"])
         )
         self._closed = False
-        self._wire(natnet_receiver)
+        # the guard exists before the first message can arrive (the callbacks use its lock)
         self.guard = Guard(self.watchdog, self._on_trip, period_s=self.sensor_period, clock=self.clock)
+        self._wire(natnet_receiver)
         self._streamer = threading.Thread(target=self._stream, name="colearn-setpoints", daemon=True)
         self._streamer_halt = threading.Event()
         self._streamer.start()
@@ -567,11 +570,18 @@ class RosWorld(World):
             raise WorldError(f"watchdog: {trip.cause}")
 
     def _wait_for_streams(self) -> None:
-        """Every required stream must have spoken once before the arm moves."""
-        deadline = self.clock() + self.wait_first_s
+        """Every required stream must have brought a fresh message since now before the arm moves
+        (after a dropped bridge, old messages say nothing about the present)."""
+        since = self.clock()
+        deadline = since + self.wait_first_s
+        while not self.bridge.connected:
+            if self.clock() > deadline:
+                raise WorldError(f"rosbridge is not connected (waited {self.wait_first_s:g} s); is rosbridge running?")
+            time.sleep(0.02)
         while True:
             with self.guard.lock:
-                silent = [s.name for s in self.watchdog.streams.values() if s.required and s.last_fresh is None]
+                silent = [s.name for s in self.watchdog.streams.values()
+                          if s.required and (s.last_fresh is None or s.last_fresh < since)]
             with self.lock:
                 if self.ee_position is None and ROBOT not in silent:
                     silent.append(ROBOT)

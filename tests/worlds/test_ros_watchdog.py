@@ -107,12 +107,12 @@ def _assert_stopped_in_time(lab: Lab) -> None:
     if trip.last_fresh_at is not None and any(w in trip.cause for w in ("quiet", "stale", "invalid")):
         assert trip.stop_commanded_at - trip.last_fresh_at <= LIMIT + STOP_WITHIN
     assert trip.stop_commanded_at - trip.detected_at <= STOP_WITHIN
-    kinds = [kind for _, kind, _ in lab.world.commands]
+    kinds = [kind for _, kind, _ in list(lab.world.commands)]
     assert "watchdog_stop" in kinds
     # after the stop no set-point of the old motion goes out: motion never restarts by itself
     stop_index = kinds.index("watchdog_stop")
     time.sleep(0.2)
-    later = [kind for _, kind, _ in lab.world.commands[stop_index:]]
+    later = [kind for _, kind, _ in list(lab.world.commands)[stop_index:]]
     assert "setpoint" not in later
 
 
@@ -218,11 +218,20 @@ def test_a_watchdog_stop_aborts_the_episode_with_its_cause(lab):
 
     agent = ScriptedRobot(policy(start="go_to_human", approach="serve", transfer="open_full"))
     q_before = agent.q.copy()
-    # the tracker dies while the arm goes to the human
-    threading.Timer(0.1, lambda: setattr(lab.robot, "glove_mode", "silent")).start()
     lab.robot.set_glove_base((0.62, 0.0, 0.95), palm_up=True)
+    # the tracker dies while the arm goes to the human
+    threading.Timer(0.5, lambda: setattr(lab.robot, "glove_mode", "silent")).start()
     result = run_episode(lab.world, agent, lab.protocol, lab.world.rules)
     assert result.outcome == ABORTED
     assert "tracking" in result.end_cause
     assert np.array_equal(agent.q, q_before)  # nothing learned from an aborted episode
     assert lab.world.stop_log
+
+
+def test_after_the_bridge_comes_back_the_experimenter_can_go_on(lab):
+    _moving(lab)
+    lab.server.drop_clients(refuse=False)  # the bridge restarts at once; roslibpy reconnects
+    _expect_abort(lab, "bridge|quiet")
+    sig = lab.world.reset()  # waits for fresh messages over the new connection
+    assert sig.motion_done
+    assert np.allclose(lab.robot.actual_ee(), lab.hw["poses.home_position"], atol=0.01)
