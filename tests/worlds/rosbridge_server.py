@@ -276,9 +276,13 @@ class KinematicLab:
 
     # ---------------------------------------------------------- the loop
     def _run(self) -> None:
+        # the lab moves by the time that really passed, so a loaded machine slows nothing down
         period = 1.0 / self.rate_hz
+        last = time.monotonic()
         while not self._stop.wait(period):
-            self.tick(period)
+            now = time.monotonic()
+            self.tick(min(now - last, 0.05))
+            last = now
 
     def tick(self, dt: float) -> None:
         hw = self.hw

@@ -53,12 +53,13 @@ def test_opening_fully_with_no_hand_beneath_drops_the_object_robot_liable():
 def test_a_hand_that_never_enters_times_out_human_liable():
     res = play(Absent(), policy(start="wait"))
     assert res.outcome == "failure" and res.end_cause == "timeout" and res.liability == "human"
-    assert res.duration_s == pytest.approx(EPISODE_S, abs=0.1)
+    assert res.duration_s == pytest.approx(EPISODE_S, abs=0.25)  # the wall clock, polled at 100 Hz
 
 
 def test_a_wait_ends_when_the_observation_changes():
-    res = play(LateEntry(delay=1.0), policy(start="wait"))
+    res = play(LateEntry(delay=0.5), policy(start="wait"))
     first = res.steps[0]
     assert first.state == "initial" and first.action == "wait"
     assert first.next_state == "in_ws"
-    assert 1.0 < first.t_end < 2.0 - 0.05
+    # it ended when the hand arrived, after the person set off at 0.5 s, before the 2 s timeout
+    assert 0.5 < first.t_end < 2.0 - 0.05
