@@ -51,6 +51,7 @@ from colearn_cli.worlds.watchdog import HAND, ROBOT, TRACKING, Guard, Trip, Watc
 
 #: a motion is done when the arm is this close to its last set-point ...
 ARRIVED_M = 0.005
+ARRIVED_RAD = 0.03  # and turned to within this of its last orientation
 #: ... or this long after the last set-point went out
 SETTLE_S = 0.3
 
@@ -317,6 +318,8 @@ class RosWorld(World):
             hardware["bridge.host"], int(hardware["bridge.port"]), float(hardware["bridge.connect_timeout_s"])
         )
         self._closed = False
+        self._awaiting: str | None = None  # a watchdog cause the experimenter has not acknowledged
+        self._acknowledged = threading.Event()
         # the guard exists before the first message can arrive (the callbacks use its lock)
         self.guard = Guard(self.watchdog, self._on_trip, period_s=self.sensor_period, clock=self.clock)
         self._wire(natnet_receiver)
@@ -548,7 +551,19 @@ class RosWorld(World):
     def _on_trip(self, trip: Trip) -> float:
         t = self._hold("watchdog_stop")
         self.stop_log.append(trip.with_stop(t))
+        self._acknowledged.clear()
+        self._awaiting = trip.cause
         return t
+
+    @property
+    def awaiting_experimenter(self) -> str | None:
+        """The watchdog's cause while the world waits for the experimenter, else None."""
+        return self._awaiting
+
+    def acknowledge(self) -> None:
+        """The experimenter has seen the watchdog's stop and wants to go on: the next reset may
+        move the arm again. Until then reset() waits: the robot never restarts by itself."""
+        self._acknowledged.set()
 
     def stop(self) -> None:
         self._hold("stop")
@@ -595,7 +610,12 @@ class RosWorld(World):
             time.sleep(0.005)
 
     def reset(self) -> Signals:
-        """Clear a trip (the experimenter has decided to go on), then go home and close the hand."""
+        """Go home and close the hand. After a watchdog stop this first waits until the
+        experimenter calls `acknowledge()`, then clears the trip."""
+        while self._awaiting is not None and not self._acknowledged.wait(0.1):
+            if self._closed:
+                raise WorldError(f"closed while waiting for the experimenter after: {self._awaiting}")
+        self._awaiting = None
         with self.guard.lock:
             self.guard.stopped = None
             self.watchdog.clear()
@@ -813,11 +833,15 @@ class RosWorld(World):
             else:
                 cmd = np.array(self.setpoint) if self.setpoint is not None else None
             displacement = float(np.linalg.norm(ee - cmd)) if ee is not None and cmd is not None else 0.0
+            turned = (
+                self.joint_mode or self.ee_orientation is None or self.setpoint_q is None
+                or rosmsg.quat_angle(self.ee_orientation, self.setpoint_q) <= ARRIVED_RAD
+            )
             arrived = self.motion is None or (
                 self.motion.finished
                 and (
                     # the arm has arrived, or has had time to (a pulled arm never quite does)
-                    displacement <= ARRIVED_M
+                    (displacement <= ARRIVED_M and turned)
                     or (self.motion.finished_at is not None and t - self.motion.finished_at >= SETTLE_S)
                 )
             )

@@ -192,8 +192,19 @@ def test_after_a_trip_nothing_moves_until_the_experimenter_resets(lab):
     with pytest.raises(WorldError):
         lab.world.start("go_to_human")
     lab.robot.glove_mode = "ok"
-    sig = lab.world.reset()  # the experimenter's decision, after the cause is fixed
-    assert sig.motion_done
+    assert "tracking" in lab.world.awaiting_experimenter
+    # a study loop that goes straight on to the next episode waits in reset, the arm still
+    import threading
+
+    before = len(lab.world.commands)
+    resetting = threading.Thread(target=lab.world.reset, daemon=True)
+    resetting.start()
+    resetting.join(0.5)
+    assert resetting.is_alive()
+    assert len(lab.world.commands) == before  # not a single command while it waits
+    lab.world.acknowledge()  # the experimenter's decision, after the cause is fixed
+    resetting.join(10)
+    assert not resetting.is_alive() and lab.world.awaiting_experimenter is None
     assert np.allclose(lab.robot.actual_ee(), lab.hw["poses.home_position"], atol=0.01)
 
 
@@ -232,6 +243,7 @@ def test_after_the_bridge_comes_back_the_experimenter_can_go_on(lab):
     _moving(lab)
     lab.server.drop_clients(refuse=False)  # the bridge restarts at once; roslibpy reconnects
     _expect_abort(lab, "bridge|quiet")
+    lab.world.acknowledge()
     sig = lab.world.reset()  # waits for fresh messages over the new connection
     assert sig.motion_done
     assert np.allclose(lab.robot.actual_ee(), lab.hw["poses.home_position"], atol=0.01)
