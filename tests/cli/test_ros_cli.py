@@ -146,3 +146,93 @@ def test_the_transform_fit_recovers_a_known_rotation():
     base = tracker @ r.T + t
     r_fit, t_fit, rms = fit_transform(tracker, base)
     assert np.allclose(r_fit, r, atol=1e-9) and np.allclose(t_fit, t, atol=1e-9) and rms < 1e-9
+
+
+def test_calibrate_fits_the_tracker_transform_from_glove_on_tool_points(app, tmp_path, monkeypatch):
+    """The tracker's frame is turned 90 degrees about z and shifted; three touches recover it."""
+    import math
+
+    angle = math.pi / 2
+    r_true = [[math.cos(angle), -math.sin(angle), 0.0], [math.sin(angle), math.cos(angle), 0.0], [0.0, 0.0, 1.0]]
+    lab = Lab(world=False, updates={"calibration.rotation": r_true, "calibration.translation_m": [0.1, -0.2, 0.05]})
+    try:
+        start = lab.hw.with_values({"calibration.rotation": [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+                                    "calibration.translation_m": [0.0, 0.0, 0.0]})
+        path = tmp_path / "lab.toml"
+        path.write_text(start.to_toml())
+        touches = iter([(0.5, 0.0, 0.8), (0.6, 0.2, 0.9), (0.45, -0.2, 1.0)])
+        sweep = [(0.4, -0.2, 0.6), (0.8, 0.3, 1.0)]
+        from colearn_cli.worlds import calibration
+
+        original = calibration.GloveFeed.record
+        calls = {"n": 0}
+
+        def record(self, seconds):
+            calls["n"] += 1
+            n = calls["n"]
+            if n <= 3:  # the experimenter has jogged the arm and touches its tool with the glove
+                p = next(touches)
+                lab.robot.ee = np.array(p)
+                lab.robot.set_glove_base(p, palm_up=True, jump=True)
+            elif n == 4:  # the sweep: two far corners
+                for c in sweep:
+                    lab.robot.set_glove_base(c, palm_up=True)
+                self.start_recording()
+                for c in sweep:
+                    lab.robot.set_glove_base(c, palm_up=True)
+                return self.stop_recording()
+            else:
+                lab.robot.set_glove_base((0.6, 0.0, 0.8), palm_up=n == 5)
+            time.sleep(0.1)
+            return original(self, seconds)
+
+        monkeypatch.setattr(calibration.GloveFeed, "record", record)
+        res = CliRunner().invoke(
+            app, ["calibrate", "--hardware", str(path), "--points", "3", "--sweep-seconds", "0.1", "--hold-seconds", "0.2"],
+            input="\n\n\n\n\n\n",
+        )
+        assert res.exit_code == 0, res.output
+        assert "transform fitted: RMS error" in res.output
+        cal = load_hardware(path)  # written back into the profile it started from
+        assert np.allclose(cal["calibration.rotation"], r_true, atol=1e-3)
+        assert np.allclose(cal["calibration.translation_m"], [0.1, -0.2, 0.05], atol=1e-3)
+        assert np.allclose(cal["calibration.workspace_lo"], [0.4, -0.2, 0.6], atol=0.01)
+    finally:
+        lab.close()
+
+
+def test_doctor_reads_the_glove_from_natnet(app, tmp_path):
+    import socket
+
+    from tests.worlds.test_ros_natnet import build_frame
+
+    lab = Lab(world=False)
+    probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    probe.bind(("127.0.0.1", 0))
+    port = probe.getsockname()[1]
+    probe.close()  # a free port for the doctor's receiver
+    hw = lab.hw.with_values({"glove.source": "natnet", "glove.natnet_multicast": "", "glove.natnet_local": "127.0.0.1",
+                             "glove.natnet_data_port": port, "glove.natnet_server": "127.0.0.1", "glove.natnet_command_port": 9,
+                             "glove.rigid_body_id": 7})
+    path = tmp_path / "natnet.toml"
+    path.write_text(hw.to_toml())
+    stop = threading.Event()
+    sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+
+    def stream() -> None:
+        frame = 0
+        while not stop.is_set():
+            frame += 1
+            sender.sendto(build_frame(frame, [(7, (0.6, 0.0, 0.8), (1.0, 0.0, 0.0, 0.0), True)]), ("127.0.0.1", port))
+            time.sleep(0.01)
+
+    threading.Thread(target=stream, daemon=True).start()
+    try:
+        res = CliRunner().invoke(app, ["doctor", "--hardware", str(path), "--seconds", "0.5"])
+    finally:
+        stop.set()
+        lab.close()
+        sender.close()
+    assert "glove (NatNet)" in res.output
+    assert "inside the workspace, palm up" in res.output
+    assert res.exit_code == 0, res.output

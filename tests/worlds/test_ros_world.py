@@ -249,3 +249,19 @@ def test_the_world_takes_the_studys_clock():
         assert sig.t == pytest.approx(RealClock().now(), abs=5.0)
     finally:
         lab.close()
+
+
+def test_newer_iiwa_stack_cartesian_pose_messages_work_the_same():
+    lab = Lab(updates={"arm.command_type": "iiwa_msgs/CartesianPose", "arm.state_type": "iiwa_msgs/CartesianPose"})
+    try:
+        w = lab.world
+        w.reset()
+        w.start("go_to_human")
+        w.advance(done, timeout=10)
+        w.start("drop")
+        w.advance(done, timeout=10)
+        assert np.allclose(lab.robot.actual_ee(), lab.hw["poses.handover_position"], atol=0.01)
+        _, msg = lab.server.messages(lab.hw["arm.command_topic"])[-1]
+        assert set(msg) == {"poseStamped", "redundancy"}
+    finally:
+        lab.close()
