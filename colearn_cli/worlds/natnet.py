@@ -222,7 +222,9 @@ class NatNetReceiver:
         sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM, socket.IPPROTO_UDP)
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         if multicast:
-            sock.bind(("" if local == "0.0.0.0" else local, data_port))
+            # on Linux a socket bound to a unicast address receives no multicast: bind to any,
+            # and name the interface (`local`) in the membership instead
+            sock.bind(("", data_port))
             mreq = socket.inet_aton(multicast) + socket.inet_aton(local)
             sock.setsockopt(socket.IPPROTO_IP, socket.IP_ADD_MEMBERSHIP, mreq)
         else:
