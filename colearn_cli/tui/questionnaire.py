@@ -285,6 +285,8 @@ class QuestionnaireScreen(Screen[Answers | None]):
         self.action_confirm()
 
     def action_confirm(self) -> None:
+        if self.saved is not None:  # a second enter while the screen closes must not save twice
+            return
         if not self.complete:
             missing = [str(i + 1) for i, a in enumerate(self.answers) if a is None]
             self.query_one("#q-error", Static).update(f"Not saved: statements {', '.join(missing)} are unanswered.")

@@ -145,3 +145,14 @@ def test_an_answered_set_is_refused_before_the_form_opens(store: Store) -> None:
     with pytest.raises(StoreError, match="--replace"):
         questionnaire_screen(store, "P-FORM", 1)
     assert questionnaire_screen(store, "P-FORM", 1, replace=True).set_no == 1
+
+
+async def test_confirming_twice_saves_once() -> None:
+    saved: list[tuple[int, ...]] = []
+    app = QuestionnaireApp(Q, participant="P-TEST", set_no=1, save=saved.append)
+    async with app.run_test(size=SIZE) as pilot:
+        for key in "3" * 15:
+            await pilot.press(key)
+        await pilot.press("enter", "ctrl+s", "enter")
+        await pilot.pause()
+    assert saved == [(3,) * 15]
