@@ -556,6 +556,13 @@ class RosWorld(World):
         return t
 
     @property
+    def robot_state(self) -> dict[str, str | None]:
+        """Where the arm is in the task's words (home / moving / at_human), its hand-over
+        orientation (drop / serve) and the action in progress, for the console."""
+        with self.lock:
+            return {"location": self._loc, "orientation": self._orient, "action": self._action}
+
+    @property
     def awaiting_experimenter(self) -> str | None:
         """The watchdog's cause while the world waits for the experimenter, else None."""
         return self._awaiting

@@ -62,6 +62,7 @@ def test_drop_and_serve_arrive_turned_palm_down_or_up(lab):
     w.advance(done, timeout=10)
     assert np.allclose(lab.robot.actual_ee(), lab.hw["poses.handover_position"], atol=0.01)
     assert rosmsg.quat_angle(lab.robot.ee_q, lab.hw["poses.drop_orientation"]) < 0.05
+    assert w.robot_state == {"location": "at_human", "orientation": "drop", "action": "drop"}
     w.start("serve")  # already there: only the wrist turns
     w.advance(done, timeout=10)
     assert rosmsg.quat_angle(lab.robot.ee_q, lab.hw["poses.serve_orientation"]) < 0.05
