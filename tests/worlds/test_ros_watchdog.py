@@ -124,6 +124,19 @@ def test_the_tracker_stopping_stops_the_arm_and_aborts(lab):
     _assert_stopped_in_time(lab)
 
 
+def test_a_tracker_that_hangs_and_recovers_stays_stopped(lab):
+    _moving(lab)
+    lab.robot.glove_mode = "silent"  # the tracker hangs ...
+    _expect_abort(lab, "tracking: quiet")
+    lab.robot.glove_mode = "ok"  # ... and comes back: nothing moves by itself
+    before = len(lab.world.commands)
+    time.sleep(0.3)
+    with pytest.raises(WorldError, match="tracking: quiet"):
+        lab.world.advance(lambda s: False, timeout=0.1)
+    assert len(lab.world.commands) == before
+    _assert_stopped_in_time(lab)
+
+
 def test_the_tracker_sending_stale_frames_stops_the_arm(lab):
     _moving(lab)
     lab.robot.glove_mode = "frozen"
