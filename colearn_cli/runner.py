@@ -291,6 +291,7 @@ class LiveRun:
         self.recovered: int | None = None
         self.closed = False
         self._thread: threading.Thread | None = None
+        self.started_mono: float | None = None  # time.monotonic() of the last start / resume
         self.session_id = store.begin_session(
             self.pid, world=opts.world, human=(opts.human or (KEYBOARD if opts.world != "ros" else None)),
             command=command_line(), wall=clock.wall(), mono=clock.now(), resumed=opts.resume,
@@ -347,7 +348,11 @@ class LiveRun:
             with self._lock:
                 # the set clock runs only once the experimenter starts the set
                 if not self.control.running.is_set():
-                    self.study.set_clock.pause()
+                    sc = self.study.set_clock
+                    sc.pause()
+                    # the Study made the clock before writing the set row; that write is not set time
+                    elapsed0 = self.start_elapsed if payload["set"] == self.start_set else 0.0
+                    sc.deadline = sc.paused_at + sc.length_s - elapsed0
                     if self.state != QUITTING:
                         self.state = WAITING
                 elif self.state != QUITTING:
@@ -374,7 +379,6 @@ class LiveRun:
                 self.stage = "done"
                 self._ep_frozen = res.duration_s
         elif kind == "committed":
-            self.store.conn.execute("DELETE FROM live_episodes WHERE participant_id = ?", (self.pid,))
             extra["q"] = self.agent.q.copy()
             extra["row"] = episode_row(payload["episode"], payload["set"], payload["result"])
             with self._lock:
@@ -390,6 +394,10 @@ class LiveRun:
                 if self.state != QUITTING:
                     self.state = BETWEEN
         self._forward(kind, {**payload, **extra})
+        if kind == "committed":
+            # after the console has it: a kill before this line leaves a mark of a stored
+            # episode, which the resume recognises and drops
+            self.store.conn.execute("DELETE FROM live_episodes WHERE participant_id = ?", (self.pid,))
 
     def _forward(self, kind: str, payload: dict[str, Any]) -> None:
         if self.listener is not None:
@@ -440,6 +448,7 @@ class LiveRun:
             self._close_pause()
             if self.study.set_clock is not None:
                 self.study.set_clock.resume()
+            self.started_mono = time.monotonic()
             self.state = RUNNING
             self.control.running.set()
         self._forward("state", {})

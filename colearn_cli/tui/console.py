@@ -22,6 +22,7 @@ from textual import on, work
 from textual.app import App, ComposeResult
 from textual.binding import Binding, BindingType
 from textual.containers import Horizontal, Vertical
+from textual.css.query import NoMatches
 from textual.screen import ModalScreen, Screen
 from textual.widgets import DataTable, Digits, Footer, Input, Static
 
@@ -213,7 +214,7 @@ class ConsoleApp(App[None]):
         Binding("t", "key_human('tracking')", "Track"),
     ]
 
-    def __init__(self, run: LiveRun, *, tick_s: float = 0.1) -> None:
+    def __init__(self, run: LiveRun, *, tick_s: float = 0.05) -> None:
         super().__init__()
         self.live = run
         self.tick_s = tick_s
@@ -233,8 +234,10 @@ class ConsoleApp(App[None]):
         self.finished = False
         self.ended = False
         self.error: str | None = None
-        self.shown: dict[int, float] = {}  # episode -> time.monotonic() when its log row was drawn
-        self.committed_at: dict[int, float] = {}  # episode -> when the study thread stored it
+        self._phase_index: dict[str, list[int]] = {}
+        self._q_drawn: dict[str, tuple] = {}
+        #: (what, seconds from the study thread's event to the first screen refresh showing it)
+        self.latencies: list[tuple[str, float]] = []
 
     # -- layout -----------------------------------------------------------------------------
     def compose(self) -> ComposeResult:
@@ -297,6 +300,12 @@ class ConsoleApp(App[None]):
     # -- messages ---------------------------------------------------------------------------
     @on(m.StudyMessage)
     def _study_message(self, msg: m.StudyMessage) -> None:
+        try:
+            self._handle(msg)
+        except NoMatches:  # the console is closing: its widgets are gone
+            pass
+
+    def _handle(self, msg: m.StudyMessage) -> None:
         if isinstance(msg, m.SetStarted):
             self.set_index = msg.set_index
         elif isinstance(msg, m.EpisodeBegan):
@@ -314,21 +323,27 @@ class ConsoleApp(App[None]):
                 self.q = msg.q
             self._draw_now()
             self._draw_q()
+            self._measure("decision", msg.mono)
         elif isinstance(msg, m.Stepped):
             if msg.q is not None:
-                self.q = msg.q
-            self._draw_q()
+                self.q = msg.q  # drawn with the next decision or the stored episode
         elif isinstance(msg, m.EpisodeEnded):
             self.stage, self.last_score = "done", msg.score
+            self._ended_mono = msg.mono
+            self._measure("episode_end", msg.mono)
         elif isinstance(msg, m.Committed):
-            self.committed_at[msg.row["episode"]] = msg.mono
+            # the log row appears once the episode is stored: its latency counts from the end
+            self._measure("log_row", self._ended_mono or msg.mono)
+            self._measure("log_row_from_commit", msg.mono)
+            self._ended_mono = None
             if msg.q is not None:
                 self.q = msg.q
             self.epsilon = msg.row["epsilon_after"]
             self._add_row(msg.row)
             self._draw_q()
-            self._draw_perf()
-            self._draw_plot()
+            # the log row first; the summary and the plot (the slow part) in the next frame
+            self.call_after_refresh(self._quietly, self._draw_perf)
+            self.call_after_refresh(self._quietly, self._draw_plot)
         elif isinstance(msg, m.SetBoundary):
             self._boundary(msg.set_index, msg.last)
         elif isinstance(msg, m.RunEnded):
@@ -343,6 +358,11 @@ class ConsoleApp(App[None]):
         self._draw_episode()
 
     _quitting = False
+    _ended_mono: float | None = None
+
+    def _measure(self, what: str, emitted: float) -> None:
+        if len(self.latencies) < 100_000:
+            self.call_after_refresh(lambda: self.latencies.append((what, time.monotonic() - emitted)))
 
     # -- drawing ----------------------------------------------------------------------------
     def _draw_all(self) -> None:
@@ -355,8 +375,14 @@ class ConsoleApp(App[None]):
         self._draw_keyboard()
 
     def _tick(self) -> None:
-        self._draw_clock()
-        self._draw_episode()
+        self._quietly(self._draw_clock)
+        self._quietly(self._draw_episode)
+
+    def _quietly(self, draw: Any) -> None:
+        try:
+            draw()
+        except NoMatches:  # the console is closing: its widgets are gone
+            pass
 
     def _draw_status(self) -> None:
         run = self.live
@@ -401,11 +427,20 @@ class ConsoleApp(App[None]):
         self.query_one("#now", Static).update(Text.assemble(*parts))
 
     def _draw_q(self) -> None:
+        """Redraw only the phases whose values or highlight changed (rendering a table is the
+        console's most expensive step)."""
         agent = self.live.agent
         for phase in agent.shape.phases:
+            idx = self._phase_index.setdefault(
+                phase, [i for i, e in enumerate(agent.entries) if e[0] == phase])
+            mark = self.current if self.current is not None and self.current[0] == phase else None
+            key = (tuple(float(self.q[i]) for i in idx), mark, phase == self.phase)
+            if self._q_drawn.get(phase) == key:
+                continue
+            self._q_drawn[phase] = key
             title = f"{phase}{' ◀' if phase == self.phase else ''}"
             self.query_one(f"#q-{phase}", Static).update(
-                q_table(title, agent.shape, agent.index, phase, self.q, self.current))
+                q_table(title, agent.shape, agent.index, phase, self.q, mark))
 
     def _draw_keyboard(self) -> None:
         if not self.keyboard:
@@ -427,7 +462,6 @@ class ConsoleApp(App[None]):
             f"{row['epsilon_after']:.3f}", key=str(row["episode"]),
         )
         log.scroll_end(animate=False)
-        self.shown[row["episode"]] = time.monotonic()
 
     def _draw_perf(self) -> None:
         lines = []
