@@ -56,15 +56,12 @@ def write_table(path: Path, columns: Sequence[str], rows: Iterable[Sequence[Any]
     return n
 
 
-def _in(pids: Sequence[str]) -> tuple[str, list[str]]:
-    return f"({', '.join('?' * len(pids))})", list(pids)
-
-
 def _query(store: Store, sql: str, pids: Sequence[str]) -> list[dict[str, Any]]:
-    if not pids:
-        return []
-    marks, args = _in(pids)
-    return list(store.db.query(sql.replace("(:pids)", marks), args))
+    """`sql` (selecting by `= :pid`) once per participant, in the export's participant order.
+
+    One query per participant rather than `IN (...)`: a sweep's thousands of IDs would exceed
+    SQLite's limit on bound variables."""
+    return [row for pid in pids for row in store.db.query(sql, {"pid": pid})]
 
 
 # --- the tables ----------------------------------------------------------------------------
@@ -160,7 +157,7 @@ def questionnaire_item_rows(store: Store, pids: Sequence[str]) -> list[tuple]:
 def questionnaire_score_columns(store: Store, pids: Sequence[str]) -> tuple[str, ...]:
     """participant, set, version, then the subscale keys in the questionnaires' order, then overall."""
     keys: list[str] = []
-    for row in _query(store, "SELECT DISTINCT questionnaire_version FROM questionnaire_scores WHERE participant_id IN (:pids)", pids):
+    for row in _query(store, "SELECT DISTINCT questionnaire_version FROM questionnaire_scores WHERE participant_id = :pid", pids):
         definition = qs.questionnaire_definition(store, row["questionnaire_version"]) or {"subscales": []}
         keys += [s["key"] for s in definition["subscales"] if s["key"] not in keys]
     if not keys:  # nothing answered yet: the thesis' subscales, so the file's columns are stable
@@ -172,7 +169,7 @@ def questionnaire_score_columns(store: Store, pids: Sequence[str]) -> tuple[str,
 
 def questionnaire_score_rows(store: Store, pids: Sequence[str], columns: Sequence[str]) -> list[tuple]:
     by_set: dict[tuple[str, int], dict[str, Any]] = {}
-    for r in _query(store, "SELECT * FROM questionnaire_scores WHERE participant_id IN (:pids)"
+    for r in _query(store, "SELECT * FROM questionnaire_scores WHERE participant_id = :pid"
                     " ORDER BY participant_id, set_index", pids):
         row = by_set.setdefault((r["participant_id"], r["set_index"]), {
             "participant": r["participant_id"], "set": r["set_index"],
@@ -202,7 +199,7 @@ def game_event_table(store: Store, pids: Sequence[str]) -> tuple[tuple[str, ...]
     selected = ", ".join(f"[{c}]" for c in stored if c != "id")
     rows = [
         tuple(r.values())
-        for r in _query(store, f"SELECT {selected} FROM game_events WHERE [{pid_col}] IN (:pids)"
+        for r in _query(store, f"SELECT {selected} FROM game_events WHERE [{pid_col}] = :pid"
                         f" ORDER BY [{pid_col}], {order}", pids)
     ]
     return columns, rows
@@ -220,17 +217,17 @@ def write_tables(store: Store, out: Path, participants: Sequence[dict[str, Any]]
     write("protocol_values.csv", PROTOCOL_COLUMNS, protocol_rows(participants))
     write("sessions.csv", SESSION_COLUMNS, [tuple(r.values()) for r in _query(
         store, "SELECT id, participant_id, started_wall, started_mono, ended_wall, world, human, command,"
-        " colearn_version, resumed FROM sessions WHERE participant_id IN (:pids) ORDER BY participant_id, id", pids)])
+        " colearn_version, resumed FROM sessions WHERE participant_id = :pid ORDER BY participant_id, id", pids)])
     write("sets.csv", SET_COLUMNS, [tuple(r.values()) for r in _query(
         store, "SELECT participant_id, set_index, session_id, status, set_seconds, elapsed_s, episodes, started_wall,"
-        " ended_wall FROM sets WHERE participant_id IN (:pids) ORDER BY participant_id, set_index", pids)])
+        " ended_wall FROM sets WHERE participant_id = :pid ORDER BY participant_id, set_index", pids)])
     write("set_measures.csv", SET_MEASURE_COLUMNS, set_measure_rows(store, pids))
     write("epsilon.csv", EPSILON_COLUMNS, [tuple(r.values()) for r in _query(
         store, "SELECT participant_id, set_index, episode, epsilon_before, epsilon_after, outcome FROM episodes"
-        " WHERE participant_id IN (:pids) ORDER BY participant_id, episode", pids)])
+        " WHERE participant_id = :pid ORDER BY participant_id, episode", pids)])
     write("pauses.csv", PAUSE_COLUMNS, [tuple(r.values()) for r in _query(
         store, "SELECT participant_id, set_index, reason, started_wall, started_mono, ended_wall, ended_mono,"
-        " ended_mono - started_mono FROM pauses WHERE participant_id IN (:pids) ORDER BY participant_id, id", pids)])
+        " ended_mono - started_mono FROM pauses WHERE participant_id = :pid ORDER BY participant_id, id", pids)])
     game = game_event_table(store, pids)
     if game is not None:
         write("game_events.csv", *game)
@@ -240,14 +237,14 @@ def write_tables(store: Store, out: Path, participants: Sequence[dict[str, Any]]
     write("interviews.csv", INTERVIEW_COLUMNS, [tuple(r.values()) for r in _query(
         store, "SELECT participant_id, question, question_text, interview_version, source, created_wall,"
         " updated_wall, length(text), length(followup), text, followup FROM interview_notes"
-        " WHERE participant_id IN (:pids) ORDER BY participant_id, question", pids)])
+        " WHERE participant_id = :pid ORDER BY participant_id, question", pids)])
     write("notes.csv", NOTE_COLUMNS, [tuple(r.values()) for r in _query(
         store, "SELECT id, participant_id, set_index, episode, at_wall, at_mono, length(text), text FROM notes"
-        " WHERE participant_id IN (:pids) ORDER BY participant_id, id", pids)])
+        " WHERE participant_id = :pid ORDER BY participant_id, id", pids)])
     write("liability_overrides.csv", OVERRIDE_COLUMNS, [tuple(r.values()) for r in _query(
         store, "SELECT o.participant_id, e.set_index, o.episode, o.automatic, o.override, o.at_wall, o.reason"
         " FROM liability_overrides o LEFT JOIN episodes e ON e.participant_id = o.participant_id"
-        " AND e.episode = o.episode WHERE o.participant_id IN (:pids) ORDER BY o.participant_id, o.episode", pids)])
+        " AND e.episode = o.episode WHERE o.participant_id = :pid ORDER BY o.participant_id, o.episode", pids)])
     return counts
 
 

@@ -182,3 +182,13 @@ def test_escaping_any_text_is_undone_exactly_and_leaves_no_formula_start(text: s
     escaped = escape_formula(text)
     assert unescape_formula(escaped) == text
     assert not str(escaped).startswith(("=", "+", "-", "@", "\t", "\r"))
+
+
+def test_a_sweep_sized_study_exports(tmp_path: Path) -> None:
+    # more participants than SQLite allows bound variables in one IN (...) on old builds
+    store = Store(memory=True)
+    with store.atomic():
+        for i in range(1200):
+            store.add_participant(f"P-{i:04d}", protocol_name="thesis", protocol_values={"sets": 4}, layout="phase27")
+    counts = export(store, tmp_path)
+    assert counts["participants.csv"] == 1200 and counts["protocol_values.csv"] == 1200
