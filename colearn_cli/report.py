@@ -38,6 +38,8 @@ FIGURES = (
     "episode_strip.png",
 )
 SUMMARY = "summary.md"
+#: study figures get one panel per participant up to this many (the thesis had six teams)
+MAX_PANELS = 12
 SHARED_GOAL = "perception_of_shared_goal"
 
 # One palette for every figure: strategies in colour, liability in greys (thesis appendix A).
@@ -542,7 +544,8 @@ def make_report(store: Store, out: Path, participants: Sequence[str] | None = No
         mine = [participant_figure(name, d, folder / name) for name in FIGURES]
         figures += mine
         sections.append(summary_section(d, [str(p.relative_to(out)) for p in mine]))
-    if len(data) > 1:
+    panels = 1 < len(data) <= MAX_PANELS
+    if panels:
         figures += [study_figure(name, data, out / name) for name in FIGURES]
     summary = out / SUMMARY
     head = [
@@ -554,8 +557,11 @@ def make_report(store: Store, out: Path, participants: Sequence[str] | None = No
         "last episode (positive: drop preferred); fluency = the questionnaire's overall score.",
         "",
     ]
-    if len(data) > 1:
+    if panels:
         head += ["Study figures (one panel per participant): " + ", ".join(f"[{n}]({n})" for n in FIGURES), ""]
+    elif len(data) > MAX_PANELS:
+        head += [f"No study figures: more than {MAX_PANELS} participants would not fit one panel each "
+                 "(each participant's figures are in their folder).", ""]
     summary.write_text("\n".join(head + sections), encoding="utf-8")
     return ReportResult(figures=figures, summary=summary, participants=pids)
 
