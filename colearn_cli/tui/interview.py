@@ -141,8 +141,8 @@ class InterviewScreen(Screen[dict[str, Note]]):
             for qid in sorted(self._dirty):
                 try:
                     self._save(self.notes[qid])
-                except Exception:
-                    pass
+                except Exception as exc:  # nothing left on screen to show it on; the log keeps it
+                    self.log.error(f"interview note {qid} of {self.participant} not saved: {exc}")
 
 
 def interview_screen(store: Store, participant: str, *, autosave_s: float = 0.5) -> InterviewScreen:
