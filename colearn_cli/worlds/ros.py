@@ -589,7 +589,13 @@ class RosWorld(World):
                 while self.guard.stopped is None and self.clock() < deadline:
                     self.guard.poke()
                     time.sleep(0.001)
-            raise WorldError(f"watchdog: {trip.cause}")
+            cause = f"watchdog: {trip.cause}"
+            stopped = self.guard.stopped
+            delay = stopped.stop_delay_s if stopped is not None else None
+            if delay is not None and delay > float(self.hw["watchdog.stop_within_s"]):
+                # said, not hidden: the machine was too busy to stop within the profile's limit
+                cause += f" (stop sent {delay * 1000:.0f} ms after detection, over the {self.hw['watchdog.stop_within_s'] * 1000:.0f} ms limit)"
+            raise WorldError(cause)
 
     def _wait_for_streams(self) -> None:
         """Every required stream must have brought a fresh message since now before the arm moves

@@ -39,6 +39,11 @@ class Trip:
     def with_stop(self, t: float) -> Trip:
         return Trip(self.cause, self.stream, self.detected_at, self.last_fresh_at, t)
 
+    @property
+    def stop_delay_s(self) -> float | None:
+        """From detection to the stop command."""
+        return None if self.stop_commanded_at is None else self.stop_commanded_at - self.detected_at
+
 
 @dataclass
 class _Stream:
