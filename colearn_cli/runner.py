@@ -69,6 +69,7 @@ class RunOptions:
     speed: float | None = 1.0  # real-time factor of a simulated world; None: as fast as it runs
     hardware: str | None = None  # --world ros
     gui: bool = False  # pybullet window
+    game: bool = False  # --world ros: the participant plays the asteroid game (colearn game --connect)
     autostart: bool = False  # start each set at once (headless); else wait for start()
 
 
@@ -159,8 +160,20 @@ def _build_world(opts: RunOptions, protocol: Protocol, seed: int) -> tuple[World
 
         hw = load_hardware(opts.hardware)
         proto = protocol.with_overrides(protocol_overrides(hw), origin=f"hardware {opts.hardware}")
-        world = make_ros_world(proto, hw)
+        link = None
+        if opts.game:
+            from colearn_cli.game.link import GameLink
+
+            link = GameLink(proto.as_dict(), port=int(proto.game_port), participant=opts.participant)
+            try:
+                link.start_in_thread()
+            except OSError as exc:
+                raise UsageError(f"the game link cannot listen on port {proto.game_port} ({exc.strerror or exc})") from None
+        world = make_ros_world(proto, hw, task_source=link)
+        world.game_link = link  # type: ignore[attr-defined]
         return world, None, proto, RealClock()
+    if opts.game:
+        raise UsageError("--game is for --world ros; a simulated human plays its own secondary task")
     spec = opts.human or KEYBOARD
     if spec == KEYBOARD:
         from colearn_cli.keyboard_human import KeyboardHuman
@@ -301,6 +314,10 @@ class LiveRun:
                            clock=clock, session_id=self.session_id, commit=PER_EPISODE, emit=self._on_event,
                            control=self.control, between_sets=self._between_sets)
         self.start_set, self.start_elapsed = self._start_point()
+        self.game_link = getattr(world, "game_link", None)
+        self._pause_cause: str | None = None  # why a PAUSING run pauses (operator, game_disconnected)
+        if self.game_link is not None:
+            self.game_link.on_disconnect(self._game_lost)
 
     # -- where to begin -------------------------------------------------------------------
     def _start_point(self) -> tuple[int, float]:
@@ -310,6 +327,14 @@ class LiveRun:
             start, elapsed = study.restore()  # agent (and a simulated world) exactly as committed
         self.recovered = recover_interrupted(self.store, self.pid, self.agent)
         study.episode_no = self.store.last_episode(self.pid)
+        sets = {r["set_index"]: r for r in self.store.sets(self.pid)}
+        if start > self.protocol.sets or sets.get(start, {}).get("status") == "finished":
+            # a `--set N` run may have left an earlier set undone: resume with the first such
+            undone = [i for i in range(1, self.protocol.sets + 1) if sets.get(i, {}).get("status") != "finished"]
+            if undone and undone[0] != start:
+                start = undone[0]
+                row = sets.get(start)
+                elapsed = float(row["elapsed_s"]) if row is not None and row["status"] == "running" else 0.0
         if opts.set_index is not None:
             if opts.resume and opts.set_index != start:
                 raise UsageError(f"--set {opts.set_index} --resume: the run to resume is in set {start}; "
@@ -333,13 +358,30 @@ class LiveRun:
                     self._between_sets(self.start_set - 1)  # the questionnaire a kill interrupted
                 if self.opts.autostart:
                     self.start()
-                self.study.run(self.start_set, self.start_elapsed)
+                self._run_sets()
         finally:
             with self._lock:
                 finished = self.store.participant(self.pid)["status"] == "finished"
                 self._close_pause()
                 self.state = FINISHED if finished else self.state
             self._forward("run_end", {"finished": finished})
+
+    def _run_sets(self) -> None:
+        """From the start set to the last, skipping sets already finished (a `--set N` run
+        may have done a later set first); finished only when every set is."""
+        n = self.protocol.sets
+        done = {s["set_index"] for s in self.store.sets(self.pid) if s["status"] == "finished"}
+        for set_index in range(self.start_set, n + 1):
+            if set_index in done and set_index != self.start_set:
+                continue
+            elapsed = self.start_elapsed if set_index == self.start_set else 0.0
+            self.study.run(set_index, elapsed, last_set=set_index)
+            if self.control.stop_after_episode:
+                break
+        done = {s["set_index"] for s in self.store.sets(self.pid) if s["status"] == "finished"}
+        all_done = done >= set(range(1, n + 1))
+        if all_done != (self.store.participant(self.pid)["status"] == "finished"):
+            self.store.set_status(self.pid, "finished" if all_done else "running")
 
     def _on_event(self, kind: str, payload: dict[str, Any]) -> None:
         clock = self.clock
@@ -385,7 +427,8 @@ class LiveRun:
                 self.in_episode = False
                 set_clock = self.study.set_clock
                 if self.state in (PAUSING, STOPPING) and set_clock is not None and set_clock.left() > 0:
-                    reason = "operator" if self.state == PAUSING else "emergency_stop"
+                    reason = (self._pause_cause or "operator") if self.state == PAUSING else "emergency_stop"
+                    self._pause_cause = None
                     self._open_pause(reason)
                     self.state = PAUSED if self.state == PAUSING else STOPPED
         elif kind == "set_end":
@@ -393,6 +436,8 @@ class LiveRun:
                 self._close_pause()
                 if self.state != QUITTING:
                     self.state = BETWEEN
+        if self.game_link is not None:
+            self.game_link.study_listener(kind, payload)
         self._forward(kind, {**payload, **extra})
         if kind == "committed":
             # after the console has it: a kill before this line leaves a mark of a stored
@@ -467,6 +512,16 @@ class LiveRun:
                 self.state = PAUSED
         self._forward("state", {})
         return True
+
+    def _game_lost(self, mid_episode: bool) -> None:
+        """The participant's game went away: the world aborts the episode (the link raises in
+        it); the set pauses once that episode is stored."""
+        with self._lock:
+            if mid_episode and self.state == RUNNING:
+                self.control.running.clear()
+                self._pause_cause = "game_disconnected"
+                self.state = PAUSING
+        self._forward("state", {})
 
     def toggle(self) -> bool:
         """The space bar: start / pause / resume."""
@@ -619,6 +674,8 @@ class LiveRun:
         finally:
             try:
                 self.world.close()
+                if self.game_link is not None:
+                    self.game_link.close()
             finally:
                 self.ops.close()
                 self.store.close()

@@ -27,6 +27,7 @@ def run_command(
     resume: Annotated[bool, typer.Option("--resume", help="Continue where the last run stopped (after a quit or a crash).")] = False,
     speed: Annotated[float, typer.Option("--speed", help="Real-time factor of a simulated world: 1 real time, 4 four times faster, 0 as fast as possible.")] = 1.0,
     hardware: Annotated[str | None, typer.Option("--hardware", help="--world ros: the hardware profile (protocols/hardware/NAME or a TOML path).", show_default=False)] = None,
+    game: Annotated[bool, typer.Option("--game", help="--world ros: listen for the participant's asteroid game (`colearn game --connect 127.0.0.1:PORT`, PORT the protocol's game_port).")] = False,
     gui: Annotated[bool, typer.Option("--gui", help="--world pybullet: open the physics window.")] = False,
     headless: Annotated[bool, typer.Option("--headless", help="No console: start every set at once and print one line per stored episode.")] = False,
     db: DbOption = None,
@@ -49,7 +50,7 @@ def run_command(
 
     opts = RunOptions(
         participant=participant, db=db, protocol=protocol, world=world, human=human, set_index=set_no,
-        resume=resume, speed=None if speed == 0 else speed, hardware=hardware, gui=gui, autostart=headless,
+        resume=resume, speed=None if speed == 0 else speed, hardware=hardware, gui=gui, game=game, autostart=headless,
     )
     if headless and (human or "keyboard") == "keyboard" and world != "ros":
         from colearn_cli.errors import UsageError
@@ -68,5 +69,5 @@ def run_command(
     if run.state == "finished":
         typer.echo(f"{participant}: finished every set", err=True)
     else:
-        typer.echo(f"{participant}: stopped in set {run.study.set_index}; continue with "
-                   f"`colearn run --participant {participant} --resume`", err=True)
+        typer.echo(f"{participant}: not finished; continue with `colearn run --participant {participant} --resume`",
+                   err=True)
