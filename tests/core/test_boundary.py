@@ -23,3 +23,15 @@ def test_core_modules_import_nothing_forbidden():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "", f"the core pulled in: {out.stdout.strip()}"
+
+
+def test_import_linter_contract_is_kept():
+    """The same boundary as a static contract (pyproject.toml [tool.importlinter])."""
+    import shutil
+    from pathlib import Path
+
+    exe = shutil.which("lint-imports") or str(Path(sys.executable).with_name("lint-imports"))
+    root = Path(__file__).resolve().parents[2]
+    out = subprocess.run([exe], capture_output=True, text=True, cwd=root)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "1 kept, 0 broken" in out.stdout
