@@ -16,6 +16,7 @@ loopback and wires it in through the run's public parts only:
 
 from __future__ import annotations
 
+import threading
 from typing import Any
 
 from colearn_cli.core.signals import BUTTON, RUNNING, Signals, TaskStatus
@@ -117,18 +118,31 @@ def attach_game(run: Any, *, port: int | None = None, view: bool = False, host: 
                     participant=run.pid, host=host)
     link.start_in_thread()
     viewer: GameViewWorld | None = None
+    # Our abort must reach only the episode it is for: a world that calls link.check() may
+    # abort that episode first, and an abort left pending would end the next one at once.
+    episode_lock = threading.Lock()
+    episode_open = {"yes": False}
+    paused_by_game = {"yes": False}
+
+    def dropped(mid_episode: bool) -> None:
+        with episode_lock:
+            if mid_episode and episode_open["yes"]:
+                run.abort_episode(GAME_DISCONNECTED)
+        if run.pause():
+            paused_by_game["yes"] = True
+
+    def episode_ended() -> None:
+        with episode_lock:
+            episode_open["yes"] = False
+            control = getattr(run, "control", None)
+            if control is not None and control.abort_cause == GAME_DISCONNECTED:
+                control.take_abort()
+
     if view:
         viewer = GameViewWorld(world, link, run.protocol)
         run.world = run.study.world = viewer
     else:
         world.task_source = link
-        paused_by_game = {"yes": False}
-
-        def dropped(mid_episode: bool) -> None:
-            if mid_episode:
-                run.abort_episode(GAME_DISCONNECTED)
-            if run.pause():
-                paused_by_game["yes"] = True
 
         def joined(_mode: str) -> None:
             if paused_by_game["yes"]:
@@ -143,8 +157,13 @@ def attach_game(run: Any, *, port: int | None = None, view: bool = False, host: 
     def emit_with_game(kind: str, payload: dict[str, Any]) -> None:
         if emit is not None:
             emit(kind, payload)  # first the run's own bookkeeping (it marks the episode begun)
-        if kind == "episode_begin" and viewer is not None:
-            viewer.begin(int(payload["episode"]))
+        if kind == "episode_begin":
+            if viewer is not None:
+                viewer.begin(int(payload["episode"]))
+            with episode_lock:
+                episode_open["yes"] = True
+        elif kind == "episode_end":
+            episode_ended()
         link.study_listener(kind, payload)
         if kind == "episode_begin" and not view and not link.connected:
             dropped(True)  # no game to play the episode: abort it and wait for the game

@@ -21,6 +21,7 @@ from colearn_cli.game.protocol import VIEW, Message
 from colearn_cli.runner import RunOptions, open_run, run_headless
 from colearn_cli.store import Store
 from colearn_cli.store.game_events import game_events
+from colearn_cli.study import StudyControl
 
 TINY = """name = "tiny"
 extends = "thesis"
@@ -108,9 +109,11 @@ class StubRun:
         self.emitted: list[str] = []
         self.study = SimpleNamespace(emit=lambda kind, payload: self.emitted.append(kind), world=self.world)
         self.calls: list[tuple] = []
+        self.control = StudyControl()
 
     def abort_episode(self, cause: str) -> bool:
         self.calls.append(("abort", cause))
+        self.control.abort(cause)
         return True
 
     def pause(self) -> bool:
@@ -148,6 +151,9 @@ def test_a_real_participants_game_dropping_mid_episode_aborts_and_pauses_then_re
             aborted = SimpleNamespace(outcome="aborted", score=None, seconds_left=20.0,
                                       end_cause="aborted: game disconnected")
             run.study.emit("episode_end", {"result": aborted})
+            # the world raised GameDisconnected first: our abort is withdrawn, not left for
+            # the next episode
+            assert run.control.abort_cause is None
             reader, writer = await asyncio.open_connection("127.0.0.1", link.port)
             writer.write(b'{"v":1,"type":"hello","t_mono":1,"t_wall":2,"role":"game"}\n')
             await _wait(lambda: ("start",) in run.calls)
