@@ -296,3 +296,24 @@ def test_addresses(text, address):
 def test_bad_addresses_say_what_is_allowed(text):
     with pytest.raises(ValueError, match="allowed"):
         parse_address(text)
+
+
+async def test_a_stream_of_garbage_never_takes_the_link_down(link):
+    import random
+
+    rng = random.Random(4)
+    game = await RawGame.connect(link.port)
+    await until(lambda: link.connected)
+    link.begin_episode(1, seed=1)
+    for _ in range(300):
+        n = rng.randrange(0, 200)
+        junk = bytes(rng.randrange(256) for _ in range(n)).replace(b"\n", b" ")
+        if rng.random() < 0.3:  # truncated or mangled real messages
+            real = make("button_held", episode=1).encode()
+            junk = real[: rng.randrange(len(real) - 1)]
+        game.write(junk + b"\n")
+    game.send("button_held", episode=1)
+    await until(lambda: "button_held" in types(link.events))
+    assert link.connected and link.status().stage == BUTTON
+    assert types(link.events).count("invalid") >= 250
+    await game.close()
