@@ -312,6 +312,7 @@ class ConsoleApp(App[None]):
             self.episode, self.stage = msg.episode, "button"
             self.current, self.phase, self.last_action, self.explored = None, None, None, None
             self.observation = {}
+            self._draw_keyboard()  # every episode starts with the hand out of the workspace
         elif isinstance(msg, m.EpisodeClockStarted):
             self.stage = "running"
         elif isinstance(msg, m.Decided):
