@@ -1,28 +1,26 @@
-"""Plugs the asteroid game into a live run: the participant plays it, or a person watches a
-simulated participant play it (`--game-view`).
+"""Shows a simulated participant on the asteroid game: `colearn run --game-view`.
 
-`attach_game(run, ...)` takes a `runner.LiveRun` as `open_run` built it, starts a GameLink on
-loopback and wires it in through the run's public parts only:
+A live participant's game is wired by the runner itself (`colearn run --world ros --game`,
+runner.py: the link is the ROS world's task_source). For a simulated world, whose human
+plays its own secondary task, `attach_game_view(run)` takes the `runner.LiveRun` that
+`open_run` built, starts a GameLink on loopback and wires it in through the run's public
+parts only:
 
+- `GameViewWorld` wraps the run's world and forwards the simulated human's task status to
+  the game screen (`colearn game --connect HOST:PORT --view`) at every instant the study sees;
 - the study's events: "episode_begin" starts the game's episode, "episode_end" shows the
-  shared score, "committed" stores the episode's game events (store/game_events.py);
-- play mode (a person plays, `--world ros`): the link is the world's `task_source`, so the
-  secondary-task stage and a tracking failure come from the game; a game that disconnects
-  mid-episode aborts the episode ("game disconnected") and pauses the set, and its return
-  resumes the set if that pause was the game's;
-- view mode (a simulated world): `GameViewWorld` forwards the simulated human's task status
-  to the game screen at every instant the study sees.
+  shared score, and after each "committed" the episode's game events are stored
+  (store/game_events.py).
 """
 
 from __future__ import annotations
 
-import threading
 from typing import Any
 
 from colearn_cli.core.signals import BUTTON, RUNNING, Signals, TaskStatus
 from colearn_cli.core.world import Until, World
 from colearn_cli.errors import UsageError
-from colearn_cli.game.link import GAME_DISCONNECTED, LOOPBACK, GameLink
+from colearn_cli.game.link import LOOPBACK, GameLink
 from colearn_cli.store.game_events import write_game_events
 
 #: least world time between two view updates (the game animates the asteroid by itself)
@@ -103,75 +101,38 @@ class GameViewWorld(World):
         self.inner.load_state_dict(state)
 
 
-def attach_game(run: Any, *, port: int | None = None, view: bool = False, host: str = LOOPBACK) -> GameLink:
-    """Start the game link for `run` (a LiveRun) and wire it in; returns the running link.
-
-    Raises UsageError for play mode on a world that has no `task_source` (a simulated world's
-    human plays the task itself there: watch it with view=True)."""
-    world = run.world
-    if not view and not hasattr(world, "task_source"):
-        raise UsageError(
-            f"--game-port: the game plays the secondary task of a real participant, which --world "
-            f"{run.opts.world} does not have (its simulated human plays it); use --game-view to watch, or --world ros"
-        )
+def attach_game_view(run: Any, *, port: int | None = None, host: str = LOOPBACK) -> GameLink:
+    """Start a game link for `run` (a LiveRun of a simulated world) that shows its simulated
+    participant on a view-mode game; returns the running link (close it after the run)."""
+    if getattr(run.world, "game_link", None) is not None:
+        raise UsageError("--game-view shows a simulated participant; this run already has a live participant's game (--game)")
     link = GameLink(run.protocol, port=run.protocol.game_port if port is None else port,
                     participant=run.pid, host=host)
-    link.start_in_thread()
-    viewer: GameViewWorld | None = None
-    # Our abort must reach only the episode it is for: a world that calls link.check() may
-    # abort that episode first, and an abort left pending would end the next one at once.
-    episode_lock = threading.Lock()
-    episode_open = {"yes": False}
-    paused_by_game = {"yes": False}
-
-    def dropped(mid_episode: bool) -> None:
-        with episode_lock:
-            if mid_episode and episode_open["yes"]:
-                run.abort_episode(GAME_DISCONNECTED)
-        if run.pause():
-            paused_by_game["yes"] = True
-
-    def episode_ended() -> None:
-        with episode_lock:
-            episode_open["yes"] = False
-            control = getattr(run, "control", None)
-            if control is not None and control.abort_cause == GAME_DISCONNECTED:
-                control.take_abort()
-
-    if view:
-        viewer = GameViewWorld(world, link, run.protocol)
-        run.world = run.study.world = viewer
-    else:
-        world.task_source = link
-
-        def joined(_mode: str) -> None:
-            if paused_by_game["yes"]:
-                paused_by_game["yes"] = False
-                run.start()
-
-        link.on_disconnect(dropped)
-        link.on_connect(joined)
-
+    try:
+        link.start_in_thread()
+    except OSError as exc:
+        raise UsageError(f"--game-view cannot listen on {host}:{link.port} ({exc.strerror or exc})") from None
+    viewer = GameViewWorld(run.world, link, run.protocol)
+    run.world = run.study.world = viewer
     emit = run.study.emit
 
     def emit_with_game(kind: str, payload: dict[str, Any]) -> None:
         if emit is not None:
-            emit(kind, payload)  # first the run's own bookkeeping (it marks the episode begun)
+            emit(kind, payload)  # first the run's own bookkeeping
         if kind == "episode_begin":
-            if viewer is not None:
-                viewer.begin(int(payload["episode"]))
-            with episode_lock:
-                episode_open["yes"] = True
-        elif kind == "episode_end":
-            episode_ended()
+            viewer.begin(int(payload["episode"]))
         link.study_listener(kind, payload)
-        if kind == "episode_begin" and not view and not link.connected:
-            dropped(True)  # no game to play the episode: abort it and wait for the game
         if kind in ("committed", "episode_done"):
-            events = link.drain()
-            if events:
-                with run.store.atomic():
-                    write_game_events(run.store, events, participant=run.pid)
+            store_new_game_events(run.store, link, run.pid)
 
     run.study.emit = emit_with_game
     return link
+
+
+def store_new_game_events(store: Any, link: GameLink, participant: str) -> int:
+    """Store what the link logged since the last call (after an episode is committed)."""
+    events = link.drain()
+    if not events:
+        return 0
+    with store.atomic():
+        return write_game_events(store, events, participant=participant)

@@ -1,8 +1,8 @@
 """A real `colearn run --game-view` process and a real `colearn game --view` process exchange
 episodes over loopback, and the run stores the game's events with them.
 
-`colearn run` gets its --game-port / --game-view options from its owner (issue 8, see
-docs/game.md "Wiring into colearn run"); until they exist this test is skipped.
+`colearn run` gets its --game-view option from its owner (issue 8, see docs/game.md
+"Wiring into colearn run"); until it exists this test is skipped.
 """
 
 from __future__ import annotations
@@ -25,6 +25,8 @@ extends = "thesis"
 sets = 1
 set_seconds = 16.0
 reset_seconds = 1.0
+[task]
+game_port = {port}
 """
 
 
@@ -39,29 +41,29 @@ def run_has_game_options() -> bool:
     if not exe.exists():
         return False
     out = subprocess.run([str(exe), "run", "--help"], capture_output=True, text=True, timeout=60).stdout
-    return "--game-view" in out and "--game-port" in out
+    return "--game-view" in out
 
 
 pytestmark = [
     pytest.mark.skipif(sys.platform == "win32", reason="needs a POSIX pseudo-terminal"),
-    pytest.mark.skipif(not run_has_game_options(), reason="colearn run has no --game-port/--game-view yet"),
+    pytest.mark.skipif(not run_has_game_options(), reason="colearn run has no --game-view yet"),
 ]
 
 
 def test_colearn_run_and_colearn_game_exchange_episodes(tmp_path: Path):
     exe = colearn_exe()
+    port = free_port()
     proto = tmp_path / "tiny.toml"
-    proto.write_text(TINY)
+    proto.write_text(TINY.format(port=port))
     db = tmp_path / "s.db"
     subprocess.run([exe, "participant", "add", "P-LOOP", "--protocol", str(proto), "--db", str(db)],
                    check=True, capture_output=True, timeout=60)
-    port = free_port()
     term = Terminal([exe, "game", "--connect", f"127.0.0.1:{port}", "--view", "--sound", "off"])
     try:
         time.sleep(0.5)
         run = subprocess.run(
             [exe, "run", "-p", "P-LOOP", "--db", str(db), "--headless", "--human", "puller", "--speed", "4",
-             "--game-view", "--game-port", str(port)],
+             "--game-view"],
             capture_output=True, text=True, timeout=120,
         )
         assert run.returncode == 0, run.stderr
