@@ -40,6 +40,7 @@ EVENT_COLUMNS: Final = ("participant", "episode", "seq", "type", "t_monotonic", 
 # Event types the link adds to the message types (wire.TYPES).
 CONNECTED: Final = "connected"
 DISCONNECTED: Final = "disconnected"
+NO_GAME: Final = "no_game"  # an episode began with no game connected
 REJECTED: Final = "rejected"  # a second game tried to connect while one is connected
 INVALID: Final = "invalid"  # a line that is not a valid message (the payload says why)
 OUT_OF_ORDER: Final = "out_of_order"  # a valid message that makes no sense now; ignored
@@ -213,8 +214,9 @@ class GameLink:
             raise GameDisconnected()
 
     def on_disconnect(self, callback: Callable[[bool], None]) -> None:
-        """`callback(mid_episode)` when the game goes away (on the link's thread): abort the
-        episode and pause the set when `mid_episode` is true."""
+        """`callback(mid_episode)` when the game goes away (on the link's thread), or when an
+        episode begins with no game connected (on the caller's thread, mid_episode true):
+        the episode is lost, pause the set."""
         self._on_disconnect.append(callback)
 
     def on_connect(self, callback: Callable[[str], None]) -> None:
@@ -236,13 +238,20 @@ class GameLink:
     def begin_episode(self, episode: int, seed: int, set_number: int | None = None) -> None:
         """A new episode: the game resets to its button stage with this asteroid seed.
 
-        With no game connected the episode starts lost: `abort_cause()` says so at once."""
+        With no game connected the episode starts lost: `abort_cause()` says so at once, and
+        the `on_disconnect` callbacks hear `mid_episode=True` (so the runner pauses the set
+        instead of beginning one lost episode after another)."""
         with self._lock:
             self._episode = episode
             self._in_episode = True
             self._lost_mid_episode = not self.connected
             self._status = TaskStatus(stage=BUTTON, tracking=False, lost_for_s=0.0, failed=False)
             self._lost_at = None
+            lost = self._lost_mid_episode
+        if lost:
+            self._log(NO_GAME, "link", cause=GAME_DISCONNECTED, mid_episode=True)
+            for callback in list(self._on_disconnect):
+                _quietly(callback, True)
         body: dict[str, Any] = {"episode": episode, "seed": seed}
         if set_number is not None:
             body["set"] = set_number

@@ -182,8 +182,13 @@ async def test_a_game_that_disconnects_mid_episode_aborts_it_and_may_reconnect(l
 
 
 async def test_an_episode_begun_with_no_game_is_lost_at_once(link):
+    drops = []
+    link.on_disconnect(drops.append)
     link.begin_episode(1, seed=1)
     assert link.abort_cause() == GAME_DISCONNECTED
+    assert drops == [True]  # the runner pauses instead of beginning one lost episode after another
+    no_game = [e for e in link.events if e["type"] == "no_game"]
+    assert len(no_game) == 1 and no_game[0]["episode"] == 1
 
 
 async def test_a_second_game_is_turned_away(link):
