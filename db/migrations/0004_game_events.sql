@@ -10,7 +10,7 @@ CREATE TABLE game_events (
     episode INTEGER,                     -- NULL for a connection event between episodes
     seq INTEGER NOT NULL,                -- order within one run of the link (restarts with each session)
     type TEXT NOT NULL,                  -- a message type (hello, episode_start, button_held, ...) or
-                                         -- connected | disconnected | rejected | invalid | out_of_order
+                                         -- connected | disconnected | no_game | rejected | invalid | out_of_order
     t_monotonic REAL NOT NULL,
     t_wall REAL NOT NULL,
     payload TEXT NOT NULL                -- JSON: "from" (game | runner | link) and the message's fields
