@@ -888,6 +888,10 @@ class RosWorld(World):
     def close(self) -> None:
         if self._closed:
             return
+        with self.lock:
+            moving = self.motion is not None and not self.motion.finished
+        if moving and self.bridge.connected:
+            self._hold("close")  # leave the arm holding where it is, not half-way through a motion
         self._closed = True
         self._streamer_halt.set()
         self._streamer.join(timeout=1.0)

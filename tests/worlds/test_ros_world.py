@@ -266,3 +266,17 @@ def test_newer_iiwa_stack_cartesian_pose_messages_work_the_same():
         assert set(msg) == {"poseStamped", "redundancy"}
     finally:
         lab.close()
+
+
+def test_closing_in_the_middle_of_a_motion_holds_the_arm():
+    lab = Lab(updates={"limits.max_speed_m_s": 0.1})
+    try:
+        w = lab.world
+        w.reset()
+        w.start("go_to_human")
+        w.advance(lambda s: False, timeout=0.2)
+        w.close()
+        kinds = [kind for _, kind, _ in list(w.commands)]
+        assert kinds[-2:] == ["close", "close_hand"]
+    finally:
+        lab.close()
