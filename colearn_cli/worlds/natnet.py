@@ -11,7 +11,6 @@ after it is needed for the glove. A frame whose rigid body is not tracked is kep
 
 from __future__ import annotations
 
-import math
 import socket
 import struct
 import threading
@@ -146,13 +145,14 @@ def parse_frame(payload: bytes | memoryview, version: tuple[int, int]) -> Frame:
         valid = True
         if (major, minor) >= (2, 6):
             valid = bool(r.take(_SHORT)[0] & 0x01)
-        finite = all(math.isfinite(x) for x in pos + rot)
+        # NaN is passed on as it came: the watchdog must see it (it stops at once), not take it
+        # for an occlusion
         bodies.append(
             RigidBody(
                 id=rb_id,
                 position=(float(pos[0]), float(pos[1]), float(pos[2])),
                 orientation=(float(rot[0]), float(rot[1]), float(rot[2]), float(rot[3])),
-                valid=valid and finite,
+                valid=valid,
                 error=float(error),
             )
         )

@@ -442,10 +442,11 @@ class RosWorld(World):
     def on_natnet_sample(self, sample: Any) -> None:
         """A NatNet frame (natnet.Sample): the glove's rigid body, or a frame without it."""
         body = sample.body
+        t = self.clock()  # the world's clock, which may not be the receiver's monotonic one
         if body is None:
-            self.on_glove(sample.received, None, None, valid=False, stamp=float(sample.frame))
+            self.on_glove(t, None, None, valid=False, stamp=float(sample.frame))
         else:
-            self.on_glove(sample.received, body.position, body.orientation, valid=body.valid, stamp=float(sample.frame))
+            self.on_glove(t, body.position, body.orientation, valid=body.valid, stamp=float(sample.frame))
 
     def on_glove(self, t: float, position, orientation, *, valid: bool, stamp: float | None) -> None:
         """One glove frame in the tracker's frame; transformed to the robot base frame here."""

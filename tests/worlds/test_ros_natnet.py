@@ -74,9 +74,9 @@ def test_an_untracked_rigid_body_is_kept_as_invalid():
     assert frame.body(7).valid is False
 
 
-def test_nan_coordinates_make_a_frame_invalid():
+def test_nan_coordinates_are_passed_on_for_the_watchdog_to_see():
     frame = parse_packet(build_frame(1, [(7, (math.nan, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0), True)]), (3, 1))
-    assert frame.body(7).valid is False
+    assert math.isnan(frame.body(7).position[0])  # not mistaken for an occlusion
 
 
 def test_marker_sets_and_unlabeled_markers_are_skipped():
