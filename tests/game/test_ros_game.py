@@ -1,0 +1,97 @@
+"""A live participant's game drives the ROS world's secondary task: a real `colearn game`
+process in a pty, the GameLink as the RosWorld's task_source (over the test rosbridge and
+its kinematic lab), and the episode state machine judging the episode.
+
+The test is the participant: it holds the space bar until the bar fills, then looks away;
+the game fails the task, the episode ends as a secondary-task failure (human liable, -10),
+and the game shows that score. A game killed mid-episode aborts the episode.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import pytest
+
+from colearn_cli.core.episode import run_episode
+from colearn_cli.core.protocol import load_protocol
+from colearn_cli.core.signals import RUNNING
+from colearn_cli.game.link import GAME_DISCONNECTED, GameLink, episode_seed
+from tests.game.terminal import Terminal, colearn_exe
+from tests.worlds.rosbridge_server import Lab
+from tests.worlds.scripted import ScriptedRobot, policy
+
+pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="needs a POSIX pseudo-terminal")
+
+TASK = {"hold_seconds": 0.5, "track_grace_seconds": 0.5, "track_radius": 0.1, "asteroid_speed": 0.05,
+        "episode_seconds": 8.0}
+
+
+def wait_for(predicate, timeout: float = 20.0) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return
+        time.sleep(0.01)
+    raise AssertionError("condition not reached")
+
+
+def hold_space(term: Terminal, seconds: float) -> None:
+    """A held key as the terminal sends it: a press, then auto-repeat every 50 ms."""
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        term.write(" ")
+        time.sleep(0.05)
+
+
+@pytest.fixture
+def lab_with_game():
+    link = GameLink(load_protocol("thesis").with_overrides(TASK), port=0, participant="P-ROS")
+    lab = Lab(protocol_overrides=TASK, task_source=link)
+    port = link.start_in_thread()
+    term = Terminal([colearn_exe(), "game", "--connect", f"127.0.0.1:{port}", "--sound", "off"])
+    try:
+        assert link.wait_connected(30.0)
+        yield lab, link, term
+    finally:
+        term.close()
+        link.close()
+        lab.close()
+
+
+def test_losing_the_asteroid_fails_the_ros_episode_and_the_game_shows_its_score(lab_with_game):
+    lab, link, term = lab_with_game
+    link.begin_episode(1, episode_seed("P-ROS", 1), set_number=1)
+    wait_for(lambda: any(e["type"] == "episode_start" for e in link.events))
+
+    def participant() -> None:
+        hold_space(term, 0.8)  # the bar fills over 0.5 s; letting go starts the clock
+        wait_for(lambda: link.status().stage == RUNNING, timeout=5)
+        term.mouse_to(0, 1)  # the pointer never finds the asteroid: lost past the grace
+
+    import threading
+
+    person = threading.Thread(target=participant)
+    person.start()
+    res = run_episode(lab.world, ScriptedRobot(policy(start="wait")), lab.protocol, lab.world.rules)
+    person.join(10)
+    assert res.outcome == "failure" and res.end_cause == "secondary_task", res.end_cause
+    assert res.liability == "human" and res.score == -10
+    link.end_episode(1, res.outcome, res.score, res.seconds_left, reason=res.end_cause)
+    wait_for(lambda: b"Episode failed" in term.output, timeout=5)
+    kinds = [e["type"] for e in link.events_for(1)]
+    assert kinds[0] == "episode_start" and kinds[-1] == "episode_result"
+    assert "task_failed" in kinds and "button_released" in kinds
+
+
+def test_a_game_killed_mid_episode_aborts_the_ros_episode(lab_with_game):
+    lab, link, term = lab_with_game
+    link.begin_episode(1, episode_seed("P-ROS", 1))
+    wait_for(lambda: any(e["type"] == "episode_start" for e in link.events))
+
+    import threading
+
+    threading.Timer(1.0, term.close).start()  # the participant's terminal goes away
+    res = run_episode(lab.world, ScriptedRobot(policy(start="wait")), lab.protocol, lab.world.rules)
+    assert res.outcome == "aborted" and GAME_DISCONNECTED in res.end_cause
