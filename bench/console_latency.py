@@ -72,12 +72,10 @@ async def bench(seconds: float, human: str) -> None:
         t_start = run.started_mono
         deadline = run.study.set_clock.deadline
         while not app.ended and run.state != "between_sets":
-            if not zero_shown and str(app.query_one("#setclock").value) == "00:00":
-                zero_shown.append(time.monotonic())
-            if not set_end and run.state == "between_sets":
-                set_end.append(time.monotonic())
-            await pilot.pause(0.001)
+            await pilot.pause(0.05)  # light: the bench shares the console's event loop
         set_end.append(time.monotonic())
+        if app.zero_shown_at is not None:
+            zero_shown.append(app.zero_shown_at)
         stop.set()
         latencies = list(app.latencies)
     run.close()
@@ -93,8 +91,8 @@ async def bench(seconds: float, human: str) -> None:
     if expired_at:
         print(f"  expired() first seen {1000 * (expired_at[0] - deadline):+.3f} after the deadline (1 ms poll)")
     if zero_shown:
-        print(f"  console showed 00:00 {1000 * (zero_shown[0] - deadline):+.1f} after the deadline (0.1 s tick)")
-    print(f"  the set ended {set_end[0] - deadline:+.2f} s after the deadline (its last episode is finished)")
+        print(f"  console showed 00:00 {1000 * (zero_shown[0] - deadline):+.1f} after the deadline (0.05 s tick)")
+    print(f"  the set ended (seen by a 50 ms poll) {set_end[0] - deadline:+.2f} s after the deadline (its last episode is finished)")
 
 
 def main() -> None:

@@ -30,11 +30,11 @@ from colearn_cli.core.agent import QLearner, make_agent
 from colearn_cli.core.clock import Clock, RealClock, ScaledClock
 from colearn_cli.core.episode import ABORTED, EpisodeResult
 from colearn_cli.core.protocol import Protocol, load_protocol, protocol_from_dict
-from colearn_cli.core.world import World
+from colearn_cli.core.world import World, WorldError
 from colearn_cli.errors import UsageError
 from colearn_cli.store import EpisodeRow, Store, StoreError, default_db_path
 from colearn_cli.study import PER_EPISODE, Study, StudyControl, WorldClock
-from colearn_cli.wiring import WORLDS, colearn_version, command_line, load_human, make_world, streams
+from colearn_cli.wiring import WORLDS, WiringError, colearn_version, command_line, load_human, make_world, streams
 
 KEYBOARD: Final = "keyboard"
 INTERRUPTED: Final = "aborted: interrupted (the run stopped before the episode was committed)"
@@ -155,10 +155,13 @@ def _build_world(opts: RunOptions, protocol: Protocol, seed: int) -> tuple[World
             raise UsageError("--human is for simulated worlds; --world ros senses the real person")
         if not opts.hardware:
             raise UsageError("--world ros needs --hardware NAME_OR_PATH (see protocols/hardware/)")
+        from colearn_cli.worlds.hardware import HardwareError, load_hardware
         from colearn_cli.worlds.ros import make_ros_world, protocol_overrides
-        from colearn_cli.worlds.hardware import load_hardware
 
-        hw = load_hardware(opts.hardware)
+        try:
+            hw = load_hardware(opts.hardware)
+        except HardwareError as exc:
+            raise WiringError(f"--hardware: {exc}") from None
         proto = protocol.with_overrides(protocol_overrides(hw), origin=f"hardware {opts.hardware}")
         link = None
         if opts.game:
@@ -169,7 +172,12 @@ def _build_world(opts: RunOptions, protocol: Protocol, seed: int) -> tuple[World
                 link.start_in_thread()
             except OSError as exc:
                 raise UsageError(f"the game link cannot listen on port {proto.game_port} ({exc.strerror or exc})") from None
-        world = make_ros_world(proto, hw, task_source=link)
+        try:
+            world = make_ros_world(proto, hw, task_source=link)
+        except WorldError as exc:
+            if link is not None:
+                link.close()
+            raise WiringError(f"--world ros: {exc}") from None
         world.game_link = link  # type: ignore[attr-defined]
         return world, None, proto, RealClock()
     if opts.game:
@@ -316,6 +324,7 @@ class LiveRun:
         self.start_set, self.start_elapsed = self._start_point()
         self.game_link = getattr(world, "game_link", None)
         self._pause_cause: str | None = None  # why a PAUSING run pauses (operator, game_disconnected)
+        self.refusal: str | None = None  # why the last start() was refused, for the console
         if self.game_link is not None:
             self.game_link.on_disconnect(self._game_lost)
 
@@ -357,6 +366,9 @@ class LiveRun:
                 if self.start_set > 1 and self.start_elapsed == 0 and self.questionnaire_due(self.start_set - 1):
                     self._between_sets(self.start_set - 1)  # the questionnaire a kill interrupted
                 if self.opts.autostart:
+                    if self.game_link is not None:
+                        self._forward("waiting_for_game", {"port": self.game_link.port})
+                        self.game_link.wait_connected()
                     self.start()
                 self._run_sets()
         finally:
@@ -426,6 +438,12 @@ class LiveRun:
             with self._lock:
                 self.in_episode = False
                 set_clock = self.study.set_clock
+                res = payload["result"]
+                if (self.state == RUNNING and res.outcome == ABORTED and "game disconnected" in res.end_cause
+                        and set_clock is not None and set_clock.left() > 0):
+                    # the participant's game went away: no more episodes until it is back
+                    self.control.running.clear()
+                    self.state, self._pause_cause = PAUSING, "game_disconnected"
                 if self.state in (PAUSING, STOPPING) and set_clock is not None and set_clock.left() > 0:
                     reason = (self._pause_cause or "operator") if self.state == PAUSING else "emergency_stop"
                     self._pause_cause = None
@@ -490,6 +508,10 @@ class LiveRun:
                 return True
             if self.state not in (WAITING, PAUSED, STOPPED):
                 return False
+            if self.game_link is not None and not self.game_link.connected:
+                self.refusal = (f"the participant's game is not connected: colearn game --connect "
+                                f"127.0.0.1:{self.game_link.port}")
+                return False
             self._close_pause()
             if self.study.set_clock is not None:
                 self.study.set_clock.resume()
@@ -551,8 +573,8 @@ class LiveRun:
                     self._open_pause("emergency_stop")
                 self.state = STOPPED
             self._interrupt()
-        if not simulated or not self.in_episode:
-            self.world.stop()  # a real robot stops from here; a simulated one in its own thread
+        if not simulated:
+            self.world.stop()  # a real robot stops from here; a simulated one in its study thread
         self.ops.audit(self.pid, "emergency_stop", {"episode": self.episode, "set": self.study.set_index})
         self._forward("state", {})
 

@@ -145,7 +145,7 @@ class OverrideScreen(ModalScreen[str | None]):
 
 class ConfirmQuit(ModalScreen[bool]):
     BINDINGS: ClassVar[list[BindingType]] = [
-        Binding("y", "answer(True)", "Yes, quit"), Binding("n,escape", "answer(False)", "No")]
+        Binding("y,q", "answer(True)", "Yes, quit"), Binding("n,escape", "answer(False)", "No")]
     DEFAULT_CSS = """
     ConfirmQuit { align: center middle; }
     #quit-box { width: 64; height: auto; border: round $error; padding: 1 2; background: $surface; }
@@ -234,6 +234,7 @@ class ConsoleApp(App[None]):
         self.finished = False
         self.ended = False
         self.error: str | None = None
+        self.zero_shown_at: float | None = None  # when the set clock first showed 00:00 (bench)
         self._phase_index: dict[str, list[int]] = {}
         self._q_drawn: dict[str, tuple] = {}
         #: (what, seconds from the study thread's event to the first screen refresh showing it)
@@ -399,7 +400,14 @@ class ConsoleApp(App[None]):
         left = self.live.set_left()
         self.query_one("#setclock-label", Static).update(
             f"Set {self.set_index} of {self.live.protocol.sets} · left")
-        self.query_one("#setclock", Digits).update(mmss(left))
+        text = mmss(left)
+        self.query_one("#setclock", Digits).update(text)
+        if text == "00:00" and self.zero_shown_at is None and self.live.state != WAITING:
+            self.call_after_refresh(self._zero_shown)
+
+    def _zero_shown(self) -> None:
+        if self.zero_shown_at is None:
+            self.zero_shown_at = time.monotonic()
 
     def _draw_episode(self) -> None:
         used, length = self.live.episode_clock()
@@ -549,8 +557,9 @@ class ConsoleApp(App[None]):
         return True
 
     def action_toggle(self) -> None:
+        self.live.refusal = None
         if not self.live.toggle():
-            self.notify(f"nothing to start or pause now ({self.live.state})", severity="warning")
+            self.notify(self.live.refusal or f"nothing to start or pause now ({self.live.state})", severity="warning")
         self._draw_status()
 
     def action_abort(self) -> None:
