@@ -56,11 +56,17 @@ async def bench(seconds: float, human: str) -> None:
     stop = threading.Event()
 
     def watch() -> None:
+        # sleep until 50 ms before the deadline, then poll every 1 ms (a 1 kHz poll for the
+        # whole set would take the GIL from the console a thousand times a second)
         while not stop.is_set():
             sc = run.study.set_clock
-            if sc is not None and run.state == RUNNING and sc.expired():
-                expired_at.append(time.monotonic())
-                return
+            if sc is not None and run.state == RUNNING:
+                if sc.expired():
+                    expired_at.append(time.monotonic())
+                    return
+                if sc.left() > 0.05:
+                    time.sleep(min(sc.left() - 0.05, 0.5))
+                    continue
             time.sleep(0.001)
 
     async with app.run_test(size=(160, 48)) as pilot:

@@ -313,15 +313,16 @@ class LiveRun:
         self.closed = False
         self._thread: threading.Thread | None = None
         self.started_mono: float | None = None  # time.monotonic() of the last start / resume
+        self.study = Study(protocol=protocol, participant_id=self.pid, world=world, agent=agent, store=store,
+                           clock=clock, session_id=None, commit=PER_EPISODE, emit=self._on_event,
+                           control=self.control, between_sets=self._between_sets)
+        self.start_set, self.start_elapsed = self._start_point()  # may refuse: before the session row
         self.session_id = store.begin_session(
             self.pid, world=opts.world, human=(opts.human or (KEYBOARD if opts.world != "ros" else None)),
             command=command_line(), wall=clock.wall(), mono=clock.now(), resumed=opts.resume,
             version=colearn_version(),
         )
-        self.study = Study(protocol=protocol, participant_id=self.pid, world=world, agent=agent, store=store,
-                           clock=clock, session_id=self.session_id, commit=PER_EPISODE, emit=self._on_event,
-                           control=self.control, between_sets=self._between_sets)
-        self.start_set, self.start_elapsed = self._start_point()
+        self.study.session_id = self.session_id
         self.game_link = getattr(world, "game_link", None)
         self._pause_cause: str | None = None  # why a PAUSING run pauses (operator, game_disconnected)
         self.refusal: str | None = None  # why the last start() was refused, for the console
