@@ -15,7 +15,7 @@ from tests.worlds.rosbridge_server import Lab
 
 def test_a_live_run_on_the_ros_world_stores_its_episodes(tmp_path):
     protocol = tmp_path / "short.toml"
-    protocol.write_text('name = "short"\nextends = "quick"\n[study]\nsets = 1\nset_seconds = 4.0\nepisode_seconds = 3.0\n')
+    protocol.write_text('name = "short"\nextends = "quick"\n[study]\nsets = 1\nset_seconds = 2.5\nepisode_seconds = 2.0\n')
     db = tmp_path / "study.db"
     lab = Lab(world=False)
     try:

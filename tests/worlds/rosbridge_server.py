@@ -354,8 +354,8 @@ QUICK = {
     "limits.max_speed_m_s": 1.0,
     "limits.max_angular_speed_rad_s": 3.0,
     "limits.max_joint_speed_rad_s": 2.0,
-    "limits.closure_s": 0.2,
-    "outcome.fall_s": 0.2,
+    "limits.closure_s": 0.1,
+    "outcome.fall_s": 0.1,
     "bridge.connect_timeout_s": 10.0,
 }
 

@@ -2,7 +2,7 @@
 at the kinematic test lab, and the same robot policies give the same outcomes, strategies and
 liabilities when the episode runs over real roslibpy messages and the ROS world's inference.
 
-The episode clock is shortened to 3 s (the robot's motions take about 1.3 s at the test lab's
+The episode clock is shortened to 2.5 s (the robot's motions take about 1.3 s at the test lab's
 speeds) so that the time-out case does not take 20 s of wall clock.
 """
 
@@ -15,7 +15,7 @@ from colearn_cli.core.humans import HumanModel
 from tests.worlds.rosbridge_server import Lab
 from tests.worlds.scripted import Absent, Catcher, LateEntry, Puller, ScriptedRobot, Taker, policy
 
-EPISODE_S = 3.0
+EPISODE_S = 2.5
 
 
 def play(human: HumanModel, pol):
