@@ -280,3 +280,26 @@ def test_closing_in_the_middle_of_a_motion_holds_the_arm():
         assert kinds[-2:] == ["close", "close_hand"]
     finally:
         lab.close()
+
+
+def test_iiwa_stack_joint_position_commands_work_too():
+    joints = load_hardware("lbr_fri_ros2")
+    lab = Lab(updates={
+        "arm.command_topic": "/iiwa/command/JointPosition", "arm.command_type": "iiwa_msgs/JointPosition",
+        "arm.state_topic": "/iiwa/state/JointPosition", "arm.state_type": "iiwa_msgs/JointPosition",
+        "poses.follow_hand": False,
+        **{f"poses.{n}_joints": joints[f"poses.{n}_joints"] for n in ("home", "handover", "drop", "serve")},
+    })
+    try:
+        w = lab.world
+        w.reset()
+        w.start("go_to_human")
+        w.advance(done, timeout=10)
+        w.start("drop")
+        w.advance(done, timeout=10)
+        w.advance(lambda s: s.ee_displacement_m < 1e-6, timeout=5)
+        assert np.allclose(lab.robot.q, lab.hw["poses.drop_joints"], atol=1e-9)
+        _, msg = lab.server.messages(lab.hw["arm.command_topic"])[-1]
+        assert set(msg["position"]) == {f"a{i}" for i in range(1, 8)}
+    finally:
+        lab.close()
