@@ -81,6 +81,10 @@ class Bridge(ABC):
         """Topic name -> type as rosapi lists them; None when rosapi does not answer."""
         return None
 
+    def subscribers(self, topic: str, timeout: float = 2.0) -> list[str] | None:
+        """The nodes subscribed to a topic as rosapi lists them; None when rosapi does not answer."""
+        return None
+
     @abstractmethod
     def close(self) -> None: ...
 
@@ -137,6 +141,14 @@ class RoslibpyBridge(Bridge):
             return None
         names, types = list(res.get("topics", [])), list(res.get("types", []))
         return dict(zip(names, types + [""] * (len(names) - len(types))))
+
+    def subscribers(self, topic: str, timeout: float = 2.0) -> list[str] | None:
+        svc = self._roslibpy.Service(self.ros, "/rosapi/subscribers", "rosapi/Subscribers")
+        try:
+            res = svc.call(self._roslibpy.ServiceRequest({"topic": topic}), timeout=timeout)
+        except Exception:
+            return None
+        return [str(n) for n in res.get("subscribers", [])]
 
     def _stop_trying(self) -> None:
         try:

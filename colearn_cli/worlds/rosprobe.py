@@ -32,6 +32,7 @@ class TopicReport:
     last: float | None = None
     known: bool | None = None  # rosapi lists it (None: rosapi did not answer)
     known_type: str = ""
+    subscribers: list[str] | None = None  # command topics: who listens (None: rosapi did not say)
 
     def rate_hz(self, seconds: float) -> float:
         if self.count >= 2 and self.first is not None and self.last is not None and self.last > self.first:
@@ -153,6 +154,8 @@ def probe(hw: HardwareProfile, seconds: float = 3.0, bridge: Any = None) -> Prob
         except OSError as exc:
             report.missing.append(f"NatNet receiver could not open ({exc})")
     known = bridge.topics(timeout=min(2.0, max(0.5, seconds)))
+    for rep in commands:  # a command nobody subscribes goes nowhere: the driver is not running
+        rep.subscribers = bridge.subscribers(rep.topic, timeout=min(2.0, max(0.5, seconds)))
     time.sleep(seconds)
     if receiver is not None:
         report.natnet_errors = receiver.errors
@@ -166,8 +169,8 @@ def probe(hw: HardwareProfile, seconds: float = 3.0, bridge: Any = None) -> Prob
             rep.known_type = known.get(rep.topic, "")
         report.topics.append(rep)
         if not rep.listens:
-            if rep.known is False:
-                report.missing.append(f"{rep.role}: nobody advertises or subscribes {rep.topic} (is the driver running?)")
+            if rep.subscribers == [] or (rep.subscribers is None and rep.known is False):
+                report.missing.append(f"{rep.role}: nobody subscribes {rep.topic}, so commands would go nowhere (is the driver running?)")
             continue
         rate = rep.rate_hz(seconds)
         if rep.count == 0:
@@ -190,7 +193,9 @@ def format_report(r: ProbeReport) -> list[str]:
         if rep.listens:
             lines.append(f"{rep.role:<14} {rep.topic:<58} {rep.rate_hz(r.seconds):7.1f} Hz  {rep.count:5d} msgs{known}")
         else:
-            lines.append(f"{rep.role:<14} {rep.topic:<58} (command topic, not listened to){known}")
+            who = "" if rep.subscribers is None else (
+                f"  subscribed by {', '.join(rep.subscribers)}" if rep.subscribers else "  NO subscriber")
+            lines.append(f"{rep.role:<14} {rep.topic:<58} (command topic){who}{known}")
     if r.tracking_frames:
         share = r.tracking_valid / r.tracking_frames
         lines.append(f"tracking {r.tracking_valid}/{r.tracking_frames} frames valid ({share:.0%})")

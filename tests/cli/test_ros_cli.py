@@ -43,17 +43,20 @@ def test_doctor_lists_every_topic_and_says_ready(app, lab):
         assert topic in out
     assert "inside the workspace, palm up" in out
     assert "closure 1.00" in out
+    assert "subscribed by /test_driver" in out
     assert "ready" in out
 
 
 def test_doctor_says_plainly_what_is_missing(app, lab):
     lab.robot.glove_mode = "silent"
     lab.robot.hand_silent = True
+    lab.server.drivers.pop(lab.hw["hand.command_topic"])  # the hand's controller is not running
     res = CliRunner().invoke(app, ["doctor", "--world", "ros", "--hardware", str(lab.path), "--seconds", "0.5"])
     assert res.exit_code == 1
     assert "MISSING:" in res.output
     assert "glove pose: no messages on /mocap_node/glove/pose" in res.output
     assert "hand state: no messages on /qbhand1/joint_states" in res.output
+    assert "hand command: nobody subscribes /qbhand1/control/qbhand1_synergy_trajectory_controller/command" in res.output
 
 
 def test_doctor_without_a_bridge_says_so(app, tmp_path):

@@ -36,7 +36,10 @@ class RosbridgeServer:
         self.received: list[tuple[float, str, dict]] = []  # (monotonic, topic, msg) published by clients
         self.advertised: dict[str, str] = {}
         self.handlers: dict[str, list[Callable[[dict], None]]] = defaultdict(list)
-        self.services: dict[str, Callable[[dict], dict]] = {"/rosapi/topics": self._rosapi_topics}
+        self.services: dict[str, Callable[[dict], dict]] = {
+            "/rosapi/topics": self._rosapi_topics, "/rosapi/subscribers": self._rosapi_subscribers,
+        }
+        self.drivers: dict[str, str] = {}  # topic -> the node that subscribes it server-side
         self.refuse = False
         self._subs: dict[str, set] = defaultdict(set)
         self._clients: set = set()
@@ -111,6 +114,12 @@ class RosbridgeServer:
             except websockets.ConnectionClosed:
                 self._subs[topic].discard(ws)
 
+    def _rosapi_subscribers(self, args: dict) -> dict:
+        topic = args.get("topic", "")
+        nodes = [self.drivers[topic]] if topic in self.drivers else []
+        nodes += [f"/rosbridge_client_{i}" for i, _ in enumerate(self._subs.get(topic, ()))]
+        return {"subscribers": nodes}
+
     def _rosapi_topics(self, _args: dict) -> dict:
         names = sorted(self.advertised)
         return {"topics": names, "types": [self.advertised[n] for n in names]}
@@ -122,10 +131,11 @@ class RosbridgeServer:
             self.advertised.setdefault(topic, msg_type)
         asyncio.run_coroutine_threadsafe(self._send(topic, msg), self._loop)
 
-    def on(self, topic: str, handler: Callable[[dict], None], msg_type: str = "") -> None:
-        """A server-side subscriber (the robot driver): rosapi lists its topic."""
+    def on(self, topic: str, handler: Callable[[dict], None], msg_type: str = "", node: str = "/test_driver") -> None:
+        """A server-side subscriber (the robot driver): rosapi lists its topic and the node."""
         self.handlers[topic].append(handler)
         self.advertised.setdefault(topic, msg_type)
+        self.drivers[topic] = node
 
     def subscribers(self, topic: str) -> int:
         return len(self._subs.get(topic, ()))
