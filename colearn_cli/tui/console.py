@@ -205,6 +205,7 @@ class ConsoleApp(App[None]):
         Binding("o", "override", "Override liability"),
         Binding("n", "note", "Note"),
         Binding("e", "estop", "EMERGENCY STOP"),
+        Binding("f", "figures", "Figures"),
         Binding("q", "quit_run", "Quit"),
         Binding("ctrl+q", "quit_run", "Quit", show=False, priority=True),
         Binding("h", "key_human('hand')", "Hand in/out"),
@@ -550,7 +551,7 @@ class ConsoleApp(App[None]):
     def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
         if action == "key_human":
             return self.keyboard and self.screen is self.screen_stack[0]
-        if action in ("toggle", "abort", "override", "note", "estop", "quit_run"):
+        if action in ("toggle", "abort", "override", "note", "estop", "quit_run", "figures"):
             if action == "quit_run":
                 return True
             return len(self.screen_stack) == 1  # only on the console itself
@@ -628,6 +629,20 @@ class ConsoleApp(App[None]):
                 self._draw_status()
 
         self.push_screen(ConfirmQuit(), answer)
+
+    def action_figures(self) -> None:
+        """The report's figures of this participant so far (tui/plots.py); escape returns."""
+        try:
+            from colearn_cli.report import load_participant
+            from colearn_cli.tui.plots import PlotsScreen
+        except ImportError:
+            self.push_screen(PlaceholderScreen("Figures (placeholder: tui/plots.py is missing). Enter returns."))
+            return
+        live = self.live
+        if live.ops.last_episode(live.pid) == 0:
+            self.notify("no episodes yet: the figures come after the first one", severity="warning")
+            return
+        self.push_screen(PlotsScreen(lambda: load_participant(live.ops, live.pid)))
 
     def action_key_human(self, what: str) -> None:
         self.live.human.toggle(what)

@@ -179,3 +179,21 @@ async def test_the_keyboard_moves_the_simulated_hand_into_the_workspace(tmp_path
         assert run.human.keys.hand
         await until(pilot, lambda: app.observation.get("hand_in_ws") is True)
         assert "IN" in str(app.query_one("#keyboard").render())
+
+
+async def test_f_shows_the_participants_figures_and_escape_returns(tmp_path: Path, closing) -> None:
+    from colearn_cli.tui.plots import PlotsScreen
+
+    run = live_run(tmp_path)
+    closing(run)
+    app = make_console(run)
+    async with app.run_test(size=SIZE) as pilot:
+        await until(pilot, lambda: run.state == WAITING)
+        await pilot.press("space")
+        await until(pilot, lambda: isinstance(app.screen_stack[-1], QuestionnaireScreen))
+        await pilot.press("escape")
+        await until(pilot, lambda: run.state == WAITING and app.set_index == 2 and len(app.screen_stack) == 1)
+        await pilot.press("f")
+        await until(pilot, lambda: isinstance(app.screen, PlotsScreen))
+        await pilot.press("escape")
+        await until(pilot, lambda: len(app.screen_stack) == 1)
