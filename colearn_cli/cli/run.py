@@ -34,11 +34,9 @@ def run_command(
 ) -> None:
     """Run a participant's sets in one console: set, questionnaire, next set, ..., interview.
 
-    Every finished episode is stored at once with its steps and the robot's state, so a crash
-    loses at most the episode in progress; `--resume` records that one as aborted and goes on
-    in the same set with the time that was left. Keys: space start/pause/resume, a abort the
-    episode, o override the last failure's liability, n note, e emergency stop, q quit.
-    With --human keyboard: h hand in/out, u palm up/down, g grasp, p pull, t lose the asteroid.
+    Every finished episode is stored at once with its steps and the robot's state, so a crash loses at most the episode in progress; `--resume` records that one as aborted and goes on in the same set with the time that was left.
+
+    Keys: space start/pause/resume, a abort the episode, o override the last failure's liability, n note, e emergency stop, f figures, q quit. With --human keyboard: h hand in/out, u palm up/down, g grasp, p pull, t lose the asteroid.
 
     Example:
 
