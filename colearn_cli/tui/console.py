@@ -273,6 +273,11 @@ class ConsoleApp(App[None]):
         plot.plt.title("P = Q(drop) - Q(serve)")
         self.live.listener = self._listen
         self.live.after_set = self._after_set
+        for r in self.live.ops.episodes_with_overrides(self.live.pid):  # a resumed run shows its history
+            self._add_row({**r, "steps": r["n_steps"]})
+        if self.live.recovered is not None:
+            self.notify(f"episode {self.live.recovered} was cut off when the last run ended; it is stored as aborted",
+                        title="resumed", timeout=15)
         self._draw_all()
         self.set_interval(self.tick_s, self._tick)
         self._study()

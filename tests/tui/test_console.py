@@ -37,6 +37,7 @@ async def test_space_starts_the_set_and_the_console_fills_live(tmp_path: Path, c
         assert app.q.any()  # the Q-tables moved
         assert app.current is not None and app.last_action is not None
         assert "set 1:" in str(app.query_one("#perf").render())
+        await pilot.pause(0.2)
 
 
 async def test_the_set_boundary_moves_to_the_questionnaire_and_its_answers_are_stored(tmp_path: Path, closing) -> None:
@@ -197,3 +198,51 @@ async def test_f_shows_the_participants_figures_and_escape_returns(tmp_path: Pat
         await until(pilot, lambda: isinstance(app.screen, PlotsScreen))
         await pilot.press("escape")
         await until(pilot, lambda: len(app.screen_stack) == 1)
+
+
+async def test_after_the_last_set_the_interview_follows_and_the_participant_is_finished(tmp_path: Path, closing) -> None:
+    from colearn_cli.store import questionnaire as qs
+    from colearn_cli.tui.interview import InterviewScreen
+
+    run = live_run(tmp_path)
+    closing(run)
+    app = make_console(run)
+    async with app.run_test(size=SIZE) as pilot:
+        for set_no in (1, 2):
+            await until(pilot, lambda: run.state == WAITING and len(app.screen_stack) == 1)
+            await pilot.press("space")
+            await until(pilot, lambda: isinstance(app.screen, QuestionnaireScreen))
+            assert app.screen.set_no == set_no
+            await pilot.press(*"444444444444444", "enter")
+        await until(pilot, lambda: isinstance(app.screen, InterviewScreen))
+        await pilot.press(*"to train it")
+        await pilot.press("ctrl+d")
+        await until(pilot, lambda: app.ended)
+        assert app.finished
+        await pilot.press("q")  # finished: quits without asking
+    assert run.store.participant(PID)["status"] == "finished"
+    assert qs.answered_sets(run.ops, PID) == [1, 2]
+    notes = qs.interview_notes(run.ops, PID)
+    assert any("to train it" in n.text for n in notes.values())
+
+
+async def test_a_resumed_run_shows_the_episodes_stored_before(tmp_path: Path, closing) -> None:
+    from colearn_cli.runner import RunOptions, open_run
+
+    run = live_run(tmp_path)
+    app = make_console(run)
+    async with app.run_test(size=SIZE) as pilot:
+        await until(pilot, lambda: run.state == WAITING)
+        await pilot.press("space")
+        await until(pilot, lambda: isinstance(app.screen, QuestionnaireScreen))
+        await pilot.pause(0.2)  # let the form mount before the app closes under it
+        before = len(app.rows)
+    run.close()
+    again = open_run(RunOptions(PID, db=tmp_path / "console.db", human="puller", speed=None, resume=True))
+    closing(again)
+    app = make_console(again)
+    async with app.run_test(size=SIZE) as pilot:
+        await until(pilot, lambda: len(app.rows) >= before and isinstance(app.screen, QuestionnaireScreen))
+        assert [r["episode"] for r in app.rows[:before]] == list(range(1, before + 1))
+        assert "set 1:" in str(app.query_one("#perf").render())
+        await pilot.pause(0.2)
