@@ -16,6 +16,7 @@ import time
 from typing import Any, ClassVar
 
 import numpy as np
+from rich import box
 from rich.table import Table
 from rich.text import Text
 from textual import on, work
@@ -73,7 +74,8 @@ def q_table(title: str, agent_shape: Any, index: dict, phase: str, q: np.ndarray
             current: tuple[str, str, str] | None) -> Table:
     """One phase's Q-table: values coloured by sign, the current (state, action) highlighted."""
     actions = agent_shape.actions[phase]
-    t = Table(title=title, title_justify="left", expand=False, padding=(0, 1), show_edge=False)
+    t = Table(title=title, title_justify="left", expand=False, padding=(0, 0), show_edge=False,
+              pad_edge=False, box=box.SIMPLE_HEAD)  # narrow: the three tables fit 120 columns
     t.add_column("state", style="dim")
     for a in actions:
         t.add_column(a, justify="right")
@@ -189,8 +191,8 @@ class ConsoleApp(App[None]):
     #episode-box { width: 1fr; border: round $accent; padding: 0 1; }
     #status { height: 1; padding: 0 1; }
     #now { height: 4; padding: 0 1; border: round $panel; }
-    #qtables { height: auto; max-height: 12; padding: 0 1; border: round $panel; }
-    .qtable { width: auto; margin: 0 2 0 0; }
+    #qtables { height: auto; max-height: 12; padding: 0 1; border: round $panel; overflow-x: auto; }
+    .qtable { width: auto; margin: 0 3 0 0; }
     #bottom { height: 1fr; }
     #log { width: 3fr; border: round $panel; }
     #side { width: 2fr; }
