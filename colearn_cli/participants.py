@@ -134,5 +134,15 @@ def details(store: Store, pid: str) -> dict[str, Any]:
 
 def withdraw(store: Store, pid: str, reason: str | None = None) -> dict[str, int]:
     """Delete every row of the participant; only an audit entry of the deletion remains."""
+    from colearn_cli.runner import ParticipantLock
+
     require(store, pid)
-    return store.withdraw(pid, reason=_check_text("--reason", reason))
+    reason = _check_text("--reason", reason)
+    if store.path is None:
+        return store.withdraw(pid, reason=reason)
+    lock = ParticipantLock(store.path, pid)  # not under a `colearn run` of the same participant
+    lock.acquire()
+    try:
+        return store.withdraw(pid, reason=reason)
+    finally:
+        lock.release()

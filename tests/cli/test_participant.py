@@ -97,3 +97,19 @@ def test_withdraw_of_an_unknown_participant_is_one_line(tmp_path: Path) -> None:
 
 def test_check_participant_id_accepts_an_experimenters_own_list() -> None:
     assert check_participant_id("P-001") == "P-001"
+
+
+def test_withdraw_is_refused_while_the_participant_runs(tmp_path: Path) -> None:
+    from colearn_cli.runner import ParticipantLock
+
+    db = tmp_path / "s.db"
+    _run(db, "add", "P-AAAA")
+    lock = ParticipantLock(db, "P-AAAA")
+    lock.acquire()
+    try:
+        res = _run(db, "withdraw", "P-AAAA", "--yes")
+    finally:
+        lock.release()
+    assert res.exit_code == 2 and "busy" in res.output
+    with Store(db) as store:
+        assert store.participant("P-AAAA") is not None
