@@ -138,7 +138,7 @@ def test_kill9_at_random_moments_then_resume_completes(tmp_path: Path) -> None:
         audit = [json.loads(d) for (d,) in store.conn.execute(
             "SELECT detail_json FROM audit_log WHERE action = 'episode_interrupted'")]
     assert marks == 0
-    assert len(interrupted) == len(audit)
+    assert len(interrupted) == len(audit) >= 1  # kills after a commit land in the next episode
     assert all(e["outcome"] == "aborted" for e in interrupted)
     # every reported episode kept its outcome; only interrupted ones are new aborts
     assert set(reported) <= {e["episode"] for e in episodes}
