@@ -249,9 +249,16 @@ class EpisodeStepper:
         self.aborted = cause
         self.abort_t_start, self.abort_t_now = t_start, t_now
 
-    def reset(self) -> Signals:
-        """1. The robot home with the object, the button stage begins."""
-        self.sig = sig = self.world.reset()
+    def reset(self) -> Signals | None:
+        """1. The robot home with the object, the button stage begins. None if the world
+        failed on the way (a lost bridge, a watchdog stop): the episode is aborted."""
+        try:
+            self.sig = sig = self.world.reset()
+        except WorldError as exc:
+            now = self.world.now()
+            self.t_reset = now
+            self._abort(exc.cause, now, now)
+            return None
         self.t_reset = sig.t
         return sig
 
@@ -398,6 +405,8 @@ def run_episode(
         return res
 
     # 1-2. the button stage: the episode clock starts when the button is released
+    if sig is None:
+        return aborted_result()
     if emit:
         emit("button_stage", {"t": sig.t})
     if not stepper.wait_for_button():

@@ -123,3 +123,17 @@ def test_binary_reward_variant_drops_the_time_bonus_for_the_robot_only():
     world = EventWorld(proto, human, np.random.default_rng(0), np.random.default_rng(1))
     res = run_episode(world, ScriptedRobot(policy()), proto, RULES)
     assert res.robot_reward == 10 and res.score == pytest.approx(10 + res.seconds_left)
+
+
+def test_a_world_that_fails_at_reset_aborts_the_episode_with_its_cause():
+    from colearn_cli.core.world import WorldError
+
+    class Broken(EventWorld):
+        def reset(self):
+            raise WorldError("watchdog: tracking quiet for 300 ms")
+
+    world = Broken(P, Catcher(), np.random.default_rng(0), np.random.default_rng(1))
+    robot = ScriptedRobot(policy())
+    res = run_episode(world, robot, P, RULES)
+    assert res.outcome == "aborted" and res.end_cause == "aborted: watchdog: tracking quiet for 300 ms"
+    assert res.steps == ()
