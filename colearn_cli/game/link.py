@@ -40,7 +40,7 @@ EVENT_COLUMNS: Final = ("participant", "episode", "seq", "type", "t_monotonic", 
 # Event types the link adds to the message types (wire.TYPES).
 CONNECTED: Final = "connected"
 DISCONNECTED: Final = "disconnected"
-NO_GAME: Final = "no_game"  # an episode began with no game connected
+NO_GAME: Final = "no_game"  # an episode began with no game connected: it waits for one
 REJECTED: Final = "rejected"  # a second game tried to connect while one is connected
 INVALID: Final = "invalid"  # a line that is not a valid message (the payload says why)
 OUT_OF_ORDER: Final = "out_of_order"  # a valid message that makes no sense now; ignored
@@ -120,6 +120,8 @@ class GameLink:
         self._seq = 0
         self._drained = 0
         self._serving: set[asyncio.Task] = set()
+        self._start_msg: Message | None = None  # the episode in progress's episode_start
+        self._held = False  # the button was pressed in the episode in progress
 
     # -- lifecycle ------------------------------------------------------------------
     async def start(self) -> int:
@@ -214,9 +216,8 @@ class GameLink:
             raise GameDisconnected()
 
     def on_disconnect(self, callback: Callable[[bool], None]) -> None:
-        """`callback(mid_episode)` when the game goes away (on the link's thread), or when an
-        episode begins with no game connected (on the caller's thread, mid_episode true):
-        the episode is lost, pause the set."""
+        """`callback(mid_episode)` when the game goes away (on the link's thread): abort the
+        episode and pause the set when `mid_episode` is true."""
         self._on_disconnect.append(callback)
 
     def on_connect(self, callback: Callable[[str], None]) -> None:
@@ -238,26 +239,27 @@ class GameLink:
     def begin_episode(self, episode: int, seed: int, set_number: int | None = None) -> None:
         """A new episode: the game resets to its button stage with this asteroid seed.
 
-        With no game connected the episode starts lost: `abort_cause()` says so at once, and
-        the `on_disconnect` callbacks hear `mid_episode=True` (so the runner pauses the set
-        instead of beginning one lost episode after another)."""
+        With no game connected the episode waits in its button stage: the game gets it as
+        soon as it connects (the runner's world sees the button stage until then)."""
         with self._lock:
             self._episode = episode
             self._in_episode = True
-            self._lost_mid_episode = not self.connected
+            self._lost_mid_episode = False
+            self._held = False
             self._status = TaskStatus(stage=BUTTON, tracking=False, lost_for_s=0.0, failed=False)
             self._lost_at = None
-            lost = self._lost_mid_episode
-        if lost:
-            self._log(NO_GAME, "link", cause=GAME_DISCONNECTED, mid_episode=True)
-            for callback in list(self._on_disconnect):
-                _quietly(callback, True)
+            waiting = not self.connected
+        if waiting:
+            self._log(NO_GAME, "link", cause="no game connected; the episode waits for it")
         body: dict[str, Any] = {"episode": episode, "seed": seed}
         if set_number is not None:
             body["set"] = set_number
         if self.participant:
             body["participant"] = self.participant
-        self._call(self._send, wire.make(wire.EPISODE_START, self._mono(), self._wall(), **body))
+        start = wire.make(wire.EPISODE_START, self._mono(), self._wall(), **body)
+        with self._lock:
+            self._start_msg = start
+        self._call(self._send, start)
 
     def end_episode(self, episode: int, outcome: str, score: float, seconds_left: float | None = None,
                     reason: str = "") -> None:
@@ -435,7 +437,13 @@ class GameLink:
             with self._lock:
                 self._mode = msg.get("mode", PLAY)
                 self._connected.set()
+                # an episode that began before this game connected (and never lost a game):
+                # it starts on this game now, still in its button stage
+                late_start = self._start_msg if (self._in_episode and not self._lost_mid_episode
+                                                 and self._status.stage == BUTTON) else None
             self._log(CONNECTED, "link", mode=self._mode, name=msg.get("name", ""))
+            if late_start is not None:
+                self._send(late_start)
             for callback in list(self._on_connect):
                 _quietly(callback, self._mode)
             return
@@ -446,7 +454,9 @@ class GameLink:
                 return
             if not self._in_episode or msg.episode != self._episode:
                 return
-            if t == wire.BUTTON_RELEASED and msg["complete"]:
+            if t == wire.BUTTON_HELD:
+                self._held = True
+            elif t == wire.BUTTON_RELEASED and msg["complete"]:
                 self._status = replace(self._status, stage=RUNNING)
             elif t == wire.TRACKING_LOST:
                 self._status = replace(self._status, tracking=False)
@@ -466,17 +476,22 @@ class GameLink:
             self._mode = None
             was_connected = self._connected.is_set()
             self._connected.clear()
-            mid = self._in_episode
-            if mid:
+            # Lost only once the participant has begun the episode (pressed the button, or
+            # the clock runs); before that the episode waits for the game to come back, as
+            # one that began with no game does (and the world's reset, which may still be
+            # homing the arm, never sees an abort).
+            begun = self._in_episode and (self._held or self._status.stage != BUTTON)
+            waiting = self._in_episode and not begun
+            if begun:
                 self._lost_mid_episode = True
         try:
             writer.close()
         except Exception:
             pass
-        if was_connected or mid:
-            self._log(DISCONNECTED, "link", mid_episode=mid, cause=GAME_DISCONNECTED)
+        if was_connected or begun:
+            self._log(DISCONNECTED, "link", mid_episode=begun, waiting=waiting, cause=GAME_DISCONNECTED)
             for callback in list(self._on_disconnect):
-                _quietly(callback, mid)
+                _quietly(callback, begun)
 
     # -- the study's events -----------------------------------------------------------
     def study_listener(self, kind: str, payload: dict[str, Any]) -> None:

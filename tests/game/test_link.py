@@ -181,14 +181,21 @@ async def test_a_game_that_disconnects_mid_episode_aborts_it_and_may_reconnect(l
     await again.close()
 
 
-async def test_an_episode_begun_with_no_game_is_lost_at_once(link):
+async def test_an_episode_begun_with_no_game_waits_for_the_game_and_starts_on_it(link):
     drops = []
     link.on_disconnect(drops.append)
-    link.begin_episode(1, seed=1)
-    assert link.abort_cause() == GAME_DISCONNECTED
-    assert drops == [True]  # the runner pauses instead of beginning one lost episode after another
-    no_game = [e for e in link.events if e["type"] == "no_game"]
-    assert len(no_game) == 1 and no_game[0]["episode"] == 1
+    link.begin_episode(4, seed=8)
+    assert link.abort_cause() is None and drops == []  # nothing to abort: the episode waits
+    assert link.status().stage == BUTTON
+    assert "no_game" in types(link.events)
+    game = await RawGame.connect(link.port)
+    assert (await game.read()).type == "hello"
+    late = await game.read()
+    assert (late.type, late["episode"], late["seed"]) == ("episode_start", 4, 8)
+    game.send("button_held", episode=4)
+    game.send("button_released", episode=4, complete=True, held_s=2.5)
+    await until(lambda: link.status().stage == RUNNING)
+    await game.close()
 
 
 async def test_a_second_game_is_turned_away(link):

@@ -90,8 +90,42 @@ def test_a_game_killed_mid_episode_aborts_the_ros_episode(lab_with_game):
     link.begin_episode(1, episode_seed("P-ROS", 1))
     wait_for(lambda: any(e["type"] == "episode_start" for e in link.events))
 
+    def participant() -> None:
+        hold_space(term, 0.2)  # the episode has begun: the button is down
+        wait_for(lambda: any(e["type"] == "button_held" for e in link.events))
+        term.close()  # the participant's terminal goes away
+
     import threading
 
-    threading.Timer(1.0, term.close).start()  # the participant's terminal goes away
+    threading.Thread(target=participant).start()
     res = run_episode(lab.world, ScriptedRobot(policy(start="wait")), lab.protocol, lab.world.rules)
     assert res.outcome == "aborted" and GAME_DISCONNECTED in res.end_cause
+
+
+def test_a_game_gone_before_the_button_is_pressed_is_waited_for(lab_with_game):
+    lab, link, term = lab_with_game
+    link.begin_episode(1, episode_seed("P-ROS", 1))
+    wait_for(lambda: any(e["type"] == "episode_start" for e in link.events))
+    term.close()  # gone before the participant began: the episode waits in its button stage
+    wait_for(lambda: not link.connected)
+    assert link.abort_cause() is None
+    again: list[Terminal] = []
+
+    def participant() -> None:
+        again.append(Terminal([colearn_exe(), "game", "--connect", f"127.0.0.1:{link.port}", "--sound", "off"]))
+        wait_for(lambda: link.connected, timeout=30)
+        wait_for(lambda: [e["type"] for e in link.events].count("episode_start") == 2)  # sent again
+        hold_space(again[0], 0.8)
+        wait_for(lambda: link.status().stage == RUNNING, timeout=5)
+
+    import threading
+
+    person = threading.Thread(target=participant)
+    person.start()
+    try:
+        res = run_episode(lab.world, ScriptedRobot(policy(start="wait")), lab.protocol, lab.world.rules)
+        person.join(30)
+        assert res.outcome == "failure" and res.end_cause == "secondary_task"
+    finally:
+        for t in again:
+            t.close()
