@@ -312,6 +312,7 @@ class LiveRun:
         self.recovered: int | None = None
         self.closed = False
         self._thread: threading.Thread | None = None
+        self._done = threading.Event()  # run() has returned
         self.started_mono: float | None = None  # time.monotonic() of the last start / resume
         self.study = Study(protocol=protocol, participant_id=self.pid, world=world, agent=agent, store=store,
                            clock=clock, session_id=None, commit=PER_EPISODE, emit=self._on_event,
@@ -377,6 +378,7 @@ class LiveRun:
                 finished = self.store.participant(self.pid)["status"] == "finished"
                 self._close_pause()
                 self.state = FINISHED if finished else self.state
+            self._done.set()
             self._forward("run_end", {"finished": finished})
 
     def _run_sets(self) -> None:
@@ -688,9 +690,10 @@ class LiveRun:
         if self.closed:
             return
         thread = self._thread
-        if thread is not None and thread is not threading.current_thread() and thread.is_alive():
+        if thread is not None and thread is not threading.current_thread() and not self._done.is_set():
+            # (a worker thread may belong to a pool and outlive the run: wait for the run, not the thread)
             self.shutdown("the run closed")
-            thread.join(timeout=30)
+            self._done.wait(timeout=30)
         self.closed = True
         try:
             self.store.end_session(self.session_id, self.clock.wall())

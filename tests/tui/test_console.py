@@ -215,7 +215,7 @@ async def test_after_the_last_set_the_interview_follows_and_the_participant_is_f
             assert app.screen.set_no == set_no
             await pilot.press(*"444444444444444", "enter")
         await until(pilot, lambda: isinstance(app.screen, InterviewScreen))
-        await pilot.press(*"to train it")
+        await pilot.press(*"ok")
         await pilot.press("ctrl+d")
         await until(pilot, lambda: app.ended)
         assert app.finished
@@ -223,7 +223,7 @@ async def test_after_the_last_set_the_interview_follows_and_the_participant_is_f
     assert run.store.participant(PID)["status"] == "finished"
     assert qs.answered_sets(run.ops, PID) == [1, 2]
     notes = qs.interview_notes(run.ops, PID)
-    assert any("to train it" in n.text for n in notes.values())
+    assert any("ok" in n.text for n in notes.values())
 
 
 async def test_a_resumed_run_shows_the_episodes_stored_before(tmp_path: Path, closing) -> None:
