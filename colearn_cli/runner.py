@@ -329,6 +329,7 @@ class LiveRun:
         self.refusal: str | None = None  # why the last start() was refused, for the console
         if self.game_link is not None:
             self.game_link.on_disconnect(self._game_lost)
+            self.game_link.on_connect(self._game_back)
 
     # -- where to begin -------------------------------------------------------------------
     def _start_point(self) -> tuple[int, float]:
@@ -464,6 +465,10 @@ class LiveRun:
             # after the console has it: a kill before this line leaves a mark of a stored
             # episode, which the resume recognises and drops
             self.store.conn.execute("DELETE FROM live_episodes WHERE participant_id = ?", (self.pid,))
+            if self.game_link is not None:
+                from colearn_cli.game.attach import store_new_game_events
+
+                store_new_game_events(self.store, self.game_link, self.pid)
 
     def _forward(self, kind: str, payload: dict[str, Any]) -> None:
         if self.listener is not None:
@@ -547,6 +552,13 @@ class LiveRun:
                 self._pause_cause = "game_disconnected"
                 self.state = PAUSING
         self._forward("state", {})
+
+    def _game_back(self, mode: str) -> None:
+        """The game connected again: a set the game's loss paused goes on by itself."""
+        with self._lock:
+            resume = self.state == PAUSED and self._pause_reason == "game_disconnected"
+        if resume:
+            self.start()
 
     def toggle(self) -> bool:
         """The space bar: start / pause / resume."""

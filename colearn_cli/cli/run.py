@@ -28,6 +28,7 @@ def run_command(
     speed: Annotated[float, typer.Option("--speed", help="Real-time factor of a simulated world: 1 real time, 4 four times faster, 0 as fast as possible.")] = 1.0,
     hardware: Annotated[str | None, typer.Option("--hardware", help="--world ros: the hardware profile (protocols/hardware/NAME or a TOML path).", show_default=False)] = None,
     game: Annotated[bool, typer.Option("--game", help="--world ros: listen for the participant's asteroid game (`colearn game --connect 127.0.0.1:PORT`, PORT the protocol's game_port).")] = False,
+    game_view: Annotated[bool, typer.Option("--game-view", help="Show the simulated participant on `colearn game --connect 127.0.0.1:PORT --view` (PORT: the protocol's game_port).")] = False,
     gui: Annotated[bool, typer.Option("--gui", help="--world pybullet: open the physics window.")] = False,
     headless: Annotated[bool, typer.Option("--headless", help="No console: start every set at once and print one line per stored episode.")] = False,
     db: DbOption = None,
@@ -55,7 +56,12 @@ def run_command(
 
         raise UsageError("--headless needs a simulated human (--human PROFILE); the keyboard needs the console")
     run = open_run(opts)
+    view_link = None
     try:
+        if game_view:
+            from colearn_cli.game.attach import attach_game_view
+
+            view_link = attach_game_view(run)
         if headless:
             run_headless(run, out=lambda line: typer.echo(line))
         else:
@@ -63,6 +69,8 @@ def run_command(
 
             make_console(run).run()
     finally:
+        if view_link is not None:
+            view_link.close()
         run.close()
     if run.state == "finished":
         typer.echo(f"{participant}: finished every set", err=True)
