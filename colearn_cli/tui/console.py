@@ -207,6 +207,8 @@ class ConsoleApp(App[None]):
         Binding("o", "override", "Override liability"),
         Binding("n", "note", "Note"),
         Binding("e", "estop", "EMERGENCY STOP"),
+        # from every screen, even while a note is being typed
+        Binding("ctrl+e", "estop", "Emergency stop", show=False, priority=True),
         Binding("f", "figures", "Figures"),
         Binding("q", "quit_run", "Quit"),
         Binding("ctrl+q", "quit_run", "Quit", show=False, priority=True),
@@ -559,8 +561,8 @@ class ConsoleApp(App[None]):
         if action == "key_human":
             return self.keyboard and self.screen is self.screen_stack[0]
         if action in ("toggle", "abort", "override", "note", "estop", "quit_run", "figures"):
-            if action == "quit_run":
-                return True
+            if action in ("quit_run", "estop"):
+                return True  # the emergency stop works on every screen
             return len(self.screen_stack) == 1  # only on the console itself
         return True
 

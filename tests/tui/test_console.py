@@ -246,3 +246,17 @@ async def test_a_resumed_run_shows_the_episodes_stored_before(tmp_path: Path, cl
         assert [r["episode"] for r in app.rows[:before]] == list(range(1, before + 1))
         assert "set 1:" in str(app.query_one("#perf").render())
         await pilot.pause(0.2)
+
+
+async def test_the_emergency_stop_works_while_a_note_is_being_typed(tmp_path: Path, closing) -> None:
+    run = live_run(tmp_path, speed=25)
+    closing(run)
+    app = make_console(run)
+    async with app.run_test(size=SIZE) as pilot:
+        await until(pilot, lambda: run.state == WAITING)
+        await pilot.press("space")
+        await until(pilot, lambda: run.in_episode)
+        await pilot.press("n")
+        await until(pilot, lambda: isinstance(app.screen, NoteScreen))
+        await pilot.press("ctrl+e")
+        await until(pilot, lambda: run.state == STOPPED)
