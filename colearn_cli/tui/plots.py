@@ -6,6 +6,8 @@ set, P_palm_up and P_palm_down over the episodes) and the episode strip as colou
 `PlotsScreen` wraps it with keys: `r` reloads, `escape` closes. The console binds a key that
 pushes `PlotsScreen(load)`, where `load()` returns fresh `report.ParticipantData` (e.g.
 `lambda: load_participant(store, pid)`). The numbers are the report's (core.metrics).
+A figure with nothing to draw yet (no episodes, all aborted, or no P_s with a flat Q-table)
+shows a message in its frame instead, so the screen opens before the first episode.
 """
 
 from __future__ import annotations
@@ -41,6 +43,31 @@ def _value(v: float | None) -> float:
     return float("nan") if v is None else float(v)
 
 
+def _finite(values: list[float]) -> bool:
+    """Whether a series has a point to draw: plotext drops NaN, and a labelled series left with no
+    point at all makes its legend raise an IndexError when the figure is built."""
+    return any(v == v for v in values)  # NaN != NaN
+
+
+NO_EPISODES = "no episodes yet"
+
+
+def _no_data(plt: Any, message: str) -> None:
+    """The message in the middle of an empty frame, instead of a figure (as report._no_data)."""
+    plt.xlim(0, 1)
+    plt.ylim(0, 1)
+    plt.xticks([])
+    plt.yticks([])
+    for i, line in enumerate(message.splitlines()):
+        plt.text(line, 0.5, 0.55 - 0.15 * i, alignment="center", color="gray")
+
+
+def _empty_message(d: ParticipantData) -> str:
+    if not d.episodes:
+        return NO_EPISODES
+    return "no finished episodes yet (all aborted)"
+
+
 class FigurePlot(PlotextPlot):
     """One of the report's figures in the terminal; `draw(plt, data)` does the plotting."""
 
@@ -61,8 +88,11 @@ def draw_performance(plt: Any, d: ParticipantData) -> None:
     perf = [_value(d.measures[s].performance_rate) if s in d.measures else float("nan") for s in sets]
     fluency = [_value(d.perception.get(s, {}).get(qs.OVERALL)) for s in sets]
     plt.title("Performance rate (%, left) and perceived fluency (1-7, right) per set")
+    if not _finite(perf):
+        _no_data(plt, _empty_message(d))
+        return
     plt.plot(sets, perf, marker="dot", color=_TERM["perf"], label="performance %")
-    if any(f == f for f in fluency):  # some set answered (NaN != NaN)
+    if _finite(fluency):  # some set answered
         plt.plot(sets, fluency, marker="dot", color=_TERM["fluency"], label="fluency 1-7", yside="right")
     plt.ylim(0, 100, yside="left")
     plt.ylim(1, 7, yside="right")
@@ -73,6 +103,7 @@ def draw_strategies(plt: Any, d: ParticipantData) -> None:
     sets = [s for s in d.sets if s in d.measures]
     plt.title("Strategies: share of the successes per set (%)")
     if not sets:
+        _no_data(plt, _empty_message(d))
         return
     shares = [[100 * (d.measures[s].strategy_shares.get(n) or 0.0) for s in sets] for n in metrics.STRATEGY_NAMES]
     plt.stacked_bar([f"set {s}" for s in sets], shares, labels=[STRATEGY_LABELS[n] for n in metrics.STRATEGY_NAMES],
@@ -84,6 +115,7 @@ def draw_liability(plt: Any, d: ParticipantData) -> None:
     sets = [s for s in d.sets if s in d.measures]
     plt.title("Relative liability: share of the failures per set (%)")
     if not sets:
+        _no_data(plt, _empty_message(d))
         return
     robot = [100 * (d.measures[s].liability_shares.get("robot") or 0.0) for s in sets]
     human = [100 * (d.measures[s].liability_shares.get("human") or 0.0) for s in sets]
@@ -96,10 +128,16 @@ def draw_preference(plt: Any, d: ParticipantData) -> None:
     series = metrics.preference_series(d.episodes)
     plt.title("P_s = Q(drop) - Q(serve) after every episode (> 0: drop preferred)")
     if not series:
+        _no_data(plt, NO_EPISODES)
         return
     episodes = [e for e, *_ in series]
-    plt.plot(episodes, [_value(r[2]) for r in series], color=_TERM["S1"], label="P_palm_up")
-    plt.plot(episodes, [_value(r[3]) for r in series], color=_TERM["S2"], label="P_palm_down")
+    ups, downs = [_value(r[2]) for r in series], [_value(r[3]) for r in series]
+    if not _finite(ups) and not _finite(downs):
+        _no_data(plt, "no P_s: a flat Q-table (decomposition = false)\nhas no approach phase")
+        return
+    for values, colour, label in ((ups, _TERM["S1"], "P_palm_up"), (downs, _TERM["S2"], "P_palm_down")):
+        if _finite(values):
+            plt.plot(episodes, values, color=colour, label=label)
     plt.hline(0, "gray")
     seen: set[int] = set()
     for episode, set_index, *_ in series:
@@ -151,7 +189,8 @@ class ParticipantPlots(Vertical):
         yield Static("", id="plot-strip")
 
     def show(self, data: ParticipantData) -> None:
-        self.query_one("#plots-title", Static).update(f"{data.title}: {len(data.episodes)} episodes")
+        count = f"{len(data.episodes)} episodes" if data.episodes else NO_EPISODES
+        self.query_one("#plots-title", Static).update(f"{data.title}: {count}")
         for plot in self.query(FigurePlot):
             plot.show(data)
         self.query_one("#plot-strip", Static).update(strip_text(data))

@@ -46,3 +46,44 @@ async def test_the_screen_draws_four_plots_and_reloads(data: ParticipantData) ->
         await pilot.press("escape")
         await pilot.pause()
     assert app.return_value is None and not app.is_running
+
+
+def _plain(plot: FigurePlot) -> str:
+    return plot.render().plain  # type: ignore[union-attr]  # plotext's figure as text
+
+
+async def test_a_participant_with_no_episodes_yet_shows_a_message_in_every_plot() -> None:
+    # plotext raised an IndexError building a legend whose series had no finite point
+    store = Store(memory=True)
+    store.add_participant("P-EMPTY", protocol_name="quick", protocol_values={"sets": 3}, layout="phase27")
+    empty = load_participant(store, "P-EMPTY")
+    assert empty.episodes == []
+    app = PlotsApp(lambda: empty)
+    async with app.run_test(size=(160, 50)) as pilot:
+        await pilot.pause()
+        plots = app.screen.query_one(ParticipantPlots)
+        assert "no episodes yet" in str(plots.query_one("#plots-title").render())
+        for plot in plots.query(FigurePlot):
+            assert "no episodes yet" in _plain(plot), plot.id
+        await pilot.press("r")
+        await pilot.pause()
+        await pilot.press("escape")
+        await pilot.pause()
+    assert not app.is_running
+
+
+async def test_a_flat_q_table_has_no_p_s_and_says_so(tmp_path: Path) -> None:
+    protocol = load_protocol("quick").with_overrides({"decomposition": False})
+    with Store(tmp_path / "flat.db") as store:
+        runs = simulate(store, protocol, ["switcher"], participants=1, seed=9)
+        flat = load_participant(store, runs[0].participant_id)
+    assert flat.episodes and all(e["p_palm_up"] is None for e in flat.episodes)
+    app = PlotsApp(lambda: flat)
+    async with app.run_test(size=(160, 50)) as pilot:
+        await pilot.pause()
+        plots = app.screen.query_one(ParticipantPlots)
+        assert "flat Q-table" in _plain(plots.query_one("#plot-preference", FigurePlot))
+        assert "no episodes yet" not in _plain(plots.query_one("#plot-performance", FigurePlot))
+        await pilot.press("escape")
+        await pilot.pause()
+    assert not app.is_running
