@@ -144,8 +144,8 @@ FILES: dict[str, dict[str, Column]] = {
     "game_events.csv": {
         "seq": Column("index", "event number within the episode's game log"),
         "type": Column("code", "message or connection event type (docs/game.md)"),
-        "t_monotonic": Column("s", f"when the runner logged it, {_MONO}"),
-        "t_wall": Column("s", f"when the runner logged it, {_WALL}"),
+        "t_monotonic": Column("s", "when the event happened, by the sender's monotonic clock (the game's for its messages, the runner's for connection events; differences only); the runner's read time is payload.received_mono"),
+        "t_wall": Column("s", f"when the event happened, by the sender's wall clock, {_WALL}"),
         "payload": Column("json", "the message's content as JSON"),
     },
     "questionnaire_items.csv": {
