@@ -97,3 +97,27 @@ def test_liability_override_keeps_both_labels(tmp_path):
         success = next(e for e in store.episodes("sim-o") if e["outcome"] == "success")
         with pytest.raises(StoreError, match="only failures have a liability"):
             store.override_liability("sim-o", success["episode"], "robot")
+
+
+def test_a_crash_inside_an_episode_stores_nothing_of_it(tmp_path):
+    """The world fails in the middle of episode 4 (not a WorldError: a bug, a lost process);
+    episodes 1-3 are stored whole, nothing of episode 4 is."""
+    db = tmp_path / "c.db"
+    with Store(db) as store:
+        study = simulated_participant(store, QUICK, "sim-c", "taker", seed=5, index=0, commit=PER_EPISODE)
+        world = study.world
+        real_start = world.start
+        episodes_seen = {"n": 0}
+
+        def start(action):
+            if study.episode_no == 4 and action != "go_to_human":
+                raise Boom("the simulator died")
+            return real_start(action)
+
+        world.start = start
+        with pytest.raises(Boom):
+            study.run()
+    with Store(db) as store:
+        assert [e["episode"] for e in store.episodes("sim-c")] == [1, 2, 3]
+        assert store.conn.execute("SELECT MAX(episode) FROM steps").fetchone()[0] == 3
+        assert store.checkpoint("sim-c")["episode"] == 3
