@@ -107,7 +107,6 @@ def test_a_crash_inside_an_episode_stores_nothing_of_it(tmp_path):
         study = simulated_participant(store, QUICK, "sim-c", "taker", seed=5, index=0, commit=PER_EPISODE)
         world = study.world
         real_start = world.start
-        episodes_seen = {"n": 0}
 
         def start(action):
             if study.episode_no == 4 and action != "go_to_human":
