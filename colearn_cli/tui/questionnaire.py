@@ -21,6 +21,7 @@ from textual import on
 from textual.app import App, ComposeResult
 from textual.binding import Binding, BindingType
 from textual.containers import Grid, Vertical, VerticalScroll
+from textual.css.query import NoMatches
 from textual.message import Message
 from textual.reactive import reactive
 from textual.screen import Screen
@@ -173,10 +174,27 @@ class QuestionnaireScreen(Screen[Answers | None]):
         yield Footer()
 
     def on_mount(self) -> None:
-        for row, value in zip(self.query(ItemRow), self.answers):
-            row.value = value
-        self._apply_layout()
-        self._refresh()
+        if not self._live:
+            return
+        try:
+            for row, value in zip(self.query(ItemRow), self.answers):
+                row.value = value
+            self._apply_layout()
+            self._refresh()
+        except NoMatches:
+            if self._live:
+                raise  # a real bug, not the closing window
+            # the screen started going away while this ran: nothing left to fill in
+
+    @property
+    def _live(self) -> bool:
+        """Whether the form's widgets are there to query. When the app exits (e.g. the console
+        quits right at a set boundary) or the screen is popped while the form is still mounting,
+        Mount still arrives, with the children removed or being removed: the app is exiting
+        (is_attached is False) or the screen has left the stack (and is pruning its children),
+        and a query_one would raise NoMatches."""
+        return (self.is_attached and self in self.app.screen_stack
+                and not getattr(self, "_pruning", False))  # Textual's flag while removing the children
 
     # --- state -----------------------------------------------------------------------------
 
@@ -206,6 +224,15 @@ class QuestionnaireScreen(Screen[Answers | None]):
             self.set_class(self.form_layout == name, f"layout-{name}")
 
     def _refresh(self) -> None:
+        if not self._live:
+            return
+        try:
+            self._draw()
+        except NoMatches:
+            if self._live:
+                raise
+
+    def _draw(self) -> None:
         self.set_class(self.reviewing, "reviewing")
         for index, row in enumerate(self.query(ItemRow)):
             row.set_class(index == self.current, "current")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pytest
+from textual.app import App
 
 from colearn_cli.core.questionnaire import load_questionnaire
 from colearn_cli.store import Store, StoreError
@@ -156,3 +157,57 @@ async def test_confirming_twice_saves_once() -> None:
         await pilot.press("enter", "ctrl+s", "enter")
         await pilot.pause()
     assert saved == [(3,) * 15]
+
+
+# --- the app closing while the form is still mounting (the console quitting at a set boundary) --
+
+
+class _Host(App[None]):
+    """Pushes the form at mount (as the console does at a set's end) and, with exit_at_once,
+    exits in the same breath, before the form's Mount is handled."""
+
+    def __init__(self, form: QuestionnaireScreen, exit_at_once: bool) -> None:
+        super().__init__()
+        self._form_screen = form
+        self._exit_at_once = exit_at_once
+
+    def on_mount(self) -> None:
+        self.push_screen(self._form_screen)
+        if self._exit_at_once:
+            self.exit()
+
+
+@pytest.mark.parametrize("where", ["in the handler that pushes it", "from outside, right after the push"])
+async def test_the_app_exiting_while_the_form_mounts_raises_nothing_and_saves_nothing(where: str) -> None:
+    saved: list[tuple[int, ...]] = []
+    form = QuestionnaireScreen(Q, participant="P-TEST", set_no=1, save=saved.append, initial=[4] * 15)
+    at_once = where.startswith("in the handler")
+    app = _Host(form, exit_at_once=at_once)
+    async with app.run_test(size=SIZE) as pilot:  # re-raises what a handler raised (NoMatches before)
+        if not at_once:
+            app.push_screen(QuestionnaireScreen(Q, participant="P-TEST", set_no=2, save=saved.append))
+            app.exit()
+        await pilot.pause()
+    assert not app.is_running
+    assert saved == [] and form.saved is None
+
+
+async def test_a_form_popped_while_it_mounts_raises_nothing() -> None:
+    app = _Host(QuestionnaireScreen(Q, participant="P-TEST", set_no=1), exit_at_once=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        app.push_screen(QuestionnaireScreen(Q, participant="P-TEST", set_no=2))
+        app.pop_screen()  # before its Mount: its children are being removed when Mount arrives
+        await pilot.pause()
+        await pilot.pause()
+        assert isinstance(app.screen, QuestionnaireScreen) and app.screen.set_no == 1
+
+
+async def test_the_form_still_fills_itself_in_when_it_mounts_normally() -> None:
+    form = QuestionnaireScreen(Q, participant="P-TEST", set_no=1, initial=[4] * 14 + [None])
+    app = _Host(form, exit_at_once=False)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        assert app.screen is form
+        assert "14 of 15 answered" in str(form.query_one("#q-status").render())
+        assert form.query_one("#q-confirm").disabled
