@@ -70,3 +70,48 @@ class World(ABC):
 
     def load_state_dict(self, state: dict) -> None:
         return None
+
+
+class WorldWrapper(World):
+    """A world around another one (pacing, a game view, ...): everything is passed to `inner`
+    unless overridden; attributes the seam does not name (human, interrupt, ...) too."""
+
+    def __init__(self, inner: World) -> None:
+        self.inner = inner
+        self.name = inner.name
+
+    def __getattr__(self, name: str) -> object:
+        inner = self.__dict__.get("inner")
+        if inner is None:
+            raise AttributeError(name)
+        return getattr(inner, name)
+
+    def reset(self) -> Signals:
+        return self.inner.reset()
+
+    def start(self, action: str) -> None:
+        self.inner.start(action)
+
+    def advance(self, until: Until, timeout: float) -> Signals:
+        return self.inner.advance(until, timeout)
+
+    def signals(self) -> Signals:
+        return self.inner.signals()
+
+    def now(self) -> float:
+        return self.inner.now()
+
+    def end_episode(self, score: float) -> None:
+        self.inner.end_episode(score)
+
+    def stop(self) -> None:
+        self.inner.stop()
+
+    def close(self) -> None:
+        self.inner.close()
+
+    def state_dict(self) -> dict:
+        return self.inner.state_dict()
+
+    def load_state_dict(self, state: dict) -> None:
+        self.inner.load_state_dict(state)

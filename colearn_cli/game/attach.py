@@ -18,7 +18,7 @@ from __future__ import annotations
 from typing import Any
 
 from colearn_cli.core.signals import BUTTON, RUNNING, Signals, TaskStatus
-from colearn_cli.core.world import Until, World
+from colearn_cli.core.world import Until, World, WorldWrapper
 from colearn_cli.errors import UsageError
 from colearn_cli.game.link import LOOPBACK, GameLink
 from colearn_cli.store.game_events import write_game_events
@@ -27,23 +27,19 @@ from colearn_cli.store.game_events import write_game_events
 VIEW_EVERY_S = 0.05
 
 
-class GameViewWorld(World):
+class GameViewWorld(WorldWrapper):
     """Wraps a simulated world: the same world, and every instant's task status is shown on
     a game in view mode (`display.show_status`, e.g. a GameLink or a GameApp feed)."""
 
     def __init__(self, inner: World, display: Any, protocol: Any) -> None:
-        self.inner = inner
+        super().__init__(inner)
         self.display = display
-        self.name = inner.name
         self.hold_seconds = float(protocol.hold_seconds)
         self.episode_seconds = float(protocol.episode_seconds)
         self.episode = 0
         self._t_reset = 0.0
         self._t_run: float | None = None
         self._last: tuple[float, TaskStatus] | None = None
-
-    def __getattr__(self, name: str) -> Any:  # interrupt, human, ...: the inner world's
-        return getattr(self.__dict__["inner"], name)
 
     def begin(self, episode: int) -> None:
         self.episode = episode
@@ -75,30 +71,6 @@ class GameViewWorld(World):
         sig = self.inner.advance(shown, timeout)
         self._show(sig)
         return sig
-
-    def start(self, action: str) -> None:
-        self.inner.start(action)
-
-    def signals(self) -> Signals:
-        return self.inner.signals()
-
-    def now(self) -> float:
-        return self.inner.now()
-
-    def end_episode(self, score: float) -> None:
-        self.inner.end_episode(score)
-
-    def stop(self) -> None:
-        self.inner.stop()
-
-    def close(self) -> None:
-        self.inner.close()
-
-    def state_dict(self) -> dict:
-        return self.inner.state_dict()
-
-    def load_state_dict(self, state: dict) -> None:
-        self.inner.load_state_dict(state)
 
 
 def attach_game_view(run: Any, *, port: int | None = None, host: str = LOOPBACK) -> GameLink:

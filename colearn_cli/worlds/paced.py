@@ -14,29 +14,24 @@ import threading
 
 from colearn_cli.core.clock import Clock
 from colearn_cli.core.signals import Signals
-from colearn_cli.core.world import Until, World
+from colearn_cli.core.world import Until, WorldWrapper
 
 #: longest single wait, s of real time: the abort poll rate while nothing happens
 MAX_WAIT_S = 0.02
 
 
-class PacedWorld(World):
+class PacedWorld(WorldWrapper):
     """Wraps a simulated World; the same signals, at the clock's pace."""
 
     def __init__(self, inner: World, clock: Clock, speed: float = 1.0) -> None:
         if speed <= 0:
             raise ValueError("speed must be > 0")
-        self.inner = inner
+        super().__init__(inner)
         self.clock = clock
         self.speed = speed
-        self.name = inner.name
         self.interrupt = threading.Event()
         self._offset = 0.0
         self._owner: int | None = None  # the study thread (the one that resets)
-
-    @property
-    def human(self):  # noqa: ANN201 - whatever the inner world's human is
-        return getattr(self.inner, "human", None)
 
     def reset(self) -> Signals:
         self._owner = threading.get_ident()
@@ -60,18 +55,6 @@ class PacedWorld(World):
 
         return self.inner.advance(paced, timeout)
 
-    def start(self, action: str) -> None:
-        self.inner.start(action)
-
-    def signals(self) -> Signals:
-        return self.inner.signals()
-
-    def now(self) -> float:
-        return self.inner.now()
-
-    def end_episode(self, score: float) -> None:
-        self.inner.end_episode(score)
-
     def stop(self) -> None:
         """From the study thread: stop the inner world. From any other thread: only cut the
         current wait short (a simulated world is not thread safe; the episode's abort path
@@ -79,12 +62,3 @@ class PacedWorld(World):
         self.interrupt.set()
         if self._owner is None or threading.get_ident() == self._owner:
             self.inner.stop()
-
-    def close(self) -> None:
-        self.inner.close()
-
-    def state_dict(self) -> dict:
-        return self.inner.state_dict()
-
-    def load_state_dict(self, state: dict) -> None:
-        self.inner.load_state_dict(state)
