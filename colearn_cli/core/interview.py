@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import re
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from colearn_cli.core.datafile import data_path, read_toml
 from colearn_cli.core.protocol import PROTOCOL_DIR
 
 INTERVIEW_DIR = PROTOCOL_DIR / "interviews"
@@ -53,14 +53,8 @@ class Note:
 
 
 def load_interview(name_or_path: str | Path = THESIS_INTERVIEW) -> Interview:
-    text = str(name_or_path)
-    path = Path(text) if text.endswith(".toml") or "/" in text else INTERVIEW_DIR / f"{text}.toml"
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InterviewError(f"{path}: no such interview file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InterviewError(f"{path}: not valid TOML ({exc})") from None
+    path = data_path(name_or_path, INTERVIEW_DIR)
+    data = read_toml(path, INTERVIEW_DIR, InterviewError, "interview")
     return interview_from_dict(data, where=str(path))
 
 

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
+
+from colearn_cli.core.datafile import data_path, read_toml
 
 # The protocols shipped with colearn live beside the package (the repository's protocols/).
 PROTOCOL_DIR = Path(__file__).resolve().parents[2] / "protocols"
@@ -274,25 +275,14 @@ def _entry(key: str, raw: Any, origin: str) -> tuple[Any, str]:
 
 def resolve_path(name_or_path: str | Path) -> Path:
     """A protocol name (`thesis`, `quick`) or a path to a TOML file."""
-    p = Path(name_or_path)
-    if p.suffix == ".toml" or p.exists() or len(p.parts) > 1:
-        return p
-    return PROTOCOL_DIR / f"{name_or_path}.toml"
+    return data_path(name_or_path, PROTOCOL_DIR)
 
 
 def load_protocol(name_or_path: str | Path = THESIS, _seen: tuple[Path, ...] = ()) -> Protocol:
     """Load and validate a protocol file; `extends = "thesis"` starts from another protocol."""
     path = resolve_path(name_or_path)
     origin = str(path)
-    if not path.exists():
-        shipped = ", ".join(sorted(p.stem for p in PROTOCOL_DIR.glob("*.toml")))
-        raise ProtocolError(f"{origin}: no such protocol file; shipped protocols: {shipped}")
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise ProtocolError(f"{origin}: not valid TOML ({exc})") from None
-    except UnicodeDecodeError:
-        raise ProtocolError(f"{origin}: not a UTF-8 text file") from None
+    data = read_toml(path, PROTOCOL_DIR, ProtocolError, "protocol")
     name = data.pop("name", path.stem)
     data.pop("description", None)
     extends = data.pop("extends", None)

@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import math
-import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from colearn_cli.core.datafile import data_path, read_toml
 from colearn_cli.core.protocol import PROTOCOL_DIR
 
 #: the questionnaires shipped with colearn (protocols/questionnaires/NAME.toml)
@@ -151,21 +151,12 @@ def format_answers(answers: Sequence[int]) -> str:
 
 def questionnaire_path(name_or_path: str | Path) -> Path:
     """A shipped questionnaire by name (`fluency-15`) or a file path."""
-    text = str(name_or_path)
-    if text.endswith(".toml") or "/" in text or "\\" in text:
-        return Path(text)
-    return QUESTIONNAIRE_DIR / f"{text}.toml"
+    return data_path(name_or_path, QUESTIONNAIRE_DIR)
 
 
 def load_questionnaire(name_or_path: str | Path = FLUENCY_15) -> Questionnaire:
     path = questionnaire_path(name_or_path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        shipped = ", ".join(sorted(p.stem for p in QUESTIONNAIRE_DIR.glob("*.toml")))
-        raise QuestionnaireError(f"{path}: no such questionnaire file (shipped: {shipped})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise QuestionnaireError(f"{path}: not valid TOML ({exc})") from None
+    data = read_toml(path, QUESTIONNAIRE_DIR, QuestionnaireError, "questionnaire")
     return questionnaire_from_dict(data, where=str(path))
 
 

@@ -10,10 +10,11 @@ Every key is checked on load; a wrong one is reported in one line (file, key, al
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
+
+from colearn_cli.core.datafile import data_path, read_toml
 
 HARDWARE_DIR = Path(__file__).resolve().parents[2] / "protocols" / "hardware"
 
@@ -356,25 +357,14 @@ def _toml(v: Any) -> str:
 
 def resolve_hardware_path(name_or_path: str | Path) -> Path:
     """A shipped profile name (`iiwa_stack`) or a path to a TOML file."""
-    p = Path(name_or_path)
-    if p.suffix == ".toml" or p.exists() or len(p.parts) > 1:
-        return p
-    return HARDWARE_DIR / f"{name_or_path}.toml"
+    return data_path(name_or_path, HARDWARE_DIR)
 
 
 def load_hardware(name_or_path: str | Path) -> HardwareProfile:
     """Load and validate a hardware profile; unknown or wrong keys give one line each."""
     path = resolve_hardware_path(name_or_path)
     origin = str(path)
-    if not path.exists():
-        shipped = ", ".join(sorted(p.stem for p in HARDWARE_DIR.glob("*.toml")))
-        raise HardwareError(f"{origin}: no such hardware profile; shipped profiles: {shipped}")
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise HardwareError(f"{origin}: not valid TOML ({exc})") from None
-    except UnicodeDecodeError:
-        raise HardwareError(f"{origin}: not a UTF-8 text file") from None
+    data = read_toml(path, HARDWARE_DIR, HardwareError, "hardware profile")
     return profile_from_dict(data, origin=origin, path=str(path), default_name=path.stem)
 
 

@@ -67,7 +67,7 @@ def test_a_wrong_value_is_one_line_with_file_key_and_allowed(tmp_path, text, exp
 
 
 def test_an_unknown_profile_name_lists_the_shipped_ones():
-    with pytest.raises(HardwareError, match="shipped profiles: .*iiwa_stack"):
+    with pytest.raises(HardwareError, match="shipped hardware profiles: .*iiwa_stack"):
         load_hardware("no_such_lab")
 
 
