@@ -46,10 +46,13 @@ PAUSING: Final = "pausing"  # pause asked during an episode: it pauses when the 
 PAUSED: Final = "paused"
 STOPPING: Final = "stopping"  # emergency stop asked; the episode is being aborted
 STOPPED: Final = "stopped"  # after an emergency stop: robot stopped, set paused
+WATCHDOG: Final = "watchdog"  # the real robot's watchdog stopped it: set paused until the experimenter resumes
 BETWEEN: Final = "between_sets"  # questionnaire / interview
 QUITTING: Final = "quitting"
 FINISHED: Final = "finished"
-IDLE_STATES: Final = (WAITING, PAUSED, STOPPED, BETWEEN, FINISHED)
+IDLE_STATES: Final = (WAITING, PAUSED, STOPPED, WATCHDOG, BETWEEN, FINISHED)
+#: how an episode the real robot's watchdog cut off ends (core/episode.py: "aborted: " + WorldError cause)
+WATCHDOG_CAUSE: Final = "aborted: watchdog:"
 
 Listener = Callable[[str, dict[str, Any]], None]
 AfterSet = Callable[[int, bool], None]
@@ -327,6 +330,13 @@ class LiveRun:
         self.game_link = getattr(world, "game_link", None)
         self._pause_cause: str | None = None  # why a PAUSING run pauses (operator, game_disconnected)
         self.refusal: str | None = None  # why the last start() was refused, for the console
+        #: the watchdog's cause while the set waits for the experimenter (a real robot's stop)
+        self.watchdog_cause: str | None = None
+        self._stops_written = 0  # how many of the world's stop_log entries are in the audit log
+        if hasattr(world, "wait_for_acknowledge"):
+            # a stop between episodes must not leave the next reset waiting unseen inside the
+            # world: it raises there, the episode is aborted, and the set pauses (below)
+            world.wait_for_acknowledge = False  # type: ignore[attr-defined]
         if self.game_link is not None:
             self.game_link.on_disconnect(self._game_lost)
             self.game_link.on_connect(self._game_back)
@@ -448,6 +458,8 @@ class LiveRun:
                     # the participant's game went away: no more episodes until it is back
                     self.control.running.clear()
                     self.state, self._pause_cause = PAUSING, "game_disconnected"
+                if res.outcome == ABORTED and res.end_cause.startswith(WATCHDOG_CAUSE) and self.state != QUITTING:
+                    self._watchdog_stopped(res.end_cause[len("aborted: "):], set_clock)
                 if self.state in (PAUSING, STOPPING) and set_clock is not None and set_clock.left() > 0:
                     reason = (self._pause_cause or "operator") if self.state == PAUSING else "emergency_stop"
                     self._pause_cause = None
@@ -465,10 +477,47 @@ class LiveRun:
             # after the console has it: a kill before this line leaves a mark of a stored
             # episode, which the resume recognises and drops
             self.store.conn.execute("DELETE FROM live_episodes WHERE participant_id = ?", (self.pid,))
+            self._audit_stops(self.store, payload["episode"], payload["set"])
             if self.game_link is not None:
                 from colearn_cli.game.attach import store_new_game_events
 
                 store_new_game_events(self.store, self.game_link, self.pid)
+
+    def _watchdog_stopped(self, cause: str, set_clock: Any) -> None:
+        """The watchdog stopped the real robot and the episode was aborted (under self._lock):
+        no more episodes until the experimenter resumes (start() acknowledges the stop to the
+        world); the set clock pauses. Headless, nobody can resume: the run ends after this
+        episode and `--resume` continues (a new world, the experimenter's decision)."""
+        self.watchdog_cause = cause
+        self.control.running.clear()
+        if self.state == STOPPING:
+            return  # the emergency stop came first: it pauses the set as emergency_stop
+        self._pause_cause = None
+        if set_clock is not None and set_clock.left() > 0:
+            self._open_pause("watchdog")
+        self.state = WATCHDOG
+        if self.opts.autostart:
+            self.control.stop_after_episode = True
+            self.control.running.set()
+
+    def _audit_stops(self, store: Store, episode: int | None, set_index: int | None) -> None:
+        """The world's watchdog stops not yet recorded, into the audit log (with the episode
+        that was stored when they were written, and their monotonic and wall times)."""
+        log = getattr(self.world, "stop_log", None)
+        if not log:
+            return
+        new = list(log[self._stops_written:])
+        now_mono, now_wall = time.monotonic(), time.time()
+        for trip in new:
+            delay = trip.stop_delay_s
+            store.audit(self.pid, "watchdog_stop", {
+                "episode": episode, "set": set_index, "cause": trip.cause, "stream": trip.stream,
+                "detected_mono": trip.detected_at, "last_fresh_mono": trip.last_fresh_at,
+                "stop_commanded_mono": trip.stop_commanded_at,
+                "stop_delay_ms": None if delay is None else round(delay * 1000, 3),
+                "detected_wall": now_wall - (now_mono - trip.detected_at),
+            })
+        self._stops_written += len(new)
 
     def _forward(self, kind: str, payload: dict[str, Any]) -> None:
         if self.listener is not None:
@@ -514,12 +563,13 @@ class LiveRun:
                 self.state = RUNNING
                 self.control.running.set()
                 return True
-            if self.state not in (WAITING, PAUSED, STOPPED):
+            if self.state not in (WAITING, PAUSED, STOPPED, WATCHDOG):
                 return False
             if self.game_link is not None and not self.game_link.connected:
                 self.refusal = (f"the participant's game is not connected: colearn game --connect "
                                 f"127.0.0.1:{self.game_link.port}")
                 return False
+            self._acknowledge_watchdog()
             self._close_pause()
             if self.study.set_clock is not None:
                 self.study.set_clock.resume()
@@ -528,6 +578,45 @@ class LiveRun:
             self.control.running.set()
         self._forward("state", {})
         return True
+
+    def _acknowledge_watchdog(self) -> None:
+        """The experimenter resumes after a watchdog stop (the console showed it): the world may
+        move the arm again at the next reset. Motion never restarts without this."""
+        pending = getattr(self.world, "awaiting_experimenter", None)
+        cause = pending or self.watchdog_cause
+        if cause is None:
+            return
+        acknowledge = getattr(self.world, "acknowledge", None)
+        if callable(acknowledge):
+            acknowledge()
+        self.watchdog_cause = None
+        self.ops.audit(self.pid, "watchdog_acknowledged", {"cause": cause, "set": self.study.set_index,
+                                                           "episode": self.episode})
+
+    def mark_object(self, outcome: str) -> bool:
+        """The experimenter's judgement of the object on the real robot (success: the person
+        holds it; drop): overrides the world's inference for the episode in progress."""
+        mark = getattr(self.world, "operator_mark", None)
+        with self._lock:
+            ok = callable(mark) and self.in_episode and self.stage == "running"
+            episode = self.episode
+        if not ok:
+            return False
+        mark(outcome)
+        self.ops.audit(self.pid, "operator_mark", {"episode": episode, "mark": outcome})
+        return True
+
+    def robot_state(self) -> dict[str, Any] | None:
+        """The real robot's state for the console (RosWorld.robot_state), else None."""
+        try:
+            state = getattr(self.world, "robot_state", None)
+        except Exception:
+            return None
+        return dict(state) if isinstance(state, dict) else None
+
+    def pending_watchdog(self) -> str | None:
+        """The watchdog's cause while the robot is stopped and not yet acknowledged."""
+        return getattr(self.world, "awaiting_experimenter", None) or self.watchdog_cause
 
     def pause(self) -> bool:
         """Pause after the episode in progress (at once if none is)."""
@@ -708,6 +797,7 @@ class LiveRun:
             self._done.wait(timeout=30)
         self.closed = True
         try:
+            self._audit_stops(self.store, self.episode, self.study.set_index)  # a stop after the last commit
             self.store.end_session(self.session_id, self.clock.wall())
         finally:
             try:
@@ -751,4 +841,9 @@ def run_headless(run: LiveRun, out: Callable[[str], None] = print) -> None:
     if run.recovered is not None:
         out(f"recovered {run.recovered} aborted (interrupted)")
     run.run()
-    out("finished" if run.store.participant(run.pid)["status"] == "finished" else "stopped")
+    finished = run.store.participant(run.pid)["status"] == "finished"
+    if run.watchdog_cause is not None and not finished:
+        # nobody at a console to resume: the run ends; --resume is the experimenter's decision
+        out(f"watchdog stopped the robot: {run.watchdog_cause}; after checking, continue with "
+            f"`colearn run --participant {run.pid} --resume`")
+    out("finished" if finished else "stopped")

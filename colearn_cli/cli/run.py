@@ -37,7 +37,9 @@ def run_command(
 
     Every finished episode is stored at once with its steps and the robot's state, so a crash loses at most the episode in progress; `--resume` records that one as aborted and goes on in the same set with the time that was left.
 
-    Keys: space start/pause/resume, a abort the episode, o override the last failure's liability, n note, e emergency stop, f figures, q quit. With --human keyboard: h hand in/out, u palm up/down, g grasp, p pull, t lose the asteroid.
+    Keys: space start/pause/resume, a abort the episode, o override the last failure's liability, n note, e emergency stop, f figures, q quit. With --human keyboard: h hand in/out, u palm up/down, g grasp, p pull, t lose the asteroid. With --world ros: s mark the object handed over, x mark it dropped.
+
+    With --world ros --headless a watchdog stop of the robot ends the run with exit code 3; continue with --resume.
 
     Example:
 
@@ -72,6 +74,12 @@ def run_command(
         if view_link is not None:
             view_link.close()
         run.close()
+    if headless and run.watchdog_cause is not None and run.state != "finished":
+        # the watchdog stopped the real robot and nobody is at a console to resume: exit 3
+        typer.echo(f"{participant}: the watchdog stopped the robot ({run.watchdog_cause}); not finished: check the "
+                   f"robot and the tracking, then continue with `colearn run --participant {participant} --resume`",
+                   err=True)
+        raise typer.Exit(3)
     if run.state == "finished":
         typer.echo(f"{participant}: finished every set", err=True)
     else:

@@ -37,6 +37,7 @@ from colearn_cli.runner import (
     STOPPED,
     STOPPING,
     WAITING,
+    WATCHDOG,
     LiveRun,
 )
 from colearn_cli.tui import messages as m
@@ -48,6 +49,7 @@ STATE_TEXT = {
     PAUSED: ("paused (space resumes)", "yellow"),
     STOPPING: ("EMERGENCY STOP: aborting the episode", "bold white on red"),
     STOPPED: ("EMERGENCY STOP: robot stopped, set paused (space resumes)", "bold white on red"),
+    WATCHDOG: ("WATCHDOG STOP: the robot is held, set paused; check the cause (space resumes)", "bold white on red"),
     BETWEEN: ("questionnaire", "cyan"),
     "quitting": ("quitting", "yellow"),
     FINISHED: ("finished: every set is done (q quits)", "bold green"),
@@ -199,6 +201,7 @@ class ConsoleApp(App[None]):
     #perf { height: auto; border: round $panel; padding: 0 1; }
     #pref { height: 1fr; min-height: 8; border: round $panel; }
     #keyboard { height: auto; padding: 0 1; color: $warning; }
+    #robot { height: auto; padding: 0 1; }
     """
 
     BINDINGS: ClassVar[list[BindingType]] = [
@@ -217,6 +220,9 @@ class ConsoleApp(App[None]):
         Binding("g", "key_human('grasp')", "Grasp"),
         Binding("p", "key_human('pull')", "Pull"),
         Binding("t", "key_human('tracking')", "Track"),
+        # --world ros: the experimenter's judgement of the object (the real robot cannot feel it)
+        Binding("s", "mark('success')", "Mark handed over"),
+        Binding("x", "mark('drop')", "Mark dropped"),
     ]
 
     def __init__(self, run: LiveRun, *, tick_s: float = 0.05) -> None:
@@ -224,6 +230,8 @@ class ConsoleApp(App[None]):
         self.live = run
         self.tick_s = tick_s
         self.keyboard = getattr(run.human, "name", None) == "keyboard"
+        self.real_robot = run.opts.world == "ros"
+        self._watchdog_shown: str | None = None
         self.rows: list[dict[str, Any]] = []
         self.q: np.ndarray = run.agent.q.copy()
         self.current: tuple[str, str, str] | None = None
@@ -262,6 +270,8 @@ class ConsoleApp(App[None]):
                 yield Static("", id=f"q-{phase}", classes="qtable")
         if self.keyboard:
             yield Static("", id="keyboard")
+        if self.real_robot:
+            yield Static("", id="robot")
         with Horizontal(id="bottom"):
             yield DataTable(id="log", zebra_stripes=True, cursor_type="row")
             with Vertical(id="side"):
@@ -389,6 +399,27 @@ class ConsoleApp(App[None]):
     def _tick(self) -> None:
         self._quietly(self._draw_clock)
         self._quietly(self._draw_episode)
+        if self.real_robot:
+            self._quietly(self._draw_robot)
+
+    def _draw_robot(self) -> None:
+        """--world ros: where the arm is, and the watchdog's stop in plain words until resumed."""
+        run = self.live
+        cause = run.pending_watchdog()
+        if cause != self._watchdog_shown:
+            self._watchdog_shown = cause
+            if cause is not None:
+                self.notify(f"the watchdog stopped the robot: {cause}", title="WATCHDOG STOP", severity="error",
+                            timeout=30)
+            self._draw_status()
+        st = run.robot_state() or {}
+        parts: list[Any] = ["robot: ", (str(st.get("location") or "-"), "bold"),
+                            f" · turned {st.get('orientation') or '-'} · action {st.get('action') or '-'}"
+                            "   (s: mark handed over, x: mark dropped)"]
+        if cause is not None:
+            parts += ["\n", ("WATCHDOG STOPPED THE ROBOT: ", "bold white on red"), (cause, "bold red"),
+                      "  (it stays still; space resumes once the cause is fixed)"]
+        self.query_one("#robot", Static).update(Text.assemble(*parts))
 
     def _quietly(self, draw: Any) -> None:
         try:
@@ -400,6 +431,8 @@ class ConsoleApp(App[None]):
         run = self.live
         state = "finished" if self.finished else run.state
         text, style = STATE_TEXT.get(state, (state, ""))
+        if state == WATCHDOG and run.watchdog_cause:
+            text = f"WATCHDOG STOP: {run.watchdog_cause} · robot held, set paused (space resumes)"
         if self.ended and not self.finished and not self.error:
             text, style = "stopped: continue later with --resume", "yellow"
         line = Text.assemble((f" {run.pid} ", "bold"), f" protocol {run.protocol.name} · world {run.opts.world} · "
@@ -560,6 +593,8 @@ class ConsoleApp(App[None]):
     def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
         if action == "key_human":
             return self.keyboard and self.screen is self.screen_stack[0]
+        if action == "mark":
+            return self.real_robot and self.screen is self.screen_stack[0]
         if action in ("toggle", "abort", "override", "note", "estop", "quit_run", "figures"):
             if action in ("quit_run", "estop"):
                 return True  # the emergency stop works on every screen
@@ -652,6 +687,14 @@ class ConsoleApp(App[None]):
             self.notify("no episodes yet: the figures come after the first one", severity="warning")
             return
         self.push_screen(PlotsScreen(lambda: load_participant(live.ops, live.pid)))
+
+    def action_mark(self, outcome: str) -> None:
+        """The experimenter's mark of the object on the real robot (overrides the inference)."""
+        words = {"success": "handed over", "drop": "dropped"}
+        if self.live.mark_object(outcome):
+            self.notify(f"episode {self.episode}: object marked {words.get(outcome, outcome)}")
+        else:
+            self.notify("marks are for an episode in progress (after the button)", severity="warning")
 
     def action_key_human(self, what: str) -> None:
         self.live.human.toggle(what)

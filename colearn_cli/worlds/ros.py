@@ -332,6 +332,10 @@ class RosWorld(World):
         self._closed = False
         self._awaiting: str | None = None  # a watchdog cause the experimenter has not acknowledged
         self._acknowledged = threading.Event()
+        #: True: reset() waits (the arm still) until acknowledge(). False (colearn run): reset()
+        #: raises WorldError("watchdog: ...") instead, so that the study loop pauses in plain
+        #: sight and the runner calls acknowledge() when the experimenter resumes.
+        self.wait_for_acknowledge = True
         # the guard exists before the first message can arrive (the callbacks use its lock)
         self.guard = Guard(self.watchdog, self._on_trip, period_s=self.sensor_period, clock=self.clock)
         self._wire(natnet_receiver)
@@ -577,8 +581,10 @@ class RosWorld(World):
 
     @property
     def awaiting_experimenter(self) -> str | None:
-        """The watchdog's cause while the world waits for the experimenter, else None."""
-        return self._awaiting
+        """The watchdog's cause while the world waits for the experimenter, else None (also
+        once acknowledged: the next reset may go on)."""
+        cause = self._awaiting
+        return None if cause is None or self._acknowledged.is_set() else cause
 
     def acknowledge(self) -> None:
         """The experimenter has seen the watchdog's stop and wants to go on: the next reset may
@@ -637,7 +643,10 @@ class RosWorld(World):
 
     def reset(self) -> Signals:
         """Go home and close the hand. After a watchdog stop this first waits until the
-        experimenter calls `acknowledge()`, then clears the trip."""
+        experimenter calls `acknowledge()`, then clears the trip (with `wait_for_acknowledge`
+        False it raises the unacknowledged cause instead of waiting)."""
+        if self._awaiting is not None and not self.wait_for_acknowledge and not self._acknowledged.is_set():
+            raise WorldError(f"watchdog: {self._awaiting} (the robot stays stopped until the experimenter resumes)")
         while self._awaiting is not None and not self._acknowledged.wait(0.1):
             if self._closed:
                 raise WorldError(f"closed while waiting for the experimenter after: {self._awaiting}")
