@@ -447,6 +447,8 @@ class LiveRun:
                 self.stage = "done"
                 self._ep_frozen = res.duration_s
         elif kind == "committed":
+            # the watchdog's stops go on record first, before anyone is told of the episode
+            self._audit_stops(self.store, payload["episode"], payload["set"])
             extra["q"] = self.agent.q.copy()
             extra["row"] = episode_row(payload["episode"], payload["set"], payload["result"])
             with self._lock:
@@ -477,7 +479,6 @@ class LiveRun:
             # after the console has it: a kill before this line leaves a mark of a stored
             # episode, which the resume recognises and drops
             self.store.conn.execute("DELETE FROM live_episodes WHERE participant_id = ?", (self.pid,))
-            self._audit_stops(self.store, payload["episode"], payload["set"])
             if self.game_link is not None:
                 from colearn_cli.game.attach import store_new_game_events
 

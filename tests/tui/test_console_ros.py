@@ -15,7 +15,8 @@ from colearn_cli.participants import enrol
 from colearn_cli.runner import RUNNING, WAITING, WATCHDOG, RunOptions, open_run
 from colearn_cli.store import Store
 from colearn_cli.tui.console import make_console
-from tests.tui.console_setup import live_run, until
+from tests.tui.console_setup import live_run
+from tests.tui.console_setup import until as _until
 from tests.worlds.rosbridge_server import Lab
 
 SIZE = (160, 50)
@@ -27,6 +28,17 @@ def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
+
+
+async def until(pilot, cond, timeout: float = 20.0) -> None:  # noqa: ANN001
+    """console_setup.until, saying where the run was when it times out."""
+    try:
+        await _until(pilot, cond, timeout)
+    except AssertionError:
+        run = pilot.app.live
+        rows = list(run.ops.db.query("SELECT episode, outcome, end_cause FROM episodes"))
+        raise AssertionError(f"timed out: state {run.state}, episode {run.episode}, stage {run.stage}, "
+                             f"stored {rows}, stops {getattr(run.world, 'stop_log', None)}") from None
 
 
 def silence_when_the_episode_starts(run, lab) -> None:
