@@ -60,7 +60,7 @@ async def test_the_set_boundary_moves_to_the_questionnaire_and_its_answers_are_s
 
 
 async def test_abort_keeps_the_episode_as_aborted_and_learns_nothing(tmp_path: Path, closing) -> None:
-    run = live_run(tmp_path, speed=25)
+    run = live_run(tmp_path, speed=8)  # the 30 s set lasts ~4 s: keys land before it ends, even under load
     closing(run)
     app = make_console(run)
     async with app.run_test(size=SIZE) as pilot:
@@ -79,7 +79,7 @@ async def test_abort_keeps_the_episode_as_aborted_and_learns_nothing(tmp_path: P
 
 
 async def test_pause_waits_for_the_episode_then_stops_the_set_clock_and_is_logged(tmp_path: Path, closing) -> None:
-    run = live_run(tmp_path, speed=25)
+    run = live_run(tmp_path, speed=8)  # the 30 s set lasts ~4 s: keys land before it ends, even under load
     closing(run)
     app = make_console(run)
     async with app.run_test(size=SIZE) as pilot:
@@ -101,7 +101,7 @@ async def test_pause_waits_for_the_episode_then_stops_the_set_clock_and_is_logge
 
 
 async def test_emergency_stop_aborts_the_episode_and_pauses_the_set(tmp_path: Path, closing) -> None:
-    run = live_run(tmp_path, speed=25)
+    run = live_run(tmp_path, speed=8)  # the 30 s set lasts ~4 s: keys land before it ends, even under load
     closing(run)
     app = make_console(run)
     async with app.run_test(size=SIZE) as pilot:
@@ -120,7 +120,7 @@ async def test_emergency_stop_aborts_the_episode_and_pauses_the_set(tmp_path: Pa
 
 
 async def test_quit_is_refused_during_an_episode_and_asks_after_a_stop(tmp_path: Path, closing) -> None:
-    run = live_run(tmp_path, speed=25)
+    run = live_run(tmp_path, speed=8)  # the 30 s set lasts ~4 s: keys land before it ends, even under load
     closing(run)
     app = make_console(run)
     async with app.run_test(size=SIZE) as pilot:
@@ -249,7 +249,7 @@ async def test_a_resumed_run_shows_the_episodes_stored_before(tmp_path: Path, cl
 
 
 async def test_the_emergency_stop_works_while_a_note_is_being_typed(tmp_path: Path, closing) -> None:
-    run = live_run(tmp_path, speed=25)
+    run = live_run(tmp_path, speed=8)  # the 30 s set lasts ~4 s: keys land before it ends, even under load
     closing(run)
     app = make_console(run)
     async with app.run_test(size=SIZE) as pilot:
