@@ -166,16 +166,21 @@ def draw_strategies(ax: Any, d: ParticipantData, legend: bool = True) -> None:
         ]
         ax.bar(sets, shares, bottom=bottom, color=STRATEGY_COLOURS[name], label=STRATEGY_LABELS[name], width=0.6)
         bottom = [b + v for b, v in zip(bottom, shares)]
-    for s in sets:
-        n = d.measures[s].successes if s in d.measures else 0
-        ax.text(s, 102, f"{n} successes" if n != 1 else "1 success", ha="center", va="bottom", fontsize=8,
-                color="black" if n else "0.5")
-    ax.set_ylim(0, 115)
-    ax.set_yticks(range(0, 101, 25))
+    _count_labels(ax, d, sets, "successes", "success")
     ax.set_ylabel("share of successes (%)")
     _set_axis(ax, d)
     if legend:
         ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=3, fontsize=8, frameon=False)
+
+
+def _count_labels(ax: Any, d: ParticipantData, sets: list[int], field: str, word: str) -> None:
+    """Above each set's 0-100 % bar, how many episodes it is a share of; room kept for them."""
+    for s in sets:
+        n = getattr(d.measures[s], field) if s in d.measures else 0
+        ax.text(s, 102, f"{n} {word}s" if n != 1 else f"1 {word}", ha="center", va="bottom", fontsize=8,
+                color="black" if n else "0.5")
+    ax.set_ylim(0, 115)
+    ax.set_yticks(range(0, 101, 25))
 
 
 def draw_liability(ax: Any, d: ParticipantData, legend: bool = True) -> None:
@@ -185,12 +190,7 @@ def draw_liability(ax: Any, d: ParticipantData, legend: bool = True) -> None:
     human = [100 * _zero(d.measures[s].liability_shares.get("human")) if s in d.measures else 0.0 for s in sets]
     ax.bar(sets, robot, color=LIABILITY_COLOURS["robot"], width=0.6, label="robot liable")
     ax.bar(sets, human, bottom=robot, color=LIABILITY_COLOURS["human"], width=0.6, label="human liable")
-    for s in sets:
-        n = d.measures[s].failures if s in d.measures else 0
-        ax.text(s, 102, f"{n} failures" if n != 1 else "1 failure", ha="center", va="bottom", fontsize=8,
-                color="black" if n else "0.5")
-    ax.set_ylim(0, 115)
-    ax.set_yticks(range(0, 101, 25))
+    _count_labels(ax, d, sets, "failures", "failure")
     ax.set_ylabel("robot liable (%)")
     right = ax.twinx()  # the human's share reads downwards from the top, as in the thesis
     right.set_ylim(ax.get_ylim())

@@ -14,7 +14,7 @@ from typing import Any
 
 from colearn_cli.core.agent import QLearner
 from colearn_cli.core.clock import Clock, SetClock
-from colearn_cli.core.episode import ABORTED, EpisodeResult, run_episode
+from colearn_cli.core.episode import ABORTED, run_episode
 from colearn_cli.core.protocol import Protocol
 from colearn_cli.core.signals import DetectRules
 from colearn_cli.core.world import World
@@ -171,7 +171,7 @@ class Study:
                            "left": clock.left()})
             if res.outcome == ABORTED and self.control.stop_after_episode:
                 break
-        finished = clock.expired() or clock.left() <= 0
+        finished = clock.expired()
         self._commit(pending, set_index, clock, running=not finished)
         if self.emit:
             self.emit("set_end", {"set": set_index, "episodes": n, "successes": successes})
@@ -200,11 +200,3 @@ class Study:
 
     def _abort(self) -> str | None:
         return self.control.take_abort()
-
-
-def episode_summary(res: EpisodeResult) -> dict[str, Any]:
-    """A one-line view of an episode for logs and listeners."""
-    return {
-        "outcome": res.outcome, "score": res.score, "strategy": res.strategy,
-        "liability": res.liability, "steps": len(res.steps), "cause": res.end_cause,
-    }

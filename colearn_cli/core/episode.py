@@ -142,7 +142,7 @@ class _Watch:
     """The `until` condition of one advance; it also sees every intermediate signal."""
 
     __slots__ = ("rules", "deadline", "abort", "phase", "state", "mode", "initial_bits",
-                 "changed", "human_touched", "robot_held", "aborted", "initial_rows")
+                 "changed", "human_touched", "aborted", "initial_rows")
 
     def __init__(self, rules: DetectRules, deadline: float, abort: Callable[[], str | None] | None,
                  initial_bits: tuple[bool, ...], initial_rows: bool) -> None:
@@ -155,7 +155,6 @@ class _Watch:
         self.initial_bits = initial_bits
         self.changed = False
         self.human_touched = False  # human contact since the robot last held the object alone
-        self.robot_held = True
         self.aborted: str | None = None
         self.initial_rows = initial_rows
 
@@ -451,8 +450,3 @@ def _prefs(agent: QLearner) -> dict[str, float | None]:
     if not agent.decomposed:
         return {"palm_up": None, "palm_down": None}
     return {"palm_up": agent.preference("palm_up"), "palm_down": agent.preference("palm_down")}
-
-
-def score_for(success: bool, seconds_left: float, protocol: Protocol) -> float:
-    """The shared score (success 10 + seconds left, failure -10) under a protocol."""
-    return Rewards.from_protocol(protocol).score(success, seconds_left)
