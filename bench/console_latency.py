@@ -16,15 +16,14 @@ from __future__ import annotations
 
 import argparse
 import asyncio
-import statistics
 import tempfile
 import threading
 import time
 from pathlib import Path
 
 from colearn_cli.core.protocol import load_protocol
-from colearn_cli.participants import enrol
-from colearn_cli.runner import RUNNING, RunOptions, WAITING, open_run
+from colearn_cli.live.participants import enrol
+from colearn_cli.live.runner import RUNNING, WAITING, RunOptions, open_run
 from colearn_cli.store import Store
 from colearn_cli.tui.console import make_console
 
@@ -42,8 +41,10 @@ def pct(values: list[float], q: float) -> float:
 async def bench(seconds: float, human: str) -> None:
     tmp = Path(tempfile.mkdtemp(prefix="colearn-bench-"))
     proto = tmp / "bench.toml"
-    proto.write_text(f'name = "bench"\nextends = "thesis"\n[study]\nsets = 1\nset_seconds = {seconds}\n'
-                     "reset_seconds = 1.0\n")
+    proto.write_text(
+        f'name = "bench"\nextends = "thesis"\n[study]\nsets = 1\nset_seconds = {seconds}\n'
+        "reset_seconds = 1.0\n"
+    )
     db = tmp / "bench.db"
     with Store(db) as store:
         enrol(store, load_protocol(proto), PID)
@@ -90,20 +91,32 @@ async def bench(seconds: float, human: str) -> None:
     for what in ("episode_end", "log_row", "log_row_from_commit", "decision"):
         xs = [1000 * v for k, v in latencies if k == what]
         if xs:
-            print(f"  {what:<19} n={len(xs):4d}  p50 {pct(xs, 50):6.2f}  p99 {pct(xs, 99):6.2f}  max {max(xs):6.2f}")
+            print(
+                f"  {what:<19} n={len(xs):4d}  p50 {pct(xs, 50):6.2f}  p99 {pct(xs, 99):6.2f}  max {max(xs):6.2f}"
+            )
     print("set clock against time.monotonic (ms)")
-    print(f"  deadline set at start + {seconds:.0f} s: off by {1000 * (deadline - (t_start + seconds)):+.3f} "
-          "(SetClock.resume at the space bar)")
+    print(
+        f"  deadline set at start + {seconds:.0f} s: off by {1000 * (deadline - (t_start + seconds)):+.3f} "
+        "(SetClock.resume at the space bar)"
+    )
     if expired_at:
-        print(f"  expired() first seen {1000 * (expired_at[0] - deadline):+.3f} after the deadline (1 ms poll)")
+        print(
+            f"  expired() first seen {1000 * (expired_at[0] - deadline):+.3f} after the deadline (1 ms poll)"
+        )
     if zero_shown:
-        print(f"  console showed 00:00 {1000 * (zero_shown[0] - deadline):+.1f} after the deadline (0.05 s tick)")
-    print(f"  the set ended (seen by a 50 ms poll) {set_end[0] - deadline:+.2f} s after the deadline (its last episode is finished)")
+        print(
+            f"  console showed 00:00 {1000 * (zero_shown[0] - deadline):+.1f} after the deadline (0.05 s tick)"
+        )
+    print(
+        f"  the set ended (seen by a 50 ms poll) {set_end[0] - deadline:+.2f} s after the deadline (its last episode is finished)"
+    )
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seconds", type=float, default=60.0, help="length of the real set (default 60)")
+    ap.add_argument(
+        "--seconds", type=float, default=60.0, help="length of the real set (default 60)"
+    )
     ap.add_argument("--human", default="puller", help="simulated human profile (default puller)")
     args = ap.parse_args()
     asyncio.run(bench(args.seconds, args.human))

@@ -28,11 +28,15 @@ from colearn_cli.wiring import streams
 from colearn_cli.worlds.pybullet import DT, make_pybullet_world
 
 
-def participant(protocol_name: str, profile: str, seed: int) -> tuple[float, float, float, int, int]:
+def participant(
+    protocol_name: str, profile: str, seed: int
+) -> tuple[float, float, float, int, int]:
     """(simulated s, wall s, wall s inside stepSimulation, episodes, successes) of one participant."""
     protocol = load_protocol(protocol_name)
     rngs = streams(seed, 0)
-    world = make_pybullet_world(protocol, make_profile_human(profile), rngs.world, human_rng=rngs.human)
+    world = make_pybullet_world(
+        protocol, make_profile_human(profile), rngs.world, human_rng=rngs.human
+    )
     agent = make_agent(protocol, rngs.agent)
     rules = DetectRules.from_protocol(protocol)
     episodes = successes = 0
@@ -46,8 +50,10 @@ def participant(protocol_name: str, profile: str, seed: int) -> tuple[float, flo
     wall, sim = time.perf_counter() - wall0, world.now() - sim0
     physics = world.physics_wall_s
     r = world.reach_report()
-    print(f"IK: {r['solutions']} solutions, worst reach error {r['max_position_error_m'] * 1000:.3f} mm, "
-          f"{math.degrees(r['max_rotation_error_rad']):.3f} deg")
+    print(
+        f"IK: {r['solutions']} solutions, worst reach error {r['max_position_error_m'] * 1000:.3f} mm, "
+        f"{math.degrees(r['max_rotation_error_rad']):.3f} deg"
+    )
     world.close()
     return sim, wall, physics, episodes, successes
 
@@ -56,7 +62,9 @@ def bare(protocol_name: str, seconds: float) -> tuple[float, float]:
     """(simulated s, wall s) of plain stepSimulation() over the same scene."""
     protocol = load_protocol(protocol_name)
     rngs = streams(0, 0)
-    world = make_pybullet_world(protocol, make_profile_human("taker"), rngs.world, human_rng=rngs.human)
+    world = make_pybullet_world(
+        protocol, make_profile_human("taker"), rngs.world, human_rng=rngs.human
+    )
     world.reset()
     n = int(seconds / DT)
     wall0 = time.perf_counter()
@@ -75,15 +83,21 @@ def main() -> None:
     args = ap.parse_args()
     sim, wall, physics, episodes, successes = participant(args.protocol, args.profile, args.seed)
     ours = sim / wall
-    print(f"participant ({args.protocol}, {args.profile}): {sim:.0f} simulated s in {wall:.1f} wall s "
-          f"= {ours:.1f}x real time; {episodes} episodes, {successes} successes (target >= 50x)")
+    print(
+        f"participant ({args.protocol}, {args.profile}): {sim:.0f} simulated s in {wall:.1f} wall s "
+        f"= {ours:.1f}x real time; {episodes} episodes, {successes} successes (target >= 50x)"
+    )
     bsim, bwall = bare(args.protocol, args.bare_seconds)
     base = bsim / bwall
-    print(f"bare stepSimulation: {bsim:.0f} simulated s in {bwall:.1f} wall s = {base:.1f}x real time")
+    print(
+        f"bare stepSimulation: {bsim:.0f} simulated s in {bwall:.1f} wall s = {base:.1f}x real time"
+    )
     print(f"ratio ours/bare: {ours / base:.2f} (target >= 0.5)")
     inner = sim / physics
-    print(f"stepSimulation inside the participant's run: {inner:.1f}x real time; "
-          f"ratio ours/that: {ours / inner:.2f}")
+    print(
+        f"stepSimulation inside the participant's run: {inner:.1f}x real time; "
+        f"ratio ours/that: {ours / inner:.2f}"
+    )
 
 
 if __name__ == "__main__":

@@ -47,9 +47,13 @@ def main() -> None:
     try:
         world = lab.world
         limit = lab.hw["watchdog.quiet_limit_s"]
-        print(f"quiet limit {limit * 1000:.0f} ms, stop within {lab.hw['watchdog.stop_within_s'] * 1000:.0f} ms, "
-              f"{args.repeats} trips per fault\n")
-        print(f"{'fault':<16} {'fresh->stop p50/p95/max ms':>28} {'detect->stop p50/p95/max ms':>30} {'set-points after':>17}")
+        print(
+            f"quiet limit {limit * 1000:.0f} ms, stop within {lab.hw['watchdog.stop_within_s'] * 1000:.0f} ms, "
+            f"{args.repeats} trips per fault\n"
+        )
+        print(
+            f"{'fault':<16} {'fresh->stop p50/p95/max ms':>28} {'detect->stop p50/p95/max ms':>30} {'set-points after':>17}"
+        )
         for name, fault in FAULTS.items():
             since_fresh, since_detect, after = [], [], 0
             for _ in range(args.repeats):
@@ -68,15 +72,22 @@ def main() -> None:
                 time.sleep(0.2)
                 after += sum(1 for _, kind, _ in list(world.commands)[n:] if kind == "setpoint")
                 since_detect.append(trip.stop_commanded_at - trip.detected_at)
-                if trip.last_fresh_at is not None and not any(w in trip.cause for w in ("NaN", "jump")):
+                if trip.last_fresh_at is not None and not any(
+                    w in trip.cause for w in ("NaN", "jump")
+                ):
                     since_fresh.append(trip.stop_commanded_at - trip.last_fresh_at)
                 world.stop()
-            fresh = (f"{pct(since_fresh, 0.5) * 1000:6.1f}/{pct(since_fresh, 0.95) * 1000:6.1f}/{max(since_fresh) * 1000:6.1f}"
-                     if since_fresh else "-")
+            fresh = (
+                f"{pct(since_fresh, 0.5) * 1000:6.1f}/{pct(since_fresh, 0.95) * 1000:6.1f}/{max(since_fresh) * 1000:6.1f}"
+                if since_fresh
+                else "-"
+            )
             det = f"{pct(since_detect, 0.5) * 1000:6.2f}/{pct(since_detect, 0.95) * 1000:6.2f}/{max(since_detect) * 1000:6.2f}"
             print(f"{name:<16} {fresh:>28} {det:>30} {after:>17}")
         heal(lab)
-        print(f"\nmean detect->stop over all trips: {statistics.mean(t.stop_delay_s for t in world.stop_log) * 1000:.2f} ms")
+        print(
+            f"\nmean detect->stop over all trips: {statistics.mean(t.stop_delay_s for t in world.stop_log) * 1000:.2f} ms"
+        )
     finally:
         lab.close()
 

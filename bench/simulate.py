@@ -17,8 +17,8 @@ from pathlib import Path
 
 from colearn_cli.core.humans import PROFILES
 from colearn_cli.core.protocol import load_protocol
-from colearn_cli.simulate import simulate
 from colearn_cli.store import Store
+from colearn_cli.sweeps.simulate import simulate
 
 
 def run(store: Store, participants: int, seed: int) -> tuple[int, float]:
@@ -45,7 +45,9 @@ def main() -> None:
                 n, dt = run(f, args.participants, seed=r)
                 file_rates.append(n / dt)
     best_file, best_mem = max(file_rates), max(mem_rates)
-    print(f"whole path, SQLite file : {best_file:8.0f} episodes/s  (best of {args.rounds}; target >= 1000)")
+    print(
+        f"whole path, SQLite file : {best_file:8.0f} episodes/s  (best of {args.rounds}; target >= 1000)"
+    )
     print(f"same run, in-memory     : {best_mem:8.0f} episodes/s")
     print(f"ratio memory/file       : {best_mem / best_file:8.2f}  (the store's cost; target <= 2)")
 

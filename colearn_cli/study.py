@@ -77,11 +77,21 @@ class SetSummary:
 class Study:
     """One participant's run through the protocol's sets."""
 
-    def __init__(self, *, protocol: Protocol, participant_id: str, world: World, agent: QLearner,
-                 store: Store, clock: Clock, session_id: int | None = None,
-                 commit: str = PER_EPISODE, emit: Emit | None = None,
-                 control: StudyControl | None = None,
-                 between_sets: Callable[[int], None] | None = None) -> None:
+    def __init__(
+        self,
+        *,
+        protocol: Protocol,
+        participant_id: str,
+        world: World,
+        agent: QLearner,
+        store: Store,
+        clock: Clock,
+        session_id: int | None = None,
+        commit: str = PER_EPISODE,
+        emit: Emit | None = None,
+        control: StudyControl | None = None,
+        between_sets: Callable[[int], None] | None = None,
+    ) -> None:
         self.protocol = protocol
         self.pid = participant_id
         self.world = world
@@ -114,12 +124,18 @@ class Study:
 
     def _checkpoint(self, set_index: int, elapsed: float) -> None:
         self.store.save_checkpoint(
-            self.pid, episode=self.episode_no, set_index=set_index, set_elapsed_s=elapsed,
-            agent_state=self.agent.state_dict(), world_state=self.world.state_dict(),
+            self.pid,
+            episode=self.episode_no,
+            set_index=set_index,
+            set_elapsed_s=elapsed,
+            agent_state=self.agent.state_dict(),
+            world_state=self.world.state_dict(),
         )
 
     # -- running --------------------------------------------------------------------------
-    def run(self, start_set: int = 1, elapsed_s: float = 0.0, last_set: int | None = None) -> list[SetSummary]:
+    def run(
+        self, start_set: int = 1, elapsed_s: float = 0.0, last_set: int | None = None
+    ) -> list[SetSummary]:
         last = last_set or self.protocol.sets
         out = []
         for set_index in range(start_set, last + 1):
@@ -129,7 +145,11 @@ class Study:
                 break
             if self.between_sets is not None:
                 self.between_sets(set_index)
-        if out and out[-1].set_index == self.protocol.sets and out[-1].elapsed_s >= self.protocol.set_seconds - 1e-9:
+        if (
+            out
+            and out[-1].set_index == self.protocol.sets
+            and out[-1].elapsed_s >= self.protocol.set_seconds - 1e-9
+        ):
             self.store.set_status(self.pid, "finished")
         return out
 
@@ -139,9 +159,16 @@ class Study:
         clock = SetClock(p.set_seconds, self.clock.now, elapsed_s)
         self.set_clock = clock
         store = self.store
-        store.upsert_set(self.pid, set_index, session_id=self.session_id, status="running",
-                         set_seconds=p.set_seconds, elapsed_s=elapsed_s,
-                         episodes=self._episodes_in_set(set_index), started_wall=self.clock.wall())
+        store.upsert_set(
+            self.pid,
+            set_index,
+            session_id=self.session_id,
+            status="running",
+            set_seconds=p.set_seconds,
+            elapsed_s=elapsed_s,
+            episodes=self._episodes_in_set(set_index),
+            started_wall=self.clock.wall(),
+        )
         if self.emit:
             self.emit("set_start", {"set": set_index, "left": clock.left()})
         pending: list[EpisodeRow] = []
@@ -156,9 +183,19 @@ class Study:
             if self.emit:
                 self.emit("episode_begin", {"episode": self.episode_no, "set": set_index})
             res = run_episode(self.world, self.agent, p, self.rules, self.emit, self._abort)
-            row = EpisodeRow(self.pid, self.episode_no, set_index, self.session_id, res,
-                             self.agent.q.tolist(), set_start, wall0, self.clock.wall(), mono0,
-                             self.clock.now())
+            row = EpisodeRow(
+                self.pid,
+                self.episode_no,
+                set_index,
+                self.session_id,
+                res,
+                self.agent.q.tolist(),
+                set_start,
+                wall0,
+                self.clock.wall(),
+                mono0,
+                self.clock.now(),
+            )
             pending.append(row)
             n += 1
             successes += res.success
@@ -166,9 +203,15 @@ class Study:
                 self._commit(pending, set_index, clock, running=True)
                 pending = []
             if self.emit:
-                self.emit("committed" if self.commit == PER_EPISODE else "episode_done",
-                          {"episode": self.episode_no, "result": res, "set": set_index,
-                           "left": clock.left()})
+                self.emit(
+                    "committed" if self.commit == PER_EPISODE else "episode_done",
+                    {
+                        "episode": self.episode_no,
+                        "result": res,
+                        "set": set_index,
+                        "left": clock.left(),
+                    },
+                )
             if res.outcome == ABORTED and self.control.stop_after_episode:
                 break
         finished = clock.expired()
@@ -179,19 +222,25 @@ class Study:
 
     def _episodes_in_set(self, set_index: int) -> int:
         row = self.store.conn.execute(
-            "SELECT COUNT(*) FROM episodes WHERE participant_id = ? AND set_index = ?", (self.pid, set_index)
+            "SELECT COUNT(*) FROM episodes WHERE participant_id = ? AND set_index = ?",
+            (self.pid, set_index),
         ).fetchone()
         return int(row[0])
 
-    def _commit(self, rows: list[EpisodeRow], set_index: int, clock: SetClock, running: bool) -> None:
+    def _commit(
+        self, rows: list[EpisodeRow], set_index: int, clock: SetClock, running: bool
+    ) -> None:
         """The episodes, the set's progress and the agent state in one transaction."""
         elapsed = min(clock.elapsed(), self.protocol.set_seconds)
         with self.store.atomic():
             if rows:
                 self.store.write_episodes(rows)
             self.store.upsert_set(
-                self.pid, set_index, session_id=self.session_id,
-                status="running" if running else "finished", set_seconds=self.protocol.set_seconds,
+                self.pid,
+                set_index,
+                session_id=self.session_id,
+                status="running" if running else "finished",
+                set_seconds=self.protocol.set_seconds,
                 elapsed_s=elapsed if running else self.protocol.set_seconds,
                 episodes=self._episodes_in_set(set_index),
                 ended_wall=None if running else self.clock.wall(),

@@ -13,14 +13,11 @@ from colearn_cli.core.agent import QLearner, make_agent
 from colearn_cli.core.humans import PROFILES, HumanModel, make_profile_human
 from colearn_cli.core.protocol import Protocol
 from colearn_cli.core.world import World
+from colearn_cli.errors import WiringError
 from colearn_cli.store import Store
 from colearn_cli.study import PER_EPISODE, PER_SET, Emit, Study, StudyControl, WorldClock
 
 WORLDS = ("events", "pybullet", "ros")
-
-
-class WiringError(ValueError):
-    """Something named on the command line cannot be built; one clear line."""
 
 
 def colearn_version() -> str:
@@ -54,7 +51,9 @@ def load_human(spec: str) -> HumanModel:
         try:
             module = importlib.import_module(module_name)
         except ImportError as exc:
-            raise WiringError(f"--human {spec}: cannot import module {module_name!r} ({exc})") from None
+            raise WiringError(
+                f"--human {spec}: cannot import module {module_name!r} ({exc})"
+            ) from None
         cls = getattr(module, cls_name, None)
         if cls is None:
             raise WiringError(f"--human {spec}: module {module_name!r} has no {cls_name!r}")
@@ -63,11 +62,15 @@ def load_human(spec: str) -> HumanModel:
         try:
             return cls()
         except TypeError as exc:
-            raise WiringError(f"--human {spec}: {cls_name}() cannot be built without arguments ({exc})") from None
+            raise WiringError(
+                f"--human {spec}: {cls_name}() cannot be built without arguments ({exc})"
+            ) from None
     raise WiringError(f"unknown human {spec!r}; allowed: {', '.join(PROFILES)}, or module:Class")
 
 
-def make_world(name: str, protocol: Protocol, human: HumanModel, rngs: Streams, *, gui: bool = False) -> World:
+def make_world(
+    name: str, protocol: Protocol, human: HumanModel, rngs: Streams, *, gui: bool = False
+) -> World:
     """A simulated world with its human (events, pybullet); `ros` is built by the live runner."""
     if name == "events":
         from colearn_cli.worlds.events import EventWorld
@@ -80,7 +83,9 @@ def make_world(name: str, protocol: Protocol, human: HumanModel, rngs: Streams, 
             raise WiringError(f"--world pybullet is not available ({exc})") from None
         return make_pybullet_world(protocol, human, rngs.world, human_rng=rngs.human, gui=gui)
     if name == "ros":
-        raise WiringError("--world ros drives a real robot: use `colearn run`, not a simulated study")
+        raise WiringError(
+            "--world ros drives a real robot: use `colearn run`, not a simulated study"
+        )
     raise WiringError(f"unknown world {name!r}; allowed: {', '.join(WORLDS)}")
 
 
@@ -111,22 +116,52 @@ def simulated_participant(
     w = make_world(world, protocol, human, rngs)
     agent = make_agent(protocol, rngs.agent)
     store.add_participant(
-        participant_id, protocol_name=protocol.name, protocol_values=protocol.as_dict(),
-        layout=layout_name(agent), kind="simulated", human=human_spec, world=world, seed=seed,
+        participant_id,
+        protocol_name=protocol.name,
+        protocol_values=protocol.as_dict(),
+        layout=layout_name(agent),
+        kind="simulated",
+        human=human_spec,
+        world=world,
+        seed=seed,
         variant=variant,
     )
     clock = WorldClock(w)
     session = store.begin_session(
-        participant_id, world=world, human=human_spec, command=command,
-        wall=clock.wall(), mono=clock.now(), resumed=False, version=colearn_version(),
+        participant_id,
+        world=world,
+        human=human_spec,
+        command=command,
+        wall=clock.wall(),
+        mono=clock.now(),
+        resumed=False,
+        version=colearn_version(),
     )
-    return Study(protocol=protocol, participant_id=participant_id, world=w, agent=agent, store=store,
-                 clock=clock, session_id=session, commit=commit, emit=emit, control=control)
+    return Study(
+        protocol=protocol,
+        participant_id=participant_id,
+        world=w,
+        agent=agent,
+        store=store,
+        clock=clock,
+        session_id=session,
+        commit=commit,
+        emit=emit,
+        control=control,
+    )
 
 
 def command_line() -> str:
     return " ".join(["colearn", *sys.argv[1:]])
 
 
-__all__ = ["PER_EPISODE", "PER_SET", "Streams", "WiringError", "load_human", "make_world",
-           "simulated_participant", "streams"]
+__all__ = [
+    "PER_EPISODE",
+    "PER_SET",
+    "Streams",
+    "WiringError",
+    "load_human",
+    "make_world",
+    "simulated_participant",
+    "streams",
+]

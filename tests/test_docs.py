@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import typer
 from typer.main import get_command
 from typer.testing import CliRunner
 

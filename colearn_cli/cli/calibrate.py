@@ -11,7 +11,11 @@ import typer
 from colearn_cli.cli.common import fail, handle_errors
 
 HardwareOption = Annotated[
-    str, typer.Option("--hardware", help="Hardware profile: a shipped name (iiwa_stack, lbr_fri_ros2, iiwa_stack_natnet) or a TOML path.")
+    str,
+    typer.Option(
+        "--hardware",
+        help="Hardware profile: a shipped name (iiwa_stack, lbr_fri_ros2, iiwa_stack_natnet) or a TOML path.",
+    ),
 ]
 
 
@@ -26,11 +30,40 @@ def _ask(text: str) -> None:
 @handle_errors
 def calibrate_command(
     hardware: HardwareOption = "iiwa_stack",
-    out: Annotated[Path | None, typer.Option("--out", help="Where to write the calibrated profile (default: the --hardware file itself; required for a shipped name).")] = None,
-    points: Annotated[int, typer.Option("--points", min=0, max=20, help="Also fit the tracker-to-robot transform from this many glove-on-tool points (0: keep the profile's; 3 or more to fit).")] = 0,
-    sweep_seconds: Annotated[float, typer.Option("--sweep-seconds", min=0.0, help="Record the workspace sweep for this long (0: until you press Enter).")] = 0.0,
-    hold_seconds: Annotated[float, typer.Option("--hold-seconds", min=0.05, help="How long each still pose is averaged.")] = 1.0,
-    margin: Annotated[float, typer.Option("--margin", min=0.0, max=0.5, help="Grow the swept box by this much on every side, m.")] = 0.0,
+    out: Annotated[
+        Path | None,
+        typer.Option(
+            "--out",
+            help="Where to write the calibrated profile (default: the --hardware file itself; required for a shipped name).",
+        ),
+    ] = None,
+    points: Annotated[
+        int,
+        typer.Option(
+            "--points",
+            min=0,
+            max=20,
+            help="Also fit the tracker-to-robot transform from this many glove-on-tool points (0: keep the profile's; 3 or more to fit).",
+        ),
+    ] = 0,
+    sweep_seconds: Annotated[
+        float,
+        typer.Option(
+            "--sweep-seconds",
+            min=0.0,
+            help="Record the workspace sweep for this long (0: until you press Enter).",
+        ),
+    ] = 0.0,
+    hold_seconds: Annotated[
+        float,
+        typer.Option("--hold-seconds", min=0.05, help="How long each still pose is averaged."),
+    ] = 1.0,
+    margin: Annotated[
+        float,
+        typer.Option(
+            "--margin", min=0.0, max=0.5, help="Grow the swept box by this much on every side, m."
+        ),
+    ] = 0.0,
 ) -> None:
     """Record the workspace box and the palm axis from live glove tracking, into a hardware profile.
 
@@ -53,7 +86,12 @@ def calibrate_command(
         to_base,
         workspace_box,
     )
-    from colearn_cli.worlds.hardware import HARDWARE_DIR, HardwareError, load_hardware, resolve_hardware_path
+    from colearn_cli.worlds.hardware import (
+        HARDWARE_DIR,
+        HardwareError,
+        load_hardware,
+        resolve_hardware_path,
+    )
 
     try:
         profile = load_hardware(hardware)
@@ -62,11 +100,19 @@ def calibrate_command(
     source = resolve_hardware_path(hardware)
     if out is None:
         if source.resolve().parent == HARDWARE_DIR.resolve():
-            raise fail(f"--hardware {hardware} is a shipped profile; give --out PATH for the calibrated copy")
+            raise fail(
+                f"--hardware {hardware} is a shipped profile; give --out PATH for the calibrated copy"
+            )
         out = source
     if 0 < points < 3:
-        raise fail(f"--points {points}: the transform needs at least 3 points (or 0 to keep the profile's)")
-    where = profile["glove.pose_topic"] if profile["glove.source"] == "ros" else f"NatNet rigid body {profile['glove.rigid_body_id']}"
+        raise fail(
+            f"--points {points}: the transform needs at least 3 points (or 0 to keep the profile's)"
+        )
+    where = (
+        profile["glove.pose_topic"]
+        if profile["glove.source"] == "ros"
+        else f"NatNet rigid body {profile['glove.rigid_body_id']}"
+    )
     typer.echo(f"Calibrating {profile.name}: glove from {where}.")
     try:
         feed = GloveFeed(profile, need_robot=points > 0)
@@ -74,7 +120,10 @@ def calibrate_command(
         raise fail(str(exc), code=1) from None
     try:
         if not feed.wait_valid(float(profile["bridge.connect_timeout_s"])):
-            raise fail(f"no valid glove tracking from {where}: is the rigid body visible and streamed?", code=1)
+            raise fail(
+                f"no valid glove tracking from {where}: is the rigid body visible and streamed?",
+                code=1,
+            )
         rotation = np.array(profile["calibration.rotation"], float)
         translation = np.array(profile["calibration.translation_m"], float)
         updates: dict = {}
@@ -89,27 +138,39 @@ def calibrate_command(
         if points:
             tracker_pts, robot_pts = [], []
             for k in range(1, points + 1):
-                _ask(f"[transform {k}/{points}] Jog the arm somewhere new, touch its tool centre with the glove, hold still, press Enter")
+                _ask(
+                    f"[transform {k}/{points}] Jog the arm somewhere new, touch its tool centre with the glove, hold still, press Enter"
+                )
                 samples = still(f"point {k}")
                 with feed.lock:
                     robot = feed.robot_position
                 if robot is None:
-                    raise CalibrationError(f"no arm state on {profile['arm.state_topic']}; the transform needs the tool position")
+                    raise CalibrationError(
+                        f"no arm state on {profile['arm.state_topic']}; the transform needs the tool position"
+                    )
                 tracker_pts.append(np.mean([s.position for s in samples], axis=0))
                 robot_pts.append(np.array(robot, float))
             rotation, translation, rms = fit_transform(tracker_pts, robot_pts)
             typer.echo(f"  transform fitted: RMS error {rms * 1000:.1f} mm over {points} points")
             if rms > 0.02:
-                typer.echo("  warning: more than 2 cm of error; check that the glove touched the tool centre each time")
-            updates["calibration.rotation"] = [[round(float(x), 6) for x in row] for row in rotation]
+                typer.echo(
+                    "  warning: more than 2 cm of error; check that the glove touched the tool centre each time"
+                )
+            updates["calibration.rotation"] = [
+                [round(float(x), 6) for x in row] for row in rotation
+            ]
             updates["calibration.translation_m"] = [round(float(x), 5) for x in translation]
 
         # 2. the workspace box
         if sweep_seconds > 0:
-            _ask(f"[workspace] Press Enter, then for {sweep_seconds:g} s move the glove through every corner of the workspace")
+            _ask(
+                f"[workspace] Press Enter, then for {sweep_seconds:g} s move the glove through every corner of the workspace"
+            )
             sweep = feed.record(sweep_seconds)
         else:
-            _ask("[workspace] Press Enter, then move the glove through every corner of the workspace")
+            _ask(
+                "[workspace] Press Enter, then move the glove through every corner of the workspace"
+            )
             feed.start_recording()
             _ask("  ... press Enter when done")
             sweep = feed.stop_recording()
@@ -125,10 +186,14 @@ def calibrate_command(
         typer.echo(f"  palm axis in the glove's frame: {axis}")
         _ask("[palm] Now palm DOWN, press Enter and keep still")
         down = still("palm down")
-        err = float(np.mean([palm_angle_deg(s.orientation, axis, rotation, up=False) for s in down]))
+        err = float(
+            np.mean([palm_angle_deg(s.orientation, axis, rotation, up=False) for s in down])
+        )
         typer.echo(f"  palm down reads {err:.0f} degrees from straight down")
         if err > 45:
-            typer.echo("  warning: palm down does not read as down; repeat the palm step with the hand flat")
+            typer.echo(
+                "  warning: palm down does not read as down; repeat the palm step with the hand flat"
+            )
         updates["calibration.palm_axis"] = axis
     except CalibrationError as exc:
         raise fail(str(exc)) from None

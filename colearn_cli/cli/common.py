@@ -11,7 +11,7 @@ from typing import Annotated, Any, TypeVar
 
 import typer
 
-from colearn_cli.errors import known_errors
+from colearn_cli.errors import UsageError, WiringError
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -19,13 +19,25 @@ TRACEBACK_ENV = "COLEARN_TRACEBACK"
 
 DbOption = Annotated[
     Path | None,
-    typer.Option("--db", help="SQLite file (default: $COLEARN_DB, else ./colearn.db).", show_default=False),
+    typer.Option(
+        "--db", help="SQLite file (default: $COLEARN_DB, else ./colearn.db).", show_default=False
+    ),
 ]
 ProtocolOption = Annotated[
     str,
     typer.Option("--protocol", help="Protocol name (thesis, quick) or path to a TOML file."),
 ]
-ParticipantOption = Annotated[str, typer.Option("--participant", "-p", help="Pseudonymous participant ID.")]
+ParticipantOption = Annotated[
+    str, typer.Option("--participant", "-p", help="Pseudonymous participant ID.")
+]
+
+
+def known_errors() -> tuple[type[BaseException], ...]:
+    """Every error type the CLI turns into one line and exit code 2."""
+    from colearn_cli.core.protocol import ProtocolError
+    from colearn_cli.store import StoreError
+
+    return (UsageError, ProtocolError, StoreError, WiringError)
 
 
 def fail(message: str, code: int = 2) -> typer.Exit:

@@ -18,9 +18,18 @@ def register(app: typer.Typer) -> None:
 
 @handle_errors
 def doctor_command(
-    world: Annotated[str, typer.Option("--world", help="The world to check: ros (the real robot); simulated worlds need no check.")] = "ros",
+    world: Annotated[
+        str,
+        typer.Option(
+            "--world",
+            help="The world to check: ros (the real robot); simulated worlds need no check.",
+        ),
+    ] = "ros",
     hardware: HardwareOption = "iiwa_stack",
-    seconds: Annotated[float, typer.Option("--seconds", min=0.2, max=120.0, help="How long to listen to every topic.")] = 3.0,
+    seconds: Annotated[
+        float,
+        typer.Option("--seconds", min=0.2, max=120.0, help="How long to listen to every topic."),
+    ] = 3.0,
 ) -> None:
     """Connect to the robot's rosbridge and the tracker, list which topics answer at what rate,
     show the glove and the hand, and say plainly what is missing. It commands nothing.

@@ -16,10 +16,20 @@ def register(app: typer.Typer) -> None:
 
 @handle_errors
 def export_command(
-    out: Annotated[Path, typer.Option("--out", help="Folder for the CSV files (created if missing).")],
+    out: Annotated[
+        Path, typer.Option("--out", help="Folder for the CSV files (created if missing).")
+    ],
     db: DbOption = None,
-    participant: Annotated[str | None, typer.Option("--participant", "-p", help="Only this participant.")] = None,
-    include_free_text: Annotated[bool, typer.Option("--include-free-text", help="Also write notes, interview notes and override reasons (left out by default).")] = False,
+    participant: Annotated[
+        str | None, typer.Option("--participant", "-p", help="Only this participant.")
+    ] = None,
+    include_free_text: Annotated[
+        bool,
+        typer.Option(
+            "--include-free-text",
+            help="Also write notes, interview notes and override reasons (left out by default).",
+        ),
+    ] = False,
 ) -> None:
     """Export the study as tidy CSV: one table a file, a row per fact.
 
@@ -34,8 +44,8 @@ def export_command(
 
         colearn export --db colearn.db --out export/
     """
+    from colearn_cli.analysis.export import export
     from colearn_cli.errors import UsageError
-    from colearn_cli.export import export
     from colearn_cli.store import Store, default_db_path
 
     path = default_db_path(db)

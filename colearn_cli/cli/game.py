@@ -20,15 +20,25 @@ def register(app: typer.Typer) -> None:
 def game_command(
     connect: Annotated[
         str | None,
-        typer.Option("--connect", help="The runner's address, HOST:PORT (colearn run listens on 127.0.0.1:game_port)."),
+        typer.Option(
+            "--connect",
+            help="The runner's address, HOST:PORT (colearn run listens on 127.0.0.1:game_port).",
+        ),
     ] = None,
     protocol: ProtocolOption = "thesis",
     practice: Annotated[
-        bool, typer.Option("--practice", help="Play alone, without a runner: tracking and the button, no robot.")
+        bool,
+        typer.Option(
+            "--practice", help="Play alone, without a runner: tracking and the button, no robot."
+        ),
     ] = False,
     view: Annotated[
         bool,
-        typer.Option("--view", "--game-view", help="Watch: the runner's simulated participant plays on this screen."),
+        typer.Option(
+            "--view",
+            "--game-view",
+            help="Watch: the runner's simulated participant plays on this screen.",
+        ),
     ] = False,
     sound: Annotated[str, typer.Option("--sound", help=SOUNDS_HELP)] = "bell",
     seed: Annotated[int, typer.Option("--seed", help="The asteroid path's seed in practice.")] = 1,
@@ -67,8 +77,16 @@ def game_command(
             raise fail(str(exc)) from None
     settings = TaskSettings.from_mapping(load_protocol(protocol))
     if not re.fullmatch(r"mouse|[a-z0-9_]+(\+[a-z0-9_]+)*", settings.hold_key):
-        raise fail(f"task.hold_key = {settings.hold_key!r} is not a key name; allowed: mouse, or a "
-                   "Textual key name in lower case (space, enter, f, ctrl+b, ...)")
-    app = make_game_app(settings, connect=address, mode=VIEW if view else PLAY, practice=practice,
-                        sound=sound, seed=seed)
+        raise fail(
+            f"task.hold_key = {settings.hold_key!r} is not a key name; allowed: mouse, or a "
+            "Textual key name in lower case (space, enter, f, ctrl+b, ...)"
+        )
+    app = make_game_app(
+        settings,
+        connect=address,
+        mode=VIEW if view else PLAY,
+        practice=practice,
+        sound=sound,
+        seed=seed,
+    )
     app.run()

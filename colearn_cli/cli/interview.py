@@ -19,9 +19,14 @@ def interview_command(
     participant: ParticipantOption,
     from_file: Annotated[
         Path | None,
-        typer.Option("--from-file", help="Import notes typed up in markdown: '## Q1', '## Q2', ... and '### Follow-up'."),
+        typer.Option(
+            "--from-file",
+            help="Import notes typed up in markdown: '## Q1', '## Q2', ... and '### Follow-up'.",
+        ),
     ] = None,
-    show: Annotated[bool, typer.Option("--show", help="Print the stored notes as markdown and exit.")] = False,
+    show: Annotated[
+        bool, typer.Option("--show", help="Print the stored notes as markdown and exit.")
+    ] = False,
     db: DbOption = None,
 ) -> None:
     """Take notes on the three interview questions; they are saved as you type.
@@ -35,7 +40,12 @@ def interview_command(
 
         colearn interview --participant P-7K3Q --from-file P-7K3Q-interview.md
     """
-    from colearn_cli.core.interview import InterviewError, format_notes_markdown, load_interview, parse_notes_markdown
+    from colearn_cli.core.interview import (
+        InterviewError,
+        format_notes_markdown,
+        load_interview,
+        parse_notes_markdown,
+    )
     from colearn_cli.store import Store, StoreError
     from colearn_cli.store import questionnaire as qs
 
@@ -44,13 +54,19 @@ def interview_command(
         if store.participant(participant) is None:
             raise StoreError(f"unknown participant {participant} in {store.where}")
         if show:
-            typer.echo(format_notes_markdown(interview, qs.interview_notes(store, participant), participant))
+            typer.echo(
+                format_notes_markdown(
+                    interview, qs.interview_notes(store, participant), participant
+                )
+            )
             return
         if from_file is not None:
             try:
                 text = from_file.read_text(encoding="utf-8")
             except OSError as exc:
-                raise fail(f"--from-file {from_file}: cannot read ({exc.strerror or exc})") from None
+                raise fail(
+                    f"--from-file {from_file}: cannot read ({exc.strerror or exc})"
+                ) from None
             except UnicodeDecodeError:
                 raise fail(f"--from-file {from_file}: not UTF-8 text") from None
             try:
@@ -58,7 +74,9 @@ def interview_command(
             except InterviewError as exc:
                 raise fail(str(exc)) from None
             n = qs.import_interview_notes(store, participant, interview, notes)
-            typer.echo(f"stored interview notes for {participant}: {n} question(s) from {from_file}")
+            typer.echo(
+                f"stored interview notes for {participant}: {n} question(s) from {from_file}"
+            )
             return
         from colearn_cli.tui.interview import InterviewApp, interview_screen
 

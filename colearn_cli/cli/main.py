@@ -20,7 +20,21 @@ app = typer.Typer(
 )
 
 #: modules of colearn_cli.cli, each with register(app)
-COMMANDS: tuple[str, ...] = ("simulate", "export", "protocol", "questionnaire", "interview", "game", "report", "sweep", "participant", "run", "calibrate", "doctor", "snapshot")
+COMMANDS: tuple[str, ...] = (
+    "simulate",
+    "export",
+    "protocol",
+    "questionnaire",
+    "interview",
+    "game",
+    "report",
+    "sweep",
+    "participant",
+    "run",
+    "calibrate",
+    "doctor",
+    "snapshot",
+)
 
 for _name in COMMANDS:
     importlib.import_module(f"colearn_cli.cli.{_name}").register(app)

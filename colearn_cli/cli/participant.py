@@ -8,7 +8,7 @@ from typing import Annotated
 import typer
 
 from colearn_cli.cli.common import DbOption, ProtocolOption, handle_errors
-from colearn_cli.participants import ID_PATTERN
+from colearn_cli.live.participants import ID_PATTERN
 
 PRIVACY = (
     "The database holds no names or contact data: only pseudonymous IDs (like P-7K3Q). "
@@ -37,11 +37,21 @@ def _pct(x: float | None) -> str:
 @participant_app.command("add")
 @handle_errors
 def add_command(
-    participant_id: Annotated[str | None, typer.Argument(
-        metavar="[ID]", help=f"Pseudonymous ID matching {ID_PATTERN} (e.g. P-7K3Q); generated when left out.",
-        show_default=False)] = None,
-    condition: Annotated[str | None, typer.Option("--condition", help="The study condition or group label.")] = None,
-    note: Annotated[str | None, typer.Option("--note", help="One line for the experimenter (no names or contact data).")] = None,
+    participant_id: Annotated[
+        str | None,
+        typer.Argument(
+            metavar="[ID]",
+            help=f"Pseudonymous ID matching {ID_PATTERN} (e.g. P-7K3Q); generated when left out.",
+            show_default=False,
+        ),
+    ] = None,
+    condition: Annotated[
+        str | None, typer.Option("--condition", help="The study condition or group label.")
+    ] = None,
+    note: Annotated[
+        str | None,
+        typer.Option("--note", help="One line for the experimenter (no names or contact data)."),
+    ] = None,
     protocol: ProtocolOption = "thesis",
     db: DbOption = None,
 ) -> None:
@@ -58,7 +68,7 @@ def add_command(
         colearn participant add P-7K3Q --note "left-handed"
     """
     from colearn_cli.core.protocol import load_protocol
-    from colearn_cli.participants import enrol
+    from colearn_cli.live.participants import enrol
     from colearn_cli.store import Store
 
     proto = load_protocol(protocol)
@@ -70,7 +80,9 @@ def add_command(
 @participant_app.command("list")
 @handle_errors
 def list_command(
-    all_kinds: Annotated[bool, typer.Option("--all", help="Include simulated participants.")] = False,
+    all_kinds: Annotated[
+        bool, typer.Option("--all", help="Include simulated participants.")
+    ] = False,
     db: DbOption = None,
 ) -> None:
     """List the participants: ID, condition, status, sets finished, episodes.
@@ -79,7 +91,7 @@ def list_command(
 
         colearn participant list --db study.db
     """
-    from colearn_cli.participants import summaries
+    from colearn_cli.live.participants import summaries
     from colearn_cli.store import Store
 
     with Store(db) as store:
@@ -90,7 +102,9 @@ def list_command(
         return
     typer.echo(f"{'ID':<12} {'condition':<16} {'status':<9} {'sets':>4} {'episodes':>8}  enrolled")
     for r in rows:
-        typer.echo(f"{r.id:<12} {(r.condition or '-'):<16} {r.status:<9} {r.sets_done:>4} {r.episodes:>8}  {_when(r.created_wall)}")
+        typer.echo(
+            f"{r.id:<12} {(r.condition or '-'):<16} {r.status:<9} {r.sets_done:>4} {r.episodes:>8}  {_when(r.created_wall)}"
+        )
 
 
 @participant_app.command("show")
@@ -105,15 +119,19 @@ def show_command(
 
         colearn participant show P-7K3Q
     """
-    from colearn_cli.participants import details
+    from colearn_cli.live.participants import details
     from colearn_cli.store import Store
 
     with Store(db) as store:
         d = details(store, participant_id)
     p = d["participant"]
-    typer.echo(f"participant {p['id']} ({p['kind']}), status {p['status']}, enrolled {_when(p['created_wall'])}")
-    typer.echo(f"  protocol {p['protocol_name']}, table layout {p['layout']}"
-               + (f", condition {p['condition']}" if p["condition"] else ""))
+    typer.echo(
+        f"participant {p['id']} ({p['kind']}), status {p['status']}, enrolled {_when(p['created_wall'])}"
+    )
+    typer.echo(
+        f"  protocol {p['protocol_name']}, table layout {p['layout']}"
+        + (f", condition {p['condition']}" if p["condition"] else "")
+    )
     if p["note"]:
         typer.echo(f"  note: {p['note']}")
     for s in d["sets"]:
@@ -125,26 +143,38 @@ def show_command(
             f"liability robot {liab.get('robot', 0)} / human {liab.get('human', 0)}"
         )
     m = d["overall"]
-    typer.echo(f"  all sets: {m.episodes} episodes, performance {_pct(m.performance_rate)}, "
-               f"strategies S1 {m.strategies.get('S1', 0)} S2 {m.strategies.get('S2', 0)} S3 {m.strategies.get('S3', 0)}")
+    typer.echo(
+        f"  all sets: {m.episodes} episodes, performance {_pct(m.performance_rate)}, "
+        f"strategies S1 {m.strategies.get('S1', 0)} S2 {m.strategies.get('S2', 0)} S3 {m.strategies.get('S3', 0)}"
+    )
     for s in d["sessions"]:
-        typer.echo(f"  session {s['id']}: {_when(s['started_wall'])} world {s['world']} human {s['human'] or 'person'}"
-                   + (" (resumed)" if s["resumed"] else ""))
+        typer.echo(
+            f"  session {s['id']}: {_when(s['started_wall'])} world {s['world']} human {s['human'] or 'person'}"
+            + (" (resumed)" if s["resumed"] else "")
+        )
     for pz in d["pauses"]:
-        length = "open" if pz["ended_mono"] is None else f"{pz['ended_mono'] - pz['started_mono']:.1f} s"
+        length = (
+            "open" if pz["ended_mono"] is None else f"{pz['ended_mono'] - pz['started_mono']:.1f} s"
+        )
         typer.echo(f"  pause in set {pz['set_index']}: {pz['reason']}, {length}")
     for n in d["notes"]:
-        typer.echo(f"  note {_when(n['at_wall'])} (set {n['set_index']}, episode {n['episode']}): {n['text']}")
+        typer.echo(
+            f"  note {_when(n['at_wall'])} (set {n['set_index']}, episode {n['episode']}): {n['text']}"
+        )
     for live in d["in_progress"]:
-        typer.echo(f"  interrupted: episode {live['episode']} of set {live['set_index']} was in progress; "
-                   "`colearn run --resume` records it as aborted")
+        typer.echo(
+            f"  interrupted: episode {live['episode']} of set {live['set_index']} was in progress; "
+            "`colearn run --resume` records it as aborted"
+        )
 
 
 @participant_app.command("withdraw")
 @handle_errors
 def withdraw_command(
     participant_id: Annotated[str, typer.Argument(metavar="ID", help="The participant's ID.")],
-    reason: Annotated[str | None, typer.Option("--reason", help="Why (kept in the audit log).")] = None,
+    reason: Annotated[
+        str | None, typer.Option("--reason", help="Why (kept in the audit log).")
+    ] = None,
     yes: Annotated[bool, typer.Option("--yes", "-y", help="Do not ask for confirmation.")] = False,
     db: DbOption = None,
 ) -> None:
@@ -154,14 +184,18 @@ def withdraw_command(
 
         colearn participant withdraw P-7K3Q --reason "asked to withdraw" --yes
     """
-    from colearn_cli.participants import require, withdraw
+    from colearn_cli.live.participants import require, withdraw
     from colearn_cli.store import Store
 
     with Store(db) as store:
         require(store, participant_id)
-        if not yes and not typer.confirm(f"Delete every row of {participant_id} from {store.where}?", err=True):
+        if not yes and not typer.confirm(
+            f"Delete every row of {participant_id} from {store.where}?", err=True
+        ):
             typer.echo("nothing deleted", err=True)
             raise typer.Exit(1)
         counts = withdraw(store, participant_id, reason)
     total = sum(counts.values())
-    typer.echo(f"withdrew {participant_id}: {total} rows deleted; the audit log keeps the deletion only")
+    typer.echo(
+        f"withdrew {participant_id}: {total} rows deleted; the audit log keeps the deletion only"
+    )

@@ -8,7 +8,9 @@ import typer
 
 from colearn_cli.cli.common import handle_errors
 
-protocol_app = typer.Typer(help="Show and check study protocols (protocols/*.toml).", no_args_is_help=True)
+protocol_app = typer.Typer(
+    help="Show and check study protocols (protocols/*.toml).", no_args_is_help=True
+)
 
 
 def register(app: typer.Typer) -> None:
@@ -18,7 +20,9 @@ def register(app: typer.Typer) -> None:
 @protocol_app.command("show")
 @handle_errors
 def show(
-    protocol: Annotated[str, typer.Argument(help="Protocol name (thesis, quick) or path to a TOML file.")] = "thesis",
+    protocol: Annotated[
+        str, typer.Argument(help="Protocol name (thesis, quick) or path to a TOML file.")
+    ] = "thesis",
 ) -> None:
     """Print every value of a protocol with its unit, its source and what it means.
 
@@ -36,7 +40,14 @@ def show(
     for col in ("section", "key", "value", "unit", "source", "meaning"):
         table.add_column(col)
     for key, spec in SCHEMA.items():
-        table.add_row(spec.section, key, str(p.values[key]), spec.unit, p.sources.get(key, spec.source), spec.doc)
+        table.add_row(
+            spec.section,
+            key,
+            str(p.values[key]),
+            spec.unit,
+            p.sources.get(key, spec.source),
+            spec.doc,
+        )
     Console(width=None if Console().is_terminal else 160).print(table)
 
 
@@ -54,5 +65,7 @@ def check(
     from colearn_cli.core.protocol import load_protocol
 
     p = load_protocol(path)
-    typer.echo(f"{p.path}: ok ({p.name}: {p.sets} sets x {p.set_seconds:g} s, "
-               f"{'decomposed' if p.decomposition else 'flat'} Q(lambda), epsilon rule {p.epsilon_rule})")
+    typer.echo(
+        f"{p.path}: ok ({p.name}: {p.sets} sets x {p.set_seconds:g} s, "
+        f"{'decomposed' if p.decomposition else 'flat'} Q(lambda), epsilon rule {p.epsilon_rule})"
+    )

@@ -19,13 +19,22 @@ def questionnaire_command(
     set_no: Annotated[int, typer.Option("--set", help="The set the answers are about (1..sets).")],
     answers: Annotated[
         str | None,
-        typer.Option("--answers", help="A paper form's 15 answers, 1..7 in item order, comma-separated; no form is shown."),
+        typer.Option(
+            "--answers",
+            help="A paper form's 15 answers, 1..7 in item order, comma-separated; no form is shown.",
+        ),
     ] = None,
     replace: Annotated[
-        bool, typer.Option("--replace", help="Answer a set again; the old answers stay in the audit log.")
+        bool,
+        typer.Option(
+            "--replace", help="Answer a set again; the old answers stay in the audit log."
+        ),
     ] = False,
     layout: Annotated[
-        str, typer.Option("--layout", help="The form: item (one statement at a time) or page (all on one page).")
+        str,
+        typer.Option(
+            "--layout", help="The form: item (one statement at a time) or page (all on one page)."
+        ),
     ] = "item",
     db: DbOption = None,
 ) -> None:
@@ -55,7 +64,9 @@ def questionnaire_command(
         if answers is not None:
             try:
                 raw = q.parse_answers(answers)
-                scores = qs.record_questionnaire(store, participant, set_no, q, raw, replace=replace, source=qs.PAPER)
+                scores = qs.record_questionnaire(
+                    store, participant, set_no, q, raw, replace=replace, source=qs.PAPER
+                )
             except AnswerError as exc:
                 raise fail(f"--answers: {exc}") from None
             _print_scores(q, participant, set_no, scores)
@@ -66,7 +77,10 @@ def questionnaire_command(
         form = questionnaire_screen(store, participant, set_no, replace=replace, layout=layout)
         answered = QuestionnaireApp(screen=form).run()
         if answered is None:
-            typer.echo(f"questionnaire for {participant}, set {set_no}: cancelled, nothing stored", err=True)
+            typer.echo(
+                f"questionnaire for {participant}, set {set_no}: cancelled, nothing stored",
+                err=True,
+            )
             raise typer.Exit(1)
         _print_scores(q, participant, set_no, q.score(answered))
 

@@ -16,11 +16,19 @@ def register(app: typer.Typer) -> None:
 
 @handle_errors
 def report_command(
-    out: Annotated[Path, typer.Option("--out", help="Folder for the figures and summary.md (created if missing).")],
+    out: Annotated[
+        Path,
+        typer.Option("--out", help="Folder for the figures and summary.md (created if missing)."),
+    ],
     participant: Annotated[
         str | None, typer.Option("--participant", "-p", help="Only this participant.")
     ] = None,
-    all_: Annotated[bool, typer.Option("--all", help="Every participant (the default), with study figures of one panel each.")] = False,
+    all_: Annotated[
+        bool,
+        typer.Option(
+            "--all", help="Every participant (the default), with study figures of one panel each."
+        ),
+    ] = False,
     db: DbOption = None,
 ) -> None:
     """Draw the thesis' figures (PNG) and write summary.md with the per-set table and R1..R5 indicators.
@@ -36,12 +44,14 @@ def report_command(
 
         colearn report --db colearn.db --out report/ --all
     """
+    from colearn_cli.analysis.report import make_report
     from colearn_cli.errors import UsageError
-    from colearn_cli.report import make_report
     from colearn_cli.store import Store, default_db_path
 
     if participant is not None and all_:
-        raise fail("--participant and --all exclude each other; give one (or neither, for every participant)")
+        raise fail(
+            "--participant and --all exclude each other; give one (or neither, for every participant)"
+        )
     path = default_db_path(db)
     if not path.exists():
         raise UsageError(f"--db {path}: no such database file")
@@ -49,4 +59,6 @@ def report_command(
         result = make_report(store, out, [participant] if participant else None)
     for figure in result.figures:
         typer.echo(str(figure))
-    typer.echo(f"{result.summary} ({len(result.participants)} participant(s), {len(result.figures)} figures)")
+    typer.echo(
+        f"{result.summary} ({len(result.participants)} participant(s), {len(result.figures)} figures)"
+    )

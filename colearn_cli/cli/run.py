@@ -16,21 +16,79 @@ def register(app: typer.Typer) -> None:
 @handle_errors
 def run_command(
     participant: ParticipantOption,
-    protocol: Annotated[str | None, typer.Option(
-        "--protocol", help="Protocol name or TOML path; only before the first set (default: the one the participant was enrolled with).",
-        show_default=False)] = None,
-    world: Annotated[str, typer.Option("--world", help="events (no physics), pybullet (physics) or ros (the real robot).")] = "events",
-    human: Annotated[str | None, typer.Option(
-        "--human", help="Who plays the human in a simulated world: keyboard (a person at the keys), a profile (trainer, puller, taker, overloaded, switcher, explorer) or module:Class. Default: keyboard.",
-        show_default=False)] = None,
-    set_no: Annotated[int | None, typer.Option("--set", help="Start at this set (1..sets) with its full time.", show_default=False)] = None,
-    resume: Annotated[bool, typer.Option("--resume", help="Continue where the last run stopped (after a quit or a crash).")] = False,
-    speed: Annotated[float, typer.Option("--speed", help="Real-time factor of a simulated world: 1 real time, 4 four times faster, 0 as fast as possible.")] = 1.0,
-    hardware: Annotated[str | None, typer.Option("--hardware", help="--world ros: the hardware profile (protocols/hardware/NAME or a TOML path).", show_default=False)] = None,
-    game: Annotated[bool, typer.Option("--game", help="--world ros: listen for the participant's asteroid game (`colearn game --connect 127.0.0.1:PORT`, PORT the protocol's game_port).")] = False,
-    game_view: Annotated[bool, typer.Option("--game-view", help="Show the simulated participant on `colearn game --connect 127.0.0.1:PORT --view` (PORT: the protocol's game_port).")] = False,
-    gui: Annotated[bool, typer.Option("--gui", help="--world pybullet: open the physics window.")] = False,
-    headless: Annotated[bool, typer.Option("--headless", help="No console: start every set at once and print one line per stored episode.")] = False,
+    protocol: Annotated[
+        str | None,
+        typer.Option(
+            "--protocol",
+            help="Protocol name or TOML path; only before the first set (default: the one the participant was enrolled with).",
+            show_default=False,
+        ),
+    ] = None,
+    world: Annotated[
+        str,
+        typer.Option(
+            "--world", help="events (no physics), pybullet (physics) or ros (the real robot)."
+        ),
+    ] = "events",
+    human: Annotated[
+        str | None,
+        typer.Option(
+            "--human",
+            help="Who plays the human in a simulated world: keyboard (a person at the keys), a profile (trainer, puller, taker, overloaded, switcher, explorer) or module:Class. Default: keyboard.",
+            show_default=False,
+        ),
+    ] = None,
+    set_no: Annotated[
+        int | None,
+        typer.Option(
+            "--set", help="Start at this set (1..sets) with its full time.", show_default=False
+        ),
+    ] = None,
+    resume: Annotated[
+        bool,
+        typer.Option(
+            "--resume", help="Continue where the last run stopped (after a quit or a crash)."
+        ),
+    ] = False,
+    speed: Annotated[
+        float,
+        typer.Option(
+            "--speed",
+            help="Real-time factor of a simulated world: 1 real time, 4 four times faster, 0 as fast as possible.",
+        ),
+    ] = 1.0,
+    hardware: Annotated[
+        str | None,
+        typer.Option(
+            "--hardware",
+            help="--world ros: the hardware profile (protocols/hardware/NAME or a TOML path).",
+            show_default=False,
+        ),
+    ] = None,
+    game: Annotated[
+        bool,
+        typer.Option(
+            "--game",
+            help="--world ros: listen for the participant's asteroid game (`colearn game --connect 127.0.0.1:PORT`, PORT the protocol's game_port).",
+        ),
+    ] = False,
+    game_view: Annotated[
+        bool,
+        typer.Option(
+            "--game-view",
+            help="Show the simulated participant on `colearn game --connect 127.0.0.1:PORT --view` (PORT: the protocol's game_port).",
+        ),
+    ] = False,
+    gui: Annotated[
+        bool, typer.Option("--gui", help="--world pybullet: open the physics window.")
+    ] = False,
+    headless: Annotated[
+        bool,
+        typer.Option(
+            "--headless",
+            help="No console: start every set at once and print one line per stored episode.",
+        ),
+    ] = False,
     db: DbOption = None,
 ) -> None:
     """Run a participant's sets in one console: set, questionnaire, next set, ..., interview.
@@ -47,16 +105,28 @@ def run_command(
         colearn run --participant P-7K3Q --human puller --speed 4
         colearn run --participant P-7K3Q --resume
     """
-    from colearn_cli.runner import RunOptions, open_run, run_headless
+    from colearn_cli.live.runner import RunOptions, open_run, run_headless
 
     opts = RunOptions(
-        participant=participant, db=db, protocol=protocol, world=world, human=human, set_index=set_no,
-        resume=resume, speed=None if speed == 0 else speed, hardware=hardware, gui=gui, game=game, autostart=headless,
+        participant=participant,
+        db=db,
+        protocol=protocol,
+        world=world,
+        human=human,
+        set_index=set_no,
+        resume=resume,
+        speed=None if speed == 0 else speed,
+        hardware=hardware,
+        gui=gui,
+        game=game,
+        autostart=headless,
     )
     if headless and (human or "keyboard") == "keyboard" and world != "ros":
         from colearn_cli.errors import UsageError
 
-        raise UsageError("--headless needs a simulated human (--human PROFILE); the keyboard needs the console")
+        raise UsageError(
+            "--headless needs a simulated human (--human PROFILE); the keyboard needs the console"
+        )
     run = open_run(opts)
     view_link = None
     try:
@@ -76,12 +146,16 @@ def run_command(
         run.close()
     if headless and run.watchdog_cause is not None and run.state != "finished":
         # the watchdog stopped the real robot and nobody is at a console to resume: exit 3
-        typer.echo(f"{participant}: the watchdog stopped the robot ({run.watchdog_cause}); not finished: check the "
-                   f"robot and the tracking, then continue with `colearn run --participant {participant} --resume`",
-                   err=True)
+        typer.echo(
+            f"{participant}: the watchdog stopped the robot ({run.watchdog_cause}); not finished: check the "
+            f"robot and the tracking, then continue with `colearn run --participant {participant} --resume`",
+            err=True,
+        )
         raise typer.Exit(3)
     if run.state == "finished":
         typer.echo(f"{participant}: finished every set", err=True)
     else:
-        typer.echo(f"{participant}: not finished; continue with `colearn run --participant {participant} --resume`",
-                   err=True)
+        typer.echo(
+            f"{participant}: not finished; continue with `colearn run --participant {participant} --resume`",
+            err=True,
+        )

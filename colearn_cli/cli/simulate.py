@@ -27,15 +27,39 @@ def _parse_overrides(pairs: list[str]) -> dict[str, str]:
 
 @handle_errors
 def simulate_command(
-    participants: Annotated[int | None, typer.Option("--participants", "-n", help="How many simulated participants (default: one per profile).")] = None,
-    profile: Annotated[str, typer.Option("--profile", help="Human profile(s), comma-separated, or module:Class; participants cycle through them.")] = "trainer,puller,taker,overloaded,switcher,explorer",
+    participants: Annotated[
+        int | None,
+        typer.Option(
+            "--participants",
+            "-n",
+            help="How many simulated participants (default: one per profile).",
+        ),
+    ] = None,
+    profile: Annotated[
+        str,
+        typer.Option(
+            "--profile",
+            help="Human profile(s), comma-separated, or module:Class; participants cycle through them.",
+        ),
+    ] = "trainer,puller,taker,overloaded,switcher,explorer",
     protocol: ProtocolOption = "thesis",
-    seed: Annotated[int, typer.Option("--seed", help="Seed of every random stream; same seed, same data.")] = 1,
+    seed: Annotated[
+        int, typer.Option("--seed", help="Seed of every random stream; same seed, same data.")
+    ] = 1,
     db: DbOption = None,
-    world: Annotated[str, typer.Option("--world", help="events (fast, no physics) or pybullet (physics).")] = "events",
-    override: Annotated[list[str] | None, typer.Option("--set", help="Override a protocol value: KEY=VALUE (repeatable).")] = None,
-    list_profiles: Annotated[bool, typer.Option("--list-profiles", help="Describe the built-in human profiles and exit.")] = False,
-    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar and no table.")] = False,
+    world: Annotated[
+        str, typer.Option("--world", help="events (fast, no physics) or pybullet (physics).")
+    ] = "events",
+    override: Annotated[
+        list[str] | None,
+        typer.Option("--set", help="Override a protocol value: KEY=VALUE (repeatable)."),
+    ] = None,
+    list_profiles: Annotated[
+        bool, typer.Option("--list-profiles", help="Describe the built-in human profiles and exit.")
+    ] = False,
+    quiet: Annotated[
+        bool, typer.Option("--quiet", "-q", help="No progress bar and no table.")
+    ] = False,
 ) -> None:
     """Run a simulated study: learning simulated humans with the learning robot, in simulated time.
 
@@ -58,9 +82,9 @@ def simulate_command(
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-    from colearn_cli.report_table import study_table
-    from colearn_cli.simulate import plan, simulate
+    from colearn_cli.analysis.report_table import study_table
     from colearn_cli.store import Store
+    from colearn_cli.sweeps.simulate import plan, simulate
 
     proto = load_protocol(protocol)
     if override:
@@ -70,14 +94,34 @@ def simulate_command(
     console = Console(stderr=True)
     with Store(db) as store:
         if quiet:
-            runs = simulate(store, proto, profiles, participants=participants, seed=seed, world=world)
+            runs = simulate(
+                store, proto, profiles, participants=participants, seed=seed, world=world
+            )
         else:
-            with Progress(TextColumn("simulating"), BarColumn(), MofNCompleteColumn(),
-                          TextColumn("episodes"), TimeElapsedColumn(), console=console,
-                          transient=True) as progress:
+            with Progress(
+                TextColumn("simulating"),
+                BarColumn(),
+                MofNCompleteColumn(),
+                TextColumn("episodes"),
+                TimeElapsedColumn(),
+                console=console,
+                transient=True,
+            ) as progress:
                 task = progress.add_task("episodes", total=None)
-                runs = simulate(store, proto, profiles, participants=participants, seed=seed,
-                                world=world, on_episode=lambda n: progress.advance(task, n))
+                runs = simulate(
+                    store,
+                    proto,
+                    profiles,
+                    participants=participants,
+                    seed=seed,
+                    world=world,
+                    on_episode=lambda n: progress.advance(task, n),
+                )
         if not quiet:
-            Console(width=None if Console().is_terminal else 120).print(study_table(store, [r.participant_id for r in runs]))
-        typer.echo(f"{len(runs)} simulated participants ({len(planned)} planned) written to {store.where}", err=True)
+            Console(width=None if Console().is_terminal else 120).print(
+                study_table(store, [r.participant_id for r in runs])
+            )
+        typer.echo(
+            f"{len(runs)} simulated participants ({len(planned)} planned) written to {store.where}",
+            err=True,
+        )

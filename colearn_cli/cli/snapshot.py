@@ -19,7 +19,9 @@ def register(app: typer.Typer) -> None:
 @handle_errors
 def snapshot_command(
     out: Annotated[Path, typer.Option("--out", help="PNG file to write (folders are created).")],
-    world: Annotated[str, typer.Option("--world", help="The world to picture: pybullet.")] = "pybullet",
+    world: Annotated[
+        str, typer.Option("--world", help="The world to picture: pybullet.")
+    ] = "pybullet",
     protocol: ProtocolOption = "thesis",
     seed: Annotated[int, typer.Option("--seed", help="Seed of the world's random streams.")] = 0,
 ) -> None:
@@ -38,7 +40,9 @@ def snapshot_command(
     from colearn_cli.errors import UsageError
 
     if world not in PICTURE_WORLDS:
-        raise UsageError(f"--world {world}: no picture of this world; allowed: {', '.join(PICTURE_WORLDS)}")
+        raise UsageError(
+            f"--world {world}: no picture of this world; allowed: {', '.join(PICTURE_WORLDS)}"
+        )
     if out.suffix.lower() != ".png":
         raise UsageError(f"--out {out}: not a .png file name; allowed: a path ending in .png")
     try:

@@ -92,7 +92,10 @@ class AsteroidPath:
     def positions(self, ts: np.ndarray) -> np.ndarray:
         """Positions at many times at once, shape (len(ts), 2)."""
         ts = np.asarray(ts, dtype=float)
-        arg = 2 * math.pi * self.frequencies[None] * (self.time_scale * ts[:, None, None]) + self.phases[None]
+        arg = (
+            2 * math.pi * self.frequencies[None] * (self.time_scale * ts[:, None, None])
+            + self.phases[None]
+        )
         return 0.5 + np.sum(self.amplitudes[None] * np.sin(arg), axis=2)
 
 
@@ -218,8 +221,9 @@ class TaskSettings:
         return {name: getattr(self, name) for name in self.__dataclass_fields__}
 
 
-def episode_score(success: bool, seconds_left: float, success_reward: float = 10.0,
-                  failure_reward: float = -10.0) -> float:
+def episode_score(
+    success: bool, seconds_left: float, success_reward: float = 10.0, failure_reward: float = -10.0
+) -> float:
     """The score the participant sees (METHOD.md section 1): success 10 + seconds left,
     failure -10, whatever the robot's reward mode (core/episode.py Rewards.score agrees)."""
     return success_reward + max(0.0, seconds_left) if success else failure_reward
@@ -326,7 +330,9 @@ class SecondaryTask:
         """The TaskStatus the robot's world reads (core/signals.py)."""
         failed = self.failed_at is not None
         lost = self.judge.lost_for(t, self.running_since if self.stage == RUNNING else None)
-        return TaskStatus(stage=self.stage, tracking=self.judge.tracking, lost_for_s=lost, failed=failed)
+        return TaskStatus(
+            stage=self.stage, tracking=self.judge.tracking, lost_for_s=lost, failed=failed
+        )
 
     def local_score(self, t: float) -> float:
         """The score this episode would get if it ended now on the task alone (practice):

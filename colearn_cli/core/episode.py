@@ -9,23 +9,30 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Final, Protocol as TypingProtocol
+from typing import Any, Final
+from typing import Protocol as TypingProtocol
 
 from colearn_cli.core.agent import QLearner
 from colearn_cli.core.protocol import Protocol
 from colearn_cli.core.signals import (
     BUTTON,
     HUMAN_HAND,
-    DetectRules,
     Detection,
+    DetectRules,
     Signals,
     detect,
     is_dropped,
     is_success,
 )
-from colearn_cli.core.spaces import FINAL, OPEN_FULL, WAIT, Observation, phase_state, physical_action
+from colearn_cli.core.spaces import (
+    FINAL,
+    OPEN_FULL,
+    WAIT,
+    Observation,
+    phase_state,
+    physical_action,
+)
 from colearn_cli.core.world import World, WorldError
-
 
 SUCCESS: Final = "success"
 FAILURE: Final = "failure"
@@ -116,7 +123,9 @@ class Rewards:
         return self.success + (seconds_left if self.shared else 0.0)
 
 
-def label_strategy(last_action: str, at_decision: Observation, partly_open_at_end: bool) -> str | None:
+def label_strategy(
+    last_action: str, at_decision: Observation, partly_open_at_end: bool
+) -> str | None:
     """Strategy of a success from the last phase-3 state-action pair (METHOD.md section 4).
 
     S1/S2 look at `displaced` when open_full was chosen; S3 is an object that left the hand
@@ -141,11 +150,28 @@ def label_liability(cause: str, det: Detection, human_touched: bool, robot_relea
 class _Watch:
     """The `until` condition of one advance; it also sees every intermediate signal."""
 
-    __slots__ = ("rules", "deadline", "abort", "phase", "state", "mode", "initial_bits",
-                 "changed", "human_touched", "aborted", "initial_rows")
+    __slots__ = (
+        "rules",
+        "deadline",
+        "abort",
+        "phase",
+        "state",
+        "mode",
+        "initial_bits",
+        "changed",
+        "human_touched",
+        "aborted",
+        "initial_rows",
+    )
 
-    def __init__(self, rules: DetectRules, deadline: float, abort: Callable[[], str | None] | None,
-                 initial_bits: tuple[bool, ...], initial_rows: bool) -> None:
+    def __init__(
+        self,
+        rules: DetectRules,
+        deadline: float,
+        abort: Callable[[], str | None] | None,
+        initial_bits: tuple[bool, ...],
+        initial_rows: bool,
+    ) -> None:
         self.rules = rules
         self.deadline = deadline
         self.abort = abort
@@ -212,14 +238,22 @@ class EpisodeEnd:
 class EpisodeStepper:
     """One episode, one decision at a time, with the decisions made outside.
 
-    `run_episode` drives it with a QLearner; the Gymnasium environment (colearn_cli.gym) with
+    `run_episode` drives it with a QLearner; the Gymnasium environment (colearn_cli.sweeps.gym) with
     any agent. Use: `reset()`, `wait_for_button()`, then `decision()` / `act(action)` until a
     transition is done, then `end()`. After an abort (`aborted` is set) the episode is over.
     """
 
-    def __init__(self, world: World, protocol: Protocol, rules: DetectRules, *,
-                 first_phase: str, next_phase: Callable[[str, str], str | None],
-                 initial_rows: bool, abort: Callable[[], str | None] | None = None) -> None:
+    def __init__(
+        self,
+        world: World,
+        protocol: Protocol,
+        rules: DetectRules,
+        *,
+        first_phase: str,
+        next_phase: Callable[[str, str], str | None],
+        initial_rows: bool,
+        abort: Callable[[], str | None] | None = None,
+    ) -> None:
         self.world = world
         self.protocol = protocol
         self.rules = rules
@@ -349,9 +383,13 @@ class EpisodeStepper:
             self.end_cause, self.seconds_left = end_cause, seconds_left
         else:
             next_phase = nxt if nxt is not None else phase
-            next_state = phase_state(next_phase, det.observation(not watch.changed), self.initial_rows)
+            next_state = phase_state(
+                next_phase, det.observation(not watch.changed), self.initial_rows
+            )
             self.phase = next_phase
-        return Transition(reward, done, next_phase, next_state, t_dec - self.t0, sig.t - self.t0, end_cause)
+        return Transition(
+            reward, done, next_phase, next_state, t_dec - self.t0, sig.t - self.t0, end_cause
+        )
 
     def end(self) -> EpisodeEnd:
         """6. The labels of the finished episode; the world (its human) learns the score."""
@@ -359,13 +397,28 @@ class EpisodeStepper:
         assert self.sig is not None and self.last_observation is not None
         success = self.end_cause == CAUGHT_OR_TAKEN
         det = self.det
-        strategy = label_strategy(self.last_action, self.last_observation, det.partly_open) if success else None
-        liability = None if success else label_liability(self.end_cause, det, self.watch.human_touched,
-                                                          self.released)
+        strategy = (
+            label_strategy(self.last_action, self.last_observation, det.partly_open)
+            if success
+            else None
+        )
+        liability = (
+            None
+            if success
+            else label_liability(self.end_cause, det, self.watch.human_touched, self.released)
+        )
         score = self.rewards.score(success, self.seconds_left)
         self.world.end_episode(score)
-        return EpisodeEnd(success, score, self.rewards.terminal(success, self.seconds_left), self.seconds_left,
-                          self.sig.t - self.t0, strategy, liability, self.end_cause)
+        return EpisodeEnd(
+            success,
+            score,
+            self.rewards.terminal(success, self.seconds_left),
+            self.seconds_left,
+            self.sig.t - self.t0,
+            strategy,
+            liability,
+            self.end_cause,
+        )
 
 
 def run_episode(
@@ -382,9 +435,15 @@ def run_episode(
     episode: the world stops, nothing is learned (Q and traces are restored), and the result
     is kept as aborted. A WorldError from the world aborts the same way.
     """
-    stepper = EpisodeStepper(world, protocol, rules, first_phase=agent.first_phase(),
-                             next_phase=agent.next_phase, initial_rows=getattr(agent, "initial_rows", False),
-                             abort=abort)
+    stepper = EpisodeStepper(
+        world,
+        protocol,
+        rules,
+        first_phase=agent.first_phase(),
+        next_phase=agent.next_phase,
+        initial_rows=getattr(agent, "initial_rows", False),
+        abort=abort,
+    )
     q_before = agent.q.copy()
     eps_before = agent.epsilon
     sig = stepper.reset()
@@ -395,9 +454,22 @@ def run_episode(
         agent.e.fill(0.0)
         t_start, t_now = stepper.abort_t_start, stepper.abort_t_now
         res = EpisodeResult(
-            ABORTED, None, None, 0.0, max(0.0, t_now - t_start), None, None, f"aborted: {stepper.aborted}",
-            tuple(steps), eps_before, agent.epsilon, stepper.t_reset, t_start, t_now,
-            getattr(getattr(world, "human", None), "strategy", None), _prefs(agent),
+            ABORTED,
+            None,
+            None,
+            0.0,
+            max(0.0, t_now - t_start),
+            None,
+            None,
+            f"aborted: {stepper.aborted}",
+            tuple(steps),
+            eps_before,
+            agent.epsilon,
+            stepper.t_reset,
+            t_start,
+            t_now,
+            getattr(getattr(world, "human", None), "strategy", None),
+            _prefs(agent),
         )
         if emit:
             emit("episode_end", {"result": res})
@@ -418,15 +490,44 @@ def run_episode(
         phase, state, obs = stepper.decision()
         choice = agent.choose(phase, state)
         if emit:
-            emit("decision", {"phase": phase, "state": state, "choice": choice,
-                              "t": stepper.sig.t - stepper.t0, "observation": obs})
+            emit(
+                "decision",
+                {
+                    "phase": phase,
+                    "state": state,
+                    "choice": choice,
+                    "t": stepper.sig.t - stepper.t0,
+                    "observation": obs,
+                },
+            )
         tr = stepper.act(choice.action)
         if tr is None:
             return aborted_result()
-        delta = agent.update(phase, state, choice.action, tr.reward,
-                             None if tr.done else tr.next_phase, None if tr.done else tr.next_state, tr.done)
-        step = Step(len(steps) + 1, phase, state, choice.action, choice.explored, choice.epsilon,
-                    tr.reward, tr.next_phase, tr.next_state, tr.done, tr.t_start, tr.t_end, delta, obs)
+        delta = agent.update(
+            phase,
+            state,
+            choice.action,
+            tr.reward,
+            None if tr.done else tr.next_phase,
+            None if tr.done else tr.next_state,
+            tr.done,
+        )
+        step = Step(
+            len(steps) + 1,
+            phase,
+            state,
+            choice.action,
+            choice.explored,
+            choice.epsilon,
+            tr.reward,
+            tr.next_phase,
+            tr.next_state,
+            tr.done,
+            tr.t_start,
+            tr.t_end,
+            delta,
+            obs,
+        )
         steps.append(step)
         if emit:
             emit("step", {"step": step})
@@ -436,9 +537,21 @@ def run_episode(
     eps_after = agent.end_episode(stepper.end_cause == CAUGHT_OR_TAKEN)
     end = stepper.end()
     res = EpisodeResult(
-        SUCCESS if end.success else FAILURE, end.score, end.robot_reward,
-        end.seconds_left, end.duration_s, end.strategy, end.liability, end.end_cause, tuple(steps), eps_before,
-        eps_after, stepper.t_reset, stepper.t0, stepper.sig.t, getattr(getattr(world, "human", None), "strategy", None),
+        SUCCESS if end.success else FAILURE,
+        end.score,
+        end.robot_reward,
+        end.seconds_left,
+        end.duration_s,
+        end.strategy,
+        end.liability,
+        end.end_cause,
+        tuple(steps),
+        eps_before,
+        eps_after,
+        stepper.t_reset,
+        stepper.t0,
+        stepper.sig.t,
+        getattr(getattr(world, "human", None), "strategy", None),
         _prefs(agent),
     )
     if emit:

@@ -355,4 +355,6 @@ def make_profile_human(name: str) -> LearningHuman:
     try:
         return LearningHuman(PROFILES[name])
     except KeyError:
-        raise ValueError(f"unknown human profile {name!r}; allowed: {', '.join(PROFILES)}") from None
+        raise ValueError(
+            f"unknown human profile {name!r}; allowed: {', '.join(PROFILES)}"
+        ) from None

@@ -62,7 +62,9 @@ def interview_from_dict(data: Mapping[str, Any], where: str = "<interview>") -> 
     allowed = {"name", "version", "title", "questions"}
     unknown = sorted(set(data) - allowed)
     if unknown:
-        raise InterviewError(f"{where}: {unknown[0]}: unknown key; allowed: {', '.join(sorted(allowed))}")
+        raise InterviewError(
+            f"{where}: {unknown[0]}: unknown key; allowed: {', '.join(sorted(allowed))}"
+        )
     for key in ("name", "version"):
         if not isinstance(data.get(key), str) or not data[key].strip():
             raise InterviewError(f"{where}: {key}: must be a non-empty string")
@@ -72,20 +74,26 @@ def interview_from_dict(data: Mapping[str, Any], where: str = "<interview>") -> 
     out: list[Question] = []
     for i, q in enumerate(questions):
         if not isinstance(q, Mapping) or set(q) != {"id", "text"}:
-            raise InterviewError(f"{where}: questions[{i}]: must be a table with exactly id and text")
+            raise InterviewError(
+                f"{where}: questions[{i}]: must be a table with exactly id and text"
+            )
         if q["id"] != f"Q{i + 1}":
             raise InterviewError(f"{where}: questions[{i}].id: must be Q{i + 1}")
         if not isinstance(q["text"], str) or not q["text"].strip():
             raise InterviewError(f"{where}: questions[{i}].text: must be a non-empty string")
         out.append(Question(q["id"], q["text"]))
-    return Interview(data["name"], data["version"], str(data.get("title") or data["name"]), tuple(out))
+    return Interview(
+        data["name"], data["version"], str(data.get("title") or data["name"]), tuple(out)
+    )
 
 
 _QUESTION = re.compile(r"^##\s+(Q\d+)\b(.*)$", re.IGNORECASE)
 _FOLLOWUP = re.compile(r"^###\s+follow[- ]?ups?\b.*$", re.IGNORECASE)
 
 
-def parse_notes_markdown(text: str, interview: Interview, where: str = "<notes>") -> dict[str, Note]:
+def parse_notes_markdown(
+    text: str, interview: Interview, where: str = "<notes>"
+) -> dict[str, Note]:
     """Notes typed up in markdown: a `## Q1 ...` heading per question, `### Follow-up` for its follow-up.
 
     Text before the first question heading (a title, the participant ID) is ignored. A question
@@ -109,20 +117,26 @@ def parse_notes_markdown(text: str, interview: Interview, where: str = "<notes>"
             continue
         if _FOLLOWUP.match(line.strip()):
             if current is None:
-                raise InterviewError(f"{where}:{number}: a follow-up heading before any '## Q1' question heading")
+                raise InterviewError(
+                    f"{where}:{number}: a follow-up heading before any '## Q1' question heading"
+                )
             part = "followup"
             continue
         if current is not None:
             notes[current][part].append(line)
     if not notes:
-        raise InterviewError(f"{where}: no question headings; write '## Q1', '## Q2', ... before each question's notes")
+        raise InterviewError(
+            f"{where}: no question headings; write '## Q1', '## Q2', ... before each question's notes"
+        )
     return {
         qid: Note(qid, "\n".join(parts["text"]).strip(), "\n".join(parts["followup"]).strip())
         for qid, parts in notes.items()
     }
 
 
-def format_notes_markdown(interview: Interview, notes: Mapping[str, Note], participant: str = "") -> str:
+def format_notes_markdown(
+    interview: Interview, notes: Mapping[str, Note], participant: str = ""
+) -> str:
     """The inverse of parse_notes_markdown: one file per participant, every question present."""
     lines = [f"# {interview.title}" + (f": {participant}" if participant else ""), ""]
     for q in interview.questions:

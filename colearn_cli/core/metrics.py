@@ -38,7 +38,9 @@ def effective_liability(row: Mapping[str, Any]) -> str | None:
     return row.get("liability_override") or row.get("liability")
 
 
-def measures(rows: Sequence[Mapping[str, Any]], participant_id: str, set_index: int | None) -> Measures:
+def measures(
+    rows: Sequence[Mapping[str, Any]], participant_id: str, set_index: int | None
+) -> Measures:
     done = [r for r in rows if r["outcome"] != "aborted"]
     succ = [r for r in done if r["outcome"] == "success"]
     fail = [r for r in done if r["outcome"] == "failure"]
@@ -87,7 +89,9 @@ def per_participant(rows: Iterable[Mapping[str, Any]]) -> list[Measures]:
     return [measures(lst, pid, None) for pid, lst in _grouped(rows).items()]
 
 
-def preference_series(rows: Sequence[Mapping[str, Any]]) -> list[tuple[int, int, float | None, float | None]]:
+def preference_series(
+    rows: Sequence[Mapping[str, Any]],
+) -> list[tuple[int, int, float | None, float | None]]:
     """(episode, set, P_palm_up, P_palm_down) after every episode of one participant."""
     return [(r["episode"], r["set_index"], r.get("p_palm_up"), r.get("p_palm_down")) for r in rows]
 
@@ -110,7 +114,9 @@ def moving_success_rate(outcomes: Sequence[str], window: int) -> list[float]:
     return out
 
 
-def episodes_to_criterion(outcomes: Sequence[str], window: int = 10, criterion: float = 0.8) -> int | None:
+def episodes_to_criterion(
+    outcomes: Sequence[str], window: int = 10, criterion: float = 0.8
+) -> int | None:
     """Learning pace (R2): the episode (1-based, among non-aborted) at which the moving-window
     success rate first reaches the criterion over a full window; None if never."""
     rates = moving_success_rate(outcomes, window)

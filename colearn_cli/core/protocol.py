@@ -58,44 +58,210 @@ def _s(section: str, kind: type, unit: str, source: str, default: Any, doc: str,
 SCHEMA: dict[str, Spec] = {
     # study: the sets and the episodes (METHOD.md section 1)
     "sets": _s("study", int, "count", THESIS, 4, "sets per participant", lo=1, hi=20),
-    "set_seconds": _s("study", float, "s", THESIS, 600.0, "length of one set", lo=0, open_lo=True, hi=7200),
-    "episode_seconds": _s("study", float, "s", THESIS, 20.0, "episode clock, from button release", lo=0, open_lo=True, hi=600),
-    "reset_seconds": _s("study", float, "s", DEFAULT, 12.0, "robot back home with the object between episodes", lo=0, hi=600),
+    "set_seconds": _s(
+        "study", float, "s", THESIS, 600.0, "length of one set", lo=0, open_lo=True, hi=7200
+    ),
+    "episode_seconds": _s(
+        "study",
+        float,
+        "s",
+        THESIS,
+        20.0,
+        "episode clock, from button release",
+        lo=0,
+        open_lo=True,
+        hi=600,
+    ),
+    "reset_seconds": _s(
+        "study",
+        float,
+        "s",
+        DEFAULT,
+        12.0,
+        "robot back home with the object between episodes",
+        lo=0,
+        hi=600,
+    ),
     # the secondary task (METHOD.md section 1, thesis III-B.2)
-    "hold_seconds": _s("task", float, "s", DEFAULT, 3.0, "button held until the loading bar fills", lo=0, hi=60),
-    "track_grace_seconds": _s("task", float, "s", DEFAULT, 1.0, "asteroid lost for longer fails the episode", lo=0, hi=60),
-    "asteroid_speed": _s("task", float, "screen/s", DEFAULT, 0.12, "asteroid speed, fractions of the screen width per second", lo=0, open_lo=True, hi=5),
-    "track_radius": _s("task", float, "screen", DEFAULT, 0.08, "pointer within this distance of the asteroid counts as tracking", lo=0, open_lo=True, hi=1),
+    "hold_seconds": _s(
+        "task", float, "s", DEFAULT, 3.0, "button held until the loading bar fills", lo=0, hi=60
+    ),
+    "track_grace_seconds": _s(
+        "task", float, "s", DEFAULT, 1.0, "asteroid lost for longer fails the episode", lo=0, hi=60
+    ),
+    "asteroid_speed": _s(
+        "task",
+        float,
+        "screen/s",
+        DEFAULT,
+        0.12,
+        "asteroid speed, fractions of the screen width per second",
+        lo=0,
+        open_lo=True,
+        hi=5,
+    ),
+    "track_radius": _s(
+        "task",
+        float,
+        "screen",
+        DEFAULT,
+        0.08,
+        "pointer within this distance of the asteroid counts as tracking",
+        lo=0,
+        open_lo=True,
+        hi=1,
+    ),
     "hold_key": _s("task", str, "key", DEFAULT, "space", "the game's button: a key name, or mouse"),
-    "game_port": _s("task", int, "port", DEFAULT, 8765, "loopback port the runner listens on for the game", lo=1024, hi=65535),
+    "game_port": _s(
+        "task",
+        int,
+        "port",
+        DEFAULT,
+        8765,
+        "loopback port the runner listens on for the game",
+        lo=1024,
+        hi=65535,
+    ),
     # rewards (METHOD.md section 5)
-    "success_reward": _s("reward", float, "points", THESIS, 10.0, "terminal reward of a success, before the seconds left", lo=0, hi=1000),
-    "failure_reward": _s("reward", float, "points", THESIS, -10.0, "terminal reward of a failure", lo=-1000, hi=0),
-    "step_penalty": _s("reward", float, "points", THESIS, -1.0, "reward of every action", lo=-100, hi=0),
-    "reward": _s("reward", str, "mode", THESIS, "shared", "shared: success + seconds left; binary: no time bonus", choices=("shared", "binary")),
+    "success_reward": _s(
+        "reward",
+        float,
+        "points",
+        THESIS,
+        10.0,
+        "terminal reward of a success, before the seconds left",
+        lo=0,
+        hi=1000,
+    ),
+    "failure_reward": _s(
+        "reward", float, "points", THESIS, -10.0, "terminal reward of a failure", lo=-1000, hi=0
+    ),
+    "step_penalty": _s(
+        "reward", float, "points", THESIS, -1.0, "reward of every action", lo=-100, hi=0
+    ),
+    "reward": _s(
+        "reward",
+        str,
+        "mode",
+        THESIS,
+        "shared",
+        "shared: success + seconds left; binary: no time bonus",
+        choices=("shared", "binary"),
+    ),
     # the learner (METHOD.md section 5)
-    "decomposition": _s("learning", bool, "flag", THESIS, True, "phase-decomposed tables (false: the flat 112-value table)"),
-    "initial_rows": _s("learning", bool, "flag", THESIS, True, "the initial state as one extra row in every phase"),
+    "decomposition": _s(
+        "learning",
+        bool,
+        "flag",
+        THESIS,
+        True,
+        "phase-decomposed tables (false: the flat 112-value table)",
+    ),
+    "initial_rows": _s(
+        "learning", bool, "flag", THESIS, True, "the initial state as one extra row in every phase"
+    ),
     "alpha": _s("learning", float, "1", DEFAULT, 0.3, "learning rate", lo=0, open_lo=True, hi=1),
     "gamma": _s("learning", float, "1", DEFAULT, 0.9, "discount factor", lo=0, hi=1),
     "lambda": _s("learning", float, "1", DEFAULT, 0.8, "eligibility trace decay", lo=0, hi=1),
     "q_init": _s("learning", float, "points", DEFAULT, 0.0, "initial Q-values", lo=-1000, hi=1000),
     # exploration (METHOD.md section 5, equation 6)
-    "epsilon_start": _s("exploration", float, "1", THESIS, 1.0, "exploration rate of the first episode", lo=0, hi=1),
-    "epsilon_decay": _s("exploration", float, "1", THESIS, 0.9, "gamma_e", lo=0, open_lo=True, hi=1),
+    "epsilon_start": _s(
+        "exploration", float, "1", THESIS, 1.0, "exploration rate of the first episode", lo=0, hi=1
+    ),
+    "epsilon_decay": _s(
+        "exploration", float, "1", THESIS, 0.9, "gamma_e", lo=0, open_lo=True, hi=1
+    ),
     "epsilon_floor": _s("exploration", float, "1", THESIS, 0.2, "lowest epsilon", lo=0, hi=1),
-    "epsilon_cap": _s("exploration", float, "1", THESIS, 0.5, "highest epsilon after the initial decay", lo=0, hi=1),
-    "epsilon_rule": _s("exploration", str, "rule", DEFAULT, "text", "text: success exploits more; as_printed: equation 6 as printed", choices=("text", "as_printed")),
+    "epsilon_cap": _s(
+        "exploration",
+        float,
+        "1",
+        THESIS,
+        0.5,
+        "highest epsilon after the initial decay",
+        lo=0,
+        hi=1,
+    ),
+    "epsilon_rule": _s(
+        "exploration",
+        str,
+        "rule",
+        DEFAULT,
+        "text",
+        "text: success exploits more; as_printed: equation 6 as printed",
+        choices=("text", "as_printed"),
+    ),
     # the robot (METHOD.md sections 2-3)
-    "decision_timeout_s": _s("robot", float, "s", DEFAULT, 2.0, "a wait ends after this long without a change", lo=0, open_lo=True, hi=60),
-    "displacement_m": _s("robot", float, "m", DEFAULT, 0.03, "end-effector displacement that counts as a pull", lo=0, open_lo=True, hi=0.5),
-    "partial_closure": _s("robot", float, "1", DEFAULT, 0.5, "hand closure after open_partial (1 closed, 0 open)", lo=0, open_lo=True, hi=1, open_hi=True),
-    "workspace_lo": _s("robot", list, "m", DEFAULT, [0.35, -0.35, 0.55], "workspace box, lower corner, robot base frame"),
-    "workspace_hi": _s("robot", list, "m", DEFAULT, [0.85, 0.35, 1.15], "workspace box, upper corner, robot base frame"),
+    "decision_timeout_s": _s(
+        "robot",
+        float,
+        "s",
+        DEFAULT,
+        2.0,
+        "a wait ends after this long without a change",
+        lo=0,
+        open_lo=True,
+        hi=60,
+    ),
+    "displacement_m": _s(
+        "robot",
+        float,
+        "m",
+        DEFAULT,
+        0.03,
+        "end-effector displacement that counts as a pull",
+        lo=0,
+        open_lo=True,
+        hi=0.5,
+    ),
+    "partial_closure": _s(
+        "robot",
+        float,
+        "1",
+        DEFAULT,
+        0.5,
+        "hand closure after open_partial (1 closed, 0 open)",
+        lo=0,
+        open_lo=True,
+        hi=1,
+        open_hi=True,
+    ),
+    "workspace_lo": _s(
+        "robot",
+        list,
+        "m",
+        DEFAULT,
+        [0.35, -0.35, 0.55],
+        "workspace box, lower corner, robot base frame",
+    ),
+    "workspace_hi": _s(
+        "robot",
+        list,
+        "m",
+        DEFAULT,
+        [0.85, 0.35, 1.15],
+        "workspace box, upper corner, robot base frame",
+    ),
     # simulated humans
-    "human_tick_s": _s("human", float, "s", DEFAULT, 0.05, "how often a simulated human is asked in stepped worlds", lo=0.001, hi=1),
+    "human_tick_s": _s(
+        "human",
+        float,
+        "s",
+        DEFAULT,
+        0.05,
+        "how often a simulated human is asked in stepped worlds",
+        lo=0.001,
+        hi=1,
+    ),
     # what follows each set
-    "questionnaire": _s("after", str, "name", THESIS, "fluency-15", "questionnaire after each set (protocols/questionnaires/NAME.toml)"),
+    "questionnaire": _s(
+        "after",
+        str,
+        "name",
+        THESIS,
+        "fluency-15",
+        "questionnaire after each set (protocols/questionnaires/NAME.toml)",
+    ),
     "interview": _s("after", bool, "flag", THESIS, True, "the interview after the last set"),
 }
 
@@ -145,8 +311,8 @@ class Protocol:
                 if spec.section != section:
                     continue
                 out.append(
-                    f"{key} = {{ value = {_toml_value(self.values[key])}, unit = \"{spec.unit}\", "
-                    f"source = \"{self.sources.get(key, spec.source)}\" }}"
+                    f'{key} = {{ value = {_toml_value(self.values[key])}, unit = "{spec.unit}", '
+                    f'source = "{self.sources.get(key, spec.source)}" }}'
                 )
         return "\n".join(out) + "\n"
 
@@ -209,7 +375,9 @@ def _coerce(key: str, raw: Any, origin: str, from_text: bool = False) -> Any:
         return raw
     if spec.kind is str:
         if not isinstance(raw, str):
-            raise ProtocolError(f"{where} = {raw!r} has the wrong type; allowed: {spec.allowed(key)}")
+            raise ProtocolError(
+                f"{where} = {raw!r} has the wrong type; allowed: {spec.allowed(key)}"
+            )
         if spec.choices and raw not in spec.choices:
             raise ProtocolError(f"{where} = {raw!r} is not allowed; allowed: {spec.allowed(key)}")
         if not spec.choices and not raw:
@@ -221,14 +389,18 @@ def _coerce(key: str, raw: Any, origin: str, from_text: bool = False) -> Any:
             or len(raw) != 3
             or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in raw)
         ):
-            raise ProtocolError(f"{where} = {raw!r} has the wrong type; allowed: a list of 3 numbers")
+            raise ProtocolError(
+                f"{where} = {raw!r} has the wrong type; allowed: a list of 3 numbers"
+            )
         return [float(x) for x in raw]
     # numbers
     if isinstance(raw, bool) or not isinstance(raw, (int, float)):
         raise ProtocolError(f"{where} = {raw!r} has the wrong type; allowed: {spec.allowed(key)}")
     if spec.kind is int:
         if isinstance(raw, float) and not raw.is_integer():
-            raise ProtocolError(f"{where} = {raw!r} has the wrong type; allowed: {spec.allowed(key)}")
+            raise ProtocolError(
+                f"{where} = {raw!r} has the wrong type; allowed: {spec.allowed(key)}"
+            )
         value: Any = int(raw)
     else:
         value = float(raw)
@@ -262,9 +434,13 @@ def _entry(key: str, raw: Any, origin: str) -> tuple[Any, str]:
         return _coerce(key, raw, origin), DEFAULT if spec.source == DEFAULT else spec.source
     unknown = set(raw) - {"value", "unit", "source", "note"}
     if unknown:
-        raise ProtocolError(f"{where} has unknown field {sorted(unknown)[0]!r}; allowed: value, unit, source, note")
+        raise ProtocolError(
+            f"{where} has unknown field {sorted(unknown)[0]!r}; allowed: value, unit, source, note"
+        )
     if "value" not in raw:
-        raise ProtocolError(f"{where} has no value; allowed: {{ value = ..., unit = \"{spec.unit}\", source = \"thesis|default\" }}")
+        raise ProtocolError(
+            f'{where} has no value; allowed: {{ value = ..., unit = "{spec.unit}", source = "thesis|default" }}'
+        )
     if "unit" in raw and raw["unit"] != spec.unit:
         raise ProtocolError(f"{where} has unit {raw['unit']!r}; allowed: {spec.unit!r}")
     source = raw.get("source", spec.source)
@@ -287,7 +463,9 @@ def load_protocol(name_or_path: str | Path = THESIS, _seen: tuple[Path, ...] = (
     data.pop("description", None)
     extends = data.pop("extends", None)
     if extends is not None:
-        base_path = resolve_path(extends) if Path(str(extends)).suffix != ".toml" else path.parent / extends
+        base_path = (
+            resolve_path(extends) if Path(str(extends)).suffix != ".toml" else path.parent / extends
+        )
         if base_path.resolve() in _seen:
             raise ProtocolError(f"{origin}: extends {extends!r} in a loop")
         base = load_protocol(base_path, _seen + (path.resolve(),))
@@ -297,13 +475,17 @@ def load_protocol(name_or_path: str | Path = THESIS, _seen: tuple[Path, ...] = (
         sources = {k: spec.source for k, spec in SCHEMA.items()}
     for section, body in data.items():
         if section not in SECTIONS:
-            raise ProtocolError(f"{origin}: unknown section [{section}]; allowed: {', '.join(SECTIONS)}")
+            raise ProtocolError(
+                f"{origin}: unknown section [{section}]; allowed: {', '.join(SECTIONS)}"
+            )
         if not isinstance(body, dict):
             raise ProtocolError(f"{origin}: [{section}] must be a table of keys")
         for key, raw in body.items():
             if key not in SCHEMA or SCHEMA[key].section != section:
                 allowed = [k for k, s in SCHEMA.items() if s.section == section]
-                raise ProtocolError(f"{origin}: unknown key {section}.{key}; allowed in [{section}]: {', '.join(allowed)}")
+                raise ProtocolError(
+                    f"{origin}: unknown key {section}.{key}; allowed in [{section}]: {', '.join(allowed)}"
+                )
             values[key], sources[key] = _entry(key, raw, origin)
     _check_relations(values, origin)
     return Protocol(name=str(name), path=str(path), values=values, sources=sources)

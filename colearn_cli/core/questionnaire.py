@@ -99,7 +99,9 @@ class Questionnaire:
             missing = [item.id for item in self.items if item.id not in values]
             extra = sorted(set(values) - {item.id for item in self.items}, key=str)
             if extra:
-                raise AnswerError(f"answers name unknown item {extra[0]!r}; items are 1..{self.n_items}")
+                raise AnswerError(
+                    f"answers name unknown item {extra[0]!r}; items are 1..{self.n_items}"
+                )
             if missing:
                 raise AnswerError(f"item {missing[0]} is unanswered; expected {self.allowed()}")
             values = [values[item.id] for item in self.items]
@@ -113,9 +115,13 @@ class Questionnaire:
     def _check_value(self, position: int, value: Any) -> None:
         lo, hi = self.scale.min, self.scale.max
         if isinstance(value, bool) or not isinstance(value, int):
-            raise AnswerError(f"answer {position} is {value!r}, not an integer; allowed integers {lo}..{hi}")
+            raise AnswerError(
+                f"answer {position} is {value!r}, not an integer; allowed integers {lo}..{hi}"
+            )
         if not lo <= value <= hi:
-            raise AnswerError(f"answer {position} is {value}, outside the scale; allowed integers {lo}..{hi}")
+            raise AnswerError(
+                f"answer {position} is {value}, outside the scale; allowed integers {lo}..{hi}"
+            )
 
     def parse_answers(self, text: str) -> tuple[int, ...]:
         """The paper-form text `7,6,5,...` (commas, optional spaces) as validated answers."""
@@ -128,16 +134,21 @@ class Questionnaire:
             if not token:
                 raise AnswerError(f"answer {position} is empty; expected {self.allowed()}")
             if not (token.isascii() and token.isdigit()):
-                raise AnswerError(f"answer {position} is {token!r}, not an integer; allowed integers {lo}..{hi}")
+                raise AnswerError(
+                    f"answer {position} is {token!r}, not an integer; allowed integers {lo}..{hi}"
+                )
             values.append(int(token))
         return self.validate_answers(values)
 
     def score(self, answers: Sequence[Any] | Mapping[int, Any]) -> Scores:
         raw = self.validate_answers(answers)
-        scored = tuple(self.scale.reverse(x) if item.reversed else x for item, x in zip(self.items, raw))
+        scored = tuple(
+            self.scale.reverse(x) if item.reversed else x for item, x in zip(self.items, raw)
+        )
         by_id = {item.id: x for item, x in zip(self.items, scored)}
         subscales = {
-            sub.key: math.fsum(by_id[item.id] for item in self.items_of(sub.key)) / len(self.items_of(sub.key))
+            sub.key: math.fsum(by_id[item.id] for item in self.items_of(sub.key))
+            / len(self.items_of(sub.key))
             for sub in self.subscales
         }
         overall = math.fsum(subscales.values()) / len(subscales)
@@ -164,7 +175,9 @@ _TOP_KEYS = {"name", "version", "title", "instructions", "source", "scale", "sub
 _ITEM_KEYS = {"id", "text", "subscales", "reversed"}
 
 
-def questionnaire_from_dict(data: Mapping[str, Any], where: str = "<questionnaire>") -> Questionnaire:
+def questionnaire_from_dict(
+    data: Mapping[str, Any], where: str = "<questionnaire>"
+) -> Questionnaire:
     def fail(key: str, what: str) -> QuestionnaireError:
         return QuestionnaireError(f"{where}: {key}: {what}")
 
@@ -192,8 +205,14 @@ def questionnaire_from_dict(data: Mapping[str, Any], where: str = "<questionnair
             raise fail(f"scale.{key}", "must be an integer")
     if not lo < hi:
         raise fail("scale", f"min ({lo}) must be below max ({hi})")
-    if not isinstance(labels, list) or len(labels) != hi - lo + 1 or not all(isinstance(x, str) and x for x in labels):
-        raise fail("scale.labels", f"must be {hi - lo + 1} non-empty strings, one per point {lo}..{hi}")
+    if (
+        not isinstance(labels, list)
+        or len(labels) != hi - lo + 1
+        or not all(isinstance(x, str) and x for x in labels)
+    ):
+        raise fail(
+            "scale.labels", f"must be {hi - lo + 1} non-empty strings, one per point {lo}..{hi}"
+        )
     scale = Scale(lo, hi, tuple(labels))
 
     subs_data = data.get("subscales")
@@ -222,7 +241,9 @@ def questionnaire_from_dict(data: Mapping[str, Any], where: str = "<questionnair
             raise fail(label, "must be a table")
         unknown = sorted(set(item) - _ITEM_KEYS)
         if unknown:
-            raise fail(f"{label}.{unknown[0]}", f"unknown key; allowed: {', '.join(sorted(_ITEM_KEYS))}")
+            raise fail(
+                f"{label}.{unknown[0]}", f"unknown key; allowed: {', '.join(sorted(_ITEM_KEYS))}"
+            )
         item_id = item.get("id")
         if isinstance(item_id, bool) or item_id != i + 1:
             raise fail(f"{label}.id", f"must be {i + 1} (items numbered 1, 2, ... in order)")
@@ -232,7 +253,9 @@ def questionnaire_from_dict(data: Mapping[str, Any], where: str = "<questionnair
             raise fail(f"{label}.subscales", "must be a non-empty list of subscale keys")
         for s in subs:
             if s not in keys:
-                raise fail(f"{label}.subscales", f"unknown subscale {s!r}; allowed: {', '.join(keys)}")
+                raise fail(
+                    f"{label}.subscales", f"unknown subscale {s!r}; allowed: {', '.join(keys)}"
+                )
         if len(set(subs)) != len(subs):
             raise fail(f"{label}.subscales", "lists a subscale twice")
         rev = item.get("reversed")

@@ -51,7 +51,15 @@ NEXT_PHASE: Final[dict[tuple[str, str], str | None]] = {
 }
 
 #: the flat learner chooses among the seven actions in every state; `wait` is one action there
-FLAT_ACTIONS: Final[tuple[str, ...]] = (WAIT, GO_TO_HUMAN, DROP, SERVE, OPEN_PARTIAL, OPEN_FULL, "wait_transfer")
+FLAT_ACTIONS: Final[tuple[str, ...]] = (
+    WAIT,
+    GO_TO_HUMAN,
+    DROP,
+    SERVE,
+    OPEN_PARTIAL,
+    OPEN_FULL,
+    "wait_transfer",
+)
 
 
 @dataclass(frozen=True, slots=True)
@@ -124,9 +132,7 @@ class TableShape:
 
 def decomposed_shape(initial_rows: bool = True) -> TableShape:
     """The phase-decomposed tables: 27 Q-values with the initial rows, 20 without."""
-    states = {
-        p: tuple(s for s in PHASE_STATES[p] if initial_rows or s != INITIAL) for p in PHASES
-    }
+    states = {p: tuple(s for s in PHASE_STATES[p] if initial_rows or s != INITIAL) for p in PHASES}
     return TableShape(PHASES, states, dict(PHASE_ACTIONS))
 
 
@@ -138,7 +144,9 @@ def flat_shape() -> TableShape:
 def merged_first_two_phases_sizes() -> tuple[int, int]:
     """Thesis Tables I-II: phases 1 and 2 over (hand_in_ws, palm_up): 12 flat vs 8 decomposed."""
     flat = 2 * 2 * 3  # four states x {wait, serve, drop}
-    decomposed = 2 * 2 + 2 * 2  # {out_ws, in_ws} x {wait, go} + {palm_up, palm_down} x {drop, serve}
+    decomposed = (
+        2 * 2 + 2 * 2
+    )  # {out_ws, in_ws} x {wait, go} + {palm_up, palm_down} x {drop, serve}
     return flat, decomposed
 
 

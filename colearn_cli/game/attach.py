@@ -52,10 +52,22 @@ class GameViewWorld(WorldWrapper):
         if last is not None and last[1] == task and sig.t - last[0] < VIEW_EVERY_S:
             return
         self._last = (sig.t, task)
-        hold = min(1.0, max(0.0, (sig.t - self._t_reset) / self.hold_seconds)) if self.hold_seconds > 0 else 1.0
-        left = self.episode_seconds if self._t_run is None else max(0.0, self.episode_seconds - (sig.t - self._t_run))
-        self.display.show_status(task, episode=self.episode,
-                                 hold_fraction=hold if task.stage == BUTTON else 1.0, time_left=left)
+        hold = (
+            min(1.0, max(0.0, (sig.t - self._t_reset) / self.hold_seconds))
+            if self.hold_seconds > 0
+            else 1.0
+        )
+        left = (
+            self.episode_seconds
+            if self._t_run is None
+            else max(0.0, self.episode_seconds - (sig.t - self._t_run))
+        )
+        self.display.show_status(
+            task,
+            episode=self.episode,
+            hold_fraction=hold if task.stage == BUTTON else 1.0,
+            time_left=left,
+        )
 
     def reset(self) -> Signals:
         sig = self.inner.reset()
@@ -77,13 +89,21 @@ def attach_game_view(run: Any, *, port: int | None = None, host: str = LOOPBACK)
     """Start a game link for `run` (a LiveRun of a simulated world) that shows its simulated
     participant on a view-mode game; returns the running link (close it after the run)."""
     if getattr(run.world, "game_link", None) is not None:
-        raise UsageError("--game-view shows a simulated participant; this run already has a live participant's game (--game)")
-    link = GameLink(run.protocol, port=run.protocol.game_port if port is None else port,
-                    participant=run.pid, host=host)
+        raise UsageError(
+            "--game-view shows a simulated participant; this run already has a live participant's game (--game)"
+        )
+    link = GameLink(
+        run.protocol,
+        port=run.protocol.game_port if port is None else port,
+        participant=run.pid,
+        host=host,
+    )
     try:
         link.start_in_thread()
     except OSError as exc:
-        raise UsageError(f"--game-view cannot listen on {host}:{link.port} ({exc.strerror or exc})") from None
+        raise UsageError(
+            f"--game-view cannot listen on {host}:{link.port} ({exc.strerror or exc})"
+        ) from None
     viewer = GameViewWorld(run.world, link, run.protocol)
     run.world = run.study.world = viewer
     emit = run.study.emit

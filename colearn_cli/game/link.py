@@ -28,9 +28,18 @@ from typing import Any, Final
 
 from colearn_cli.core.asteroid import TaskSettings
 from colearn_cli.core.signals import BUTTON, DONE, RUNNING, TaskStatus
-from colearn_cli.game import protocol as wire
-from colearn_cli.game.protocol import GAME, MAX_LINE, PLAY, RUNNER, VIEW, Message, OrderChecker, Violation
 from colearn_cli.core.world import WorldError
+from colearn_cli.game import protocol as wire
+from colearn_cli.game.protocol import (
+    GAME,
+    MAX_LINE,
+    PLAY,
+    RUNNER,
+    VIEW,
+    Message,
+    OrderChecker,
+    Violation,
+)
 
 LOOPBACK: Final = "127.0.0.1"
 GAME_DISCONNECTED: Final = "game disconnected"
@@ -62,7 +71,9 @@ def parse_address(text: str) -> tuple[str, int]:
     try:
         port = int(port_text)
     except ValueError:
-        raise ValueError(f"--connect {text!r}: the port is not a number; allowed: HOST:PORT, e.g. 127.0.0.1:8765") from None
+        raise ValueError(
+            f"--connect {text!r}: the port is not a number; allowed: HOST:PORT, e.g. 127.0.0.1:8765"
+        ) from None
     if not 1 <= port <= 65535:
         raise ValueError(f"--connect {text!r}: port {port} is out of range; allowed: 1..65535")
     return host, port
@@ -93,7 +104,9 @@ class GameLink:
         mono: Callable[[], float] = time.monotonic,
         wall: Callable[[], float] = time.time,
     ) -> None:
-        self.settings = settings if isinstance(settings, TaskSettings) else TaskSettings.from_mapping(settings)
+        self.settings = (
+            settings if isinstance(settings, TaskSettings) else TaskSettings.from_mapping(settings)
+        )
         self.host = host
         self.port = port
         self.participant = participant
@@ -127,7 +140,9 @@ class GameLink:
     async def start(self) -> int:
         """Listen; returns the port (useful with port=0 in tests)."""
         self._loop = asyncio.get_running_loop()
-        self._server = await asyncio.start_server(self._serve, self.host, self.port, limit=MAX_LINE + 2)
+        self._server = await asyncio.start_server(
+            self._serve, self.host, self.port, limit=MAX_LINE + 2
+        )
         self.port = self._server.sockets[0].getsockname()[1]
         return self.port
 
@@ -137,7 +152,7 @@ class GameLink:
             self._send(wire.make(wire.BYE, self._mono(), self._wall(), reason="runner closing"))
             try:
                 await asyncio.wait_for(writer.drain(), 1.0)
-            except (ConnectionError, OSError, asyncio.TimeoutError):
+            except (TimeoutError, ConnectionError, OSError):
                 pass
             writer.close()
         if self._server is not None:
@@ -205,7 +220,7 @@ class GameLink:
         return None
 
     def abort_cause(self) -> str | None:
-        """"game disconnected" while the episode in progress has lost its game, else None
+        """ "game disconnected" while the episode in progress has lost its game, else None
         (poll it with the study's abort: the episode is then kept as aborted)."""
         with self._lock:
             return GAME_DISCONNECTED if self._in_episode and self._lost_mid_episode else None
@@ -226,8 +241,14 @@ class GameLink:
 
     def state(self) -> LinkState:
         with self._lock:
-            return LinkState(self.connected, self._mode, self._episode, self._in_episode,
-                             self._current_status(), self._in_episode and self._lost_mid_episode)
+            return LinkState(
+                self.connected,
+                self._mode,
+                self._episode,
+                self._in_episode,
+                self._current_status(),
+                self._in_episode and self._lost_mid_episode,
+            )
 
     def _current_status(self) -> TaskStatus:
         status = self._status
@@ -261,8 +282,14 @@ class GameLink:
             self._start_msg = start
         self._call(self._send, start)
 
-    def end_episode(self, episode: int, outcome: str, score: float, seconds_left: float | None = None,
-                    reason: str = "") -> None:
+    def end_episode(
+        self,
+        episode: int,
+        outcome: str,
+        score: float,
+        seconds_left: float | None = None,
+        reason: str = "",
+    ) -> None:
         """The episode's result (success, failure or aborted): the game shows the score."""
         with self._lock:
             if episode == self._episode:
@@ -287,21 +314,34 @@ class GameLink:
     def resume(self) -> None:
         self._call(self._send, wire.make(wire.RESUME, self._mono(), self._wall()))
 
-    def show_status(self, status: TaskStatus, *, episode: int, hold_fraction: float | None = None,
-                    time_left: float | None = None) -> None:
+    def show_status(
+        self,
+        status: TaskStatus,
+        *,
+        episode: int,
+        hold_fraction: float | None = None,
+        time_left: float | None = None,
+    ) -> None:
         """Drive a game in view mode with a simulated human's task status (--game-view).
 
         A game in play mode is not sent these: it judges its own participant."""
         if self._mode != VIEW or not self.connected:
             return
-        body: dict[str, Any] = {"episode": episode, "stage": status.stage, "tracking": status.tracking,
-                                "lost_for_s": float(status.lost_for_s), "failed": status.failed}
+        body: dict[str, Any] = {
+            "episode": episode,
+            "stage": status.stage,
+            "tracking": status.tracking,
+            "lost_for_s": float(status.lost_for_s),
+            "failed": status.failed,
+        }
         if hold_fraction is not None:
             body["hold_fraction"] = float(min(1.0, max(0.0, hold_fraction)))
         if time_left is not None:
             body["time_left"] = float(max(0.0, time_left))
         # view updates are frequent and carry no event: they are sent but not logged
-        self._call(self._send, wire.make(wire.TASK_STATUS, self._mono(), self._wall(), **body), False)
+        self._call(
+            self._send, wire.make(wire.TASK_STATUS, self._mono(), self._wall(), **body), False
+        )
 
     # -- the log --------------------------------------------------------------------
     @property
@@ -318,7 +358,7 @@ class GameLink:
         """Every event logged since the last drain, in order: what the runner stores with the
         episode it has just committed (store/game_events.write_game_events)."""
         with self._lock:
-            fresh = self._events[self._drained:]
+            fresh = self._events[self._drained :]
             self._drained = len(self._events)
             return fresh
 
@@ -326,8 +366,16 @@ class GameLink:
         """Call `listener(event)` for every event logged from now on (on the link's thread)."""
         self._listeners.append(listener)
 
-    def _log(self, msg_or_type: Message | str, source: str, *, sent: bool = True, t_mono: float | None = None,
-             t_wall: float | None = None, **extra: Any) -> dict[str, Any]:
+    def _log(
+        self,
+        msg_or_type: Message | str,
+        source: str,
+        *,
+        sent: bool = True,
+        t_mono: float | None = None,
+        t_wall: float | None = None,
+        **extra: Any,
+    ) -> dict[str, Any]:
         if isinstance(msg_or_type, Message):
             msg = msg_or_type
             type_, episode = msg.type, msg.episode
@@ -344,7 +392,9 @@ class GameLink:
             self._seq += 1
             event = {
                 "participant": self.participant,
-                "episode": episode if episode is not None else (self._episode if self._in_episode else None),
+                "episode": episode
+                if episode is not None
+                else (self._episode if self._in_episode else None),
                 "seq": self._seq,
                 "type": type_,
                 "t_monotonic": self._mono() if t_mono is None else t_mono,
@@ -389,24 +439,44 @@ class GameLink:
         peer = writer.get_extra_info("peername")
         if self._writer is not None:
             self._log(REJECTED, "link", peer=str(peer), reason="a game is already connected")
-            writer.write(wire.make(wire.BYE, self._mono(), self._wall(), reason="a game is already connected").encode())
+            writer.write(
+                wire.make(
+                    wire.BYE, self._mono(), self._wall(), reason="a game is already connected"
+                ).encode()
+            )
             writer.close()
             return
         self._writer = writer
         self._order = OrderChecker(RUNNER)
-        self._send(wire.make(wire.HELLO, self._mono(), self._wall(), role=RUNNER, name="colearn run",
-                             settings=self.settings.as_dict(), participant=self.participant))
+        self._send(
+            wire.make(
+                wire.HELLO,
+                self._mono(),
+                self._wall(),
+                role=RUNNER,
+                name="colearn run",
+                settings=self.settings.as_dict(),
+                participant=self.participant,
+            )
+        )
         try:
             while True:
                 try:
                     line = await reader.readline()
                 except ValueError:  # longer than MAX_LINE; the reader skipped it
-                    self._log(INVALID, "link", kind="too_long", detail=f"a line over {MAX_LINE} bytes")
+                    self._log(
+                        INVALID, "link", kind="too_long", detail=f"a line over {MAX_LINE} bytes"
+                    )
                     continue
                 if not line:
                     break
                 if not line.endswith(b"\n"):
-                    self._log(INVALID, "link", kind="not_json", detail="truncated line at the end of the stream")
+                    self._log(
+                        INVALID,
+                        "link",
+                        kind="not_json",
+                        detail="truncated line at the end of the stream",
+                    )
                     break
                 self._receive(line)
                 if self._order.stage == "closed":
@@ -425,8 +495,15 @@ class GameLink:
             return
         problem = order.received(msg)
         if problem is not None:
-            self._log(OUT_OF_ORDER, "link", message=msg.type, detail=problem.detail, t_mono=msg.t_mono,
-                      t_wall=msg.t_wall, episode_field=msg.episode)
+            self._log(
+                OUT_OF_ORDER,
+                "link",
+                message=msg.type,
+                detail=problem.detail,
+                t_mono=msg.t_mono,
+                t_wall=msg.t_wall,
+                episode_field=msg.episode,
+            )
             return
         self._log(msg, GAME)
         self._apply(msg)
@@ -439,8 +516,15 @@ class GameLink:
                 self._connected.set()
                 # an episode that began before this game connected (and never lost a game):
                 # it starts on this game now, still in its button stage
-                late_start = self._start_msg if (self._in_episode and not self._lost_mid_episode
-                                                 and self._status.stage == BUTTON) else None
+                late_start = (
+                    self._start_msg
+                    if (
+                        self._in_episode
+                        and not self._lost_mid_episode
+                        and self._status.stage == BUTTON
+                    )
+                    else None
+                )
             self._log(CONNECTED, "link", mode=self._mode, name=msg.get("name", ""))
             if late_start is not None:
                 self._send(late_start)
@@ -465,7 +549,9 @@ class GameLink:
                 self._status = replace(self._status, tracking=True, lost_for_s=0.0)
                 self._lost_at = None
             elif t == wire.TASK_FAILED:
-                self._status = replace(self._status, failed=True, lost_for_s=float(msg["lost_for_s"]))
+                self._status = replace(
+                    self._status, failed=True, lost_for_s=float(msg["lost_for_s"])
+                )
 
     def _drop(self, writer: asyncio.StreamWriter) -> None:
         with self._lock:
@@ -489,7 +575,9 @@ class GameLink:
         except Exception:
             pass
         if was_connected or begun:
-            self._log(DISCONNECTED, "link", mid_episode=begun, waiting=waiting, cause=GAME_DISCONNECTED)
+            self._log(
+                DISCONNECTED, "link", mid_episode=begun, waiting=waiting, cause=GAME_DISCONNECTED
+            )
             for callback in list(self._on_disconnect):
                 _quietly(callback, begun)
 
@@ -570,9 +658,14 @@ class GameClient:
         while not self._closing:
             self._on_link("connecting", f"{self.host}:{self.port}")
             try:
-                reader, writer = await asyncio.open_connection(self.host, self.port, limit=MAX_LINE + 2)
+                reader, writer = await asyncio.open_connection(
+                    self.host, self.port, limit=MAX_LINE + 2
+                )
             except OSError as exc:
-                self._on_link("disconnected", f"cannot reach the runner at {self.host}:{self.port} ({exc.strerror or exc})")
+                self._on_link(
+                    "disconnected",
+                    f"cannot reach the runner at {self.host}:{self.port} ({exc.strerror or exc})",
+                )
                 await asyncio.sleep(self.retry_s)
                 continue
             self._writer, self._order = writer, OrderChecker(GAME)

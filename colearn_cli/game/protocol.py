@@ -54,7 +54,13 @@ _REQUIRED: Final[dict[str, dict[str, str]]] = {
     TRACKING_LOST: {"episode": "int"},
     TRACKING_REGAINED: {"episode": "int", "lost_for_s": "num"},
     TASK_FAILED: {"episode": "int", "lost_for_s": "num"},
-    TASK_STATUS: {"episode": "int", "stage": "str", "tracking": "bool", "lost_for_s": "num", "failed": "bool"},
+    TASK_STATUS: {
+        "episode": "int",
+        "stage": "str",
+        "tracking": "bool",
+        "lost_for_s": "num",
+        "failed": "bool",
+    },
     EPISODE_RESULT: {"episode": "int", "outcome": "str", "score": "num"},
     PAUSE: {},
     RESUME: {},
@@ -113,7 +119,13 @@ class Message:
         return self.body.get("episode")
 
     def as_dict(self) -> dict[str, Any]:
-        return {"v": VERSION, "type": self.type, "t_mono": self.t_mono, "t_wall": self.t_wall, **self.body}
+        return {
+            "v": VERSION,
+            "type": self.type,
+            "t_mono": self.t_mono,
+            "t_wall": self.t_wall,
+            **self.body,
+        }
 
     def encode(self) -> bytes:
         return encode(self)
@@ -132,12 +144,22 @@ class Violation:
 
 
 VIOLATIONS: Final = (
-    "too_long", "not_utf8", "not_json", "not_object", "version", "unknown_type",
-    "missing_field", "wrong_type", "bad_value", "out_of_order",
+    "too_long",
+    "not_utf8",
+    "not_json",
+    "not_object",
+    "version",
+    "unknown_type",
+    "missing_field",
+    "wrong_type",
+    "bad_value",
+    "out_of_order",
 )
 
 
-def make(type_: str, t_mono: float | None = None, t_wall: float | None = None, **body: Any) -> Message:
+def make(
+    type_: str, t_mono: float | None = None, t_wall: float | None = None, **body: Any
+) -> Message:
     """A message stamped now (or at the given instants); checked like a received one."""
     msg = Message(
         type_,
@@ -152,7 +174,9 @@ def make(type_: str, t_mono: float | None = None, t_wall: float | None = None, *
 
 
 def encode(msg: Message) -> bytes:
-    return (json.dumps(msg.as_dict(), separators=(",", ":"), allow_nan=False) + "\n").encode("utf-8")
+    return (json.dumps(msg.as_dict(), separators=(",", ":"), allow_nan=False) + "\n").encode(
+        "utf-8"
+    )
 
 
 def _short(raw: str | bytes, n: int = 120) -> str:
@@ -175,7 +199,9 @@ def parse(line: bytes | str) -> Message | Violation:
 def _parse(line: bytes | str) -> Message | Violation:
     if isinstance(line, (bytes, bytearray)):
         if len(line) > MAX_LINE:
-            return Violation("too_long", f"line of {len(line)} bytes; allowed: at most {MAX_LINE}", _short(line))
+            return Violation(
+                "too_long", f"line of {len(line)} bytes; allowed: at most {MAX_LINE}", _short(line)
+            )
         try:
             text = bytes(line).decode("utf-8")
         except UnicodeDecodeError:
@@ -183,7 +209,11 @@ def _parse(line: bytes | str) -> Message | Violation:
     else:
         text = line
         if len(text) > MAX_LINE:
-            return Violation("too_long", f"line of {len(text)} characters; allowed: at most {MAX_LINE}", _short(text))
+            return Violation(
+                "too_long",
+                f"line of {len(text)} characters; allowed: at most {MAX_LINE}",
+                _short(text),
+            )
     text = text.strip()
     if not text:
         return Violation("not_json", "empty line", "")
@@ -200,7 +230,9 @@ def _kind_ok(kind: str, value: Any) -> bool:
     if kind == "int":
         return isinstance(value, int) and not isinstance(value, bool)
     if kind == "num":
-        return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+        return (
+            isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+        )
     if kind == "bool":
         return isinstance(value, bool)
     if kind == "str":
@@ -210,8 +242,13 @@ def _kind_ok(kind: str, value: Any) -> bool:
     return False
 
 
-_KIND_NAMES: Final = {"int": "an integer", "num": "a finite number", "bool": "true or false",
-                      "str": "a string", "obj": "an object"}
+_KIND_NAMES: Final = {
+    "int": "an integer",
+    "num": "a finite number",
+    "bool": "true or false",
+    "str": "a string",
+    "obj": "an object",
+}
 
 
 def validate(data: dict[str, Any], raw: str = "") -> Message | Violation:
@@ -222,16 +259,24 @@ def validate(data: dict[str, Any], raw: str = "") -> Message | Violation:
         return Violation("version", f"version {data['v']!r}; allowed: {VERSION}", raw)
     type_ = data.get("type")
     if not isinstance(type_, str):
-        return Violation("missing_field" if type_ is None else "wrong_type", "field 'type' must be a string", raw)
+        return Violation(
+            "missing_field" if type_ is None else "wrong_type", "field 'type' must be a string", raw
+        )
     if type_ not in _REQUIRED:
-        return Violation("unknown_type", f"type {_short(type_, 40)!r}; allowed: {', '.join(TYPES)}", raw)
+        return Violation(
+            "unknown_type", f"type {_short(type_, 40)!r}; allowed: {', '.join(TYPES)}", raw
+        )
     for name in ("t_mono", "t_wall"):
         if name not in data:
             return Violation("missing_field", f"{type_} has no field {name!r}", raw)
         if not _kind_ok("num", data[name]):
-            return Violation("wrong_type", f"{type_}.{name} = {_short(repr(data[name]), 40)}; allowed: a finite number", raw)
+            return Violation(
+                "wrong_type",
+                f"{type_}.{name} = {_short(repr(data[name]), 40)}; allowed: a finite number",
+                raw,
+            )
     body: dict[str, Any] = {}
-    for name, kind in _REQUIRED[type_].items():
+    for name in _REQUIRED[type_]:
         if name not in data:
             return Violation("missing_field", f"{type_} has no field {name!r}", raw)
     for name, kind in (_REQUIRED[type_] | _OPTIONAL.get(type_, {})).items():
@@ -240,11 +285,17 @@ def validate(data: dict[str, Any], raw: str = "") -> Message | Violation:
         value = data[name]
         if not _kind_ok(kind, value):
             return Violation(
-                "wrong_type", f"{type_}.{name} = {_short(repr(value), 40)}; allowed: {_KIND_NAMES[kind]}", raw
+                "wrong_type",
+                f"{type_}.{name} = {_short(repr(value), 40)}; allowed: {_KIND_NAMES[kind]}",
+                raw,
             )
         choices = _CHOICES.get((type_, name))
         if choices and value not in choices:
-            return Violation("bad_value", f"{type_}.{name} = {_short(repr(value), 40)}; allowed: {', '.join(choices)}", raw)
+            return Violation(
+                "bad_value",
+                f"{type_}.{name} = {_short(repr(value), 40)}; allowed: {', '.join(choices)}",
+                raw,
+            )
         if kind == "int" and name == "episode" and value < 1:
             return Violation("bad_value", f"{type_}.episode = {value}; allowed: 1 or more", raw)
         body[name] = value

@@ -19,7 +19,9 @@ COLUMNS = {
 }
 
 
-def write_game_events(store: Store, events: Sequence[dict[str, Any]], participant: str | None = None) -> int:
+def write_game_events(
+    store: Store, events: Sequence[dict[str, Any]], participant: str | None = None
+) -> int:
     """Insert logged game events (one dict each, as GameLink logs them); returns how many.
 
     Call it inside the episode's `store.atomic()` to keep an episode and its game events

@@ -38,7 +38,9 @@ def _require_set(store: Store, pid: str, set_index: int) -> None:
     if isinstance(n_sets, int) and not 1 <= set_index <= n_sets:
         raise StoreError(f"set {set_index} is out of range for {pid}; allowed 1..{n_sets}")
     if not any(s["set_index"] == set_index for s in store.sets(pid)):
-        raise StoreError(f"participant {pid} has not started set {set_index} yet; answers are about a set done")
+        raise StoreError(
+            f"participant {pid} has not started set {set_index} yet; answers are about a set done"
+        )
 
 
 def check_can_answer(store: Store, pid: str, set_index: int, *, replace: bool = False) -> None:
@@ -55,7 +57,8 @@ def answered_sets(store: Store, pid: str) -> list[int]:
     return [
         int(r[0])
         for r in store.conn.execute(
-            "SELECT DISTINCT set_index FROM questionnaire_answers WHERE participant_id = ? ORDER BY set_index", (pid,)
+            "SELECT DISTINCT set_index FROM questionnaire_answers WHERE participant_id = ? ORDER BY set_index",
+            (pid,),
         )
     ]
 
@@ -87,18 +90,24 @@ def record_questionnaire(
         check_can_answer(store, pid, set_index, replace=replace)
         old = questionnaire_answers(store, pid, set_index)
         if old:
-            store.audit(pid, "questionnaire_replaced", {
-                "set_index": set_index,
-                "questionnaire_version": old[0]["questionnaire_version"],
-                "answered_wall": old[0]["answered_wall"],
-                "source": old[0]["source"],
-                "raw": [r["raw"] for r in old],
-            })
-            store.conn.execute(
-                "DELETE FROM questionnaire_answers WHERE participant_id = ? AND set_index = ?", (pid, set_index)
+            store.audit(
+                pid,
+                "questionnaire_replaced",
+                {
+                    "set_index": set_index,
+                    "questionnaire_version": old[0]["questionnaire_version"],
+                    "answered_wall": old[0]["answered_wall"],
+                    "source": old[0]["source"],
+                    "raw": [r["raw"] for r in old],
+                },
             )
             store.conn.execute(
-                "DELETE FROM questionnaire_scores WHERE participant_id = ? AND set_index = ?", (pid, set_index)
+                "DELETE FROM questionnaire_answers WHERE participant_id = ? AND set_index = ?",
+                (pid, set_index),
+            )
+            store.conn.execute(
+                "DELETE FROM questionnaire_scores WHERE participant_id = ? AND set_index = ?",
+                (pid, set_index),
             )
         store.conn.execute(
             "INSERT OR IGNORE INTO questionnaire_versions (version, name, definition_json, first_used_wall)"
@@ -117,40 +126,62 @@ def record_questionnaire(
             (pid, set_index, key, value, len(questionnaire.items_of(key)), questionnaire.version)
             for key, value in scores.subscales.items()
         ]
-        rows.append((pid, set_index, OVERALL, scores.overall, len(scores.subscales), questionnaire.version))
+        rows.append(
+            (pid, set_index, OVERALL, scores.overall, len(scores.subscales), questionnaire.version)
+        )
         store.conn.executemany(
             "INSERT INTO questionnaire_scores (participant_id, set_index, subscale, score, n_items,"
             " questionnaire_version) VALUES (?, ?, ?, ?, ?, ?)",
             rows,
         )
-        store.audit(pid, "questionnaire_answered", {
-            "set_index": set_index, "questionnaire_version": questionnaire.version,
-            "source": source, "replaced": bool(old),
-        })
+        store.audit(
+            pid,
+            "questionnaire_answered",
+            {
+                "set_index": set_index,
+                "questionnaire_version": questionnaire.version,
+                "source": source,
+                "replaced": bool(old),
+            },
+        )
     return scores
 
 
-def questionnaire_answers(store: Store, pid: str | None = None, set_index: int | None = None) -> list[dict[str, Any]]:
+def questionnaire_answers(
+    store: Store, pid: str | None = None, set_index: int | None = None
+) -> list[dict[str, Any]]:
     where, args = _where(pid, set_index)
-    return list(store.db.query(
-        f"SELECT * FROM questionnaire_answers{where} ORDER BY participant_id, set_index, item", args
-    ))
+    return list(
+        store.db.query(
+            f"SELECT * FROM questionnaire_answers{where} ORDER BY participant_id, set_index, item",
+            args,
+        )
+    )
 
 
-def questionnaire_scores(store: Store, pid: str | None = None) -> dict[tuple[str, int], dict[str, float]]:
+def questionnaire_scores(
+    store: Store, pid: str | None = None
+) -> dict[tuple[str, int], dict[str, float]]:
     """(participant, set) -> {subscale key: score, ..., 'overall': score}."""
     where, args = _where(pid, None)
     out: dict[tuple[str, int], dict[str, float]] = {}
     for row in store.db.query(
         f"SELECT participant_id, set_index, subscale, score FROM questionnaire_scores{where}"
-        " ORDER BY participant_id, set_index, rowid", args
+        " ORDER BY participant_id, set_index, rowid",
+        args,
     ):
-        out.setdefault((row["participant_id"], int(row["set_index"])), {})[row["subscale"]] = float(row["score"])
+        out.setdefault((row["participant_id"], int(row["set_index"])), {})[row["subscale"]] = float(
+            row["score"]
+        )
     return out
 
 
 def questionnaire_definition(store: Store, version: str) -> dict[str, Any] | None:
-    rows = list(store.db.query("SELECT definition_json FROM questionnaire_versions WHERE version = ?", [version]))
+    rows = list(
+        store.db.query(
+            "SELECT definition_json FROM questionnaire_versions WHERE version = ?", [version]
+        )
+    )
     return json.loads(rows[0]["definition_json"]) if rows else None
 
 
@@ -191,23 +222,49 @@ def save_interview_note(
             " interview_version = excluded.interview_version, text = excluded.text,"
             " followup = excluded.followup, source = excluded.source, updated_wall = excluded.updated_wall,"
             " updated_mono = excluded.updated_mono",
-            (pid, question.id, question.text, interview.version, note.text, note.followup, source, wall, wall, mono),
+            (
+                pid,
+                question.id,
+                question.text,
+                interview.version,
+                note.text,
+                note.followup,
+                source,
+                wall,
+                wall,
+                mono,
+            ),
         )
 
 
-def import_interview_notes(store: Store, pid: str, interview: Interview, notes: Mapping[str, Note]) -> int:
+def import_interview_notes(
+    store: Store, pid: str, interview: Interview, notes: Mapping[str, Note]
+) -> int:
     """Notes from a file (--from-file), all in one transaction; overwritten notes go to the audit log."""
     _require_participant(store, pid)
     old = interview_notes(store, pid)
     with store.atomic():
         for qid, note in notes.items():
             previous = old.get(qid)
-            if previous is not None and (previous.text, previous.followup) != (note.text, note.followup):
-                store.audit(pid, "interview_note_replaced", {
-                    "question": qid, "text": previous.text, "followup": previous.followup,
-                })
+            if previous is not None and (previous.text, previous.followup) != (
+                note.text,
+                note.followup,
+            ):
+                store.audit(
+                    pid,
+                    "interview_note_replaced",
+                    {
+                        "question": qid,
+                        "text": previous.text,
+                        "followup": previous.followup,
+                    },
+                )
             save_interview_note(store, pid, interview, note, source=FILE)
-        store.audit(pid, "interview_imported", {"questions": sorted(notes), "interview_version": interview.version})
+        store.audit(
+            pid,
+            "interview_imported",
+            {"questions": sorted(notes), "interview_version": interview.version},
+        )
     return len(notes)
 
 
@@ -215,7 +272,8 @@ def interview_notes(store: Store, pid: str) -> dict[str, Note]:
     return {
         row["question"]: Note(row["question"], row["text"], row["followup"])
         for row in store.db.query(
-            "SELECT question, text, followup FROM interview_notes WHERE participant_id = ? ORDER BY question", [pid]
+            "SELECT question, text, followup FROM interview_notes WHERE participant_id = ? ORDER BY question",
+            [pid],
         )
     }
 
@@ -225,4 +283,6 @@ def questionnaire_for(store: Store, pid: str) -> Questionnaire:
     from colearn_cli.core.questionnaire import FLUENCY_15, load_questionnaire
 
     participant = _require_participant(store, pid)
-    return load_questionnaire(json.loads(participant["protocol_json"]).get("questionnaire") or FLUENCY_15)
+    return load_questionnaire(
+        json.loads(participant["protocol_json"]).get("questionnaire") or FLUENCY_15
+    )

@@ -42,7 +42,9 @@ def _split_sql(script: str) -> list[str]:
             if buf.strip():
                 statements.append(buf.strip())
             buf = ""
-    if buf.strip() and not all(l.strip().startswith("--") or not l.strip() for l in buf.splitlines()):
+    if buf.strip() and not all(
+        l.strip().startswith("--") or not l.strip() for l in buf.splitlines()
+    ):
         raise ValueError(f"incomplete SQL statement at the end of a migration: {buf[:60]!r}")
     return statements
 
@@ -79,31 +81,93 @@ class EpisodeRow:
 
 
 _EPISODE_COLS = (
-    "participant_id", "episode", "set_index", "session_id", "outcome", "end_cause", "score",
-    "robot_reward", "seconds_left", "duration_s", "strategy", "liability", "epsilon_before",
-    "epsilon_after", "n_steps", "explored_steps", "human_strategy", "p_palm_up", "p_palm_down",
-    "set_clock_start_s", "t_reset", "t_start", "t_end", "wall_start", "wall_end", "mono_start",
+    "participant_id",
+    "episode",
+    "set_index",
+    "session_id",
+    "outcome",
+    "end_cause",
+    "score",
+    "robot_reward",
+    "seconds_left",
+    "duration_s",
+    "strategy",
+    "liability",
+    "epsilon_before",
+    "epsilon_after",
+    "n_steps",
+    "explored_steps",
+    "human_strategy",
+    "p_palm_up",
+    "p_palm_down",
+    "set_clock_start_s",
+    "t_reset",
+    "t_start",
+    "t_end",
+    "wall_start",
+    "wall_end",
+    "mono_start",
     "mono_end",
 )
 _STEP_COLS = (
-    "participant_id", "episode", "step", "phase", "state", "action", "reward", "next_phase",
-    "next_state", "done", "explored", "epsilon", "delta", "t_start", "t_end", "hand_in_ws",
-    "palm_up", "displaced", "partly_open", "initial",
+    "participant_id",
+    "episode",
+    "step",
+    "phase",
+    "state",
+    "action",
+    "reward",
+    "next_phase",
+    "next_state",
+    "done",
+    "explored",
+    "epsilon",
+    "delta",
+    "t_start",
+    "t_end",
+    "hand_in_ws",
+    "palm_up",
+    "displaced",
+    "partly_open",
+    "initial",
 )
 _INSERT_EPISODE = f"INSERT INTO episodes ({', '.join(_EPISODE_COLS)}) VALUES ({', '.join('?' * len(_EPISODE_COLS))})"
-_INSERT_STEP = f"INSERT INTO steps ({', '.join(_STEP_COLS)}) VALUES ({', '.join('?' * len(_STEP_COLS))})"
+_INSERT_STEP = (
+    f"INSERT INTO steps ({', '.join(_STEP_COLS)}) VALUES ({', '.join('?' * len(_STEP_COLS))})"
+)
 _INSERT_Q = "INSERT INTO qtables (participant_id, episode, q_json) VALUES (?, ?, ?)"
 
 
 def _episode_values(row: EpisodeRow) -> tuple:
     r = row.result
     return (
-        row.participant_id, row.episode, row.set_index, row.session_id, r.outcome, r.end_cause,
-        r.score, r.robot_reward, r.seconds_left, r.duration_s, r.strategy, r.liability,
-        r.epsilon_before, r.epsilon_after, len(r.steps), sum(1 for s in r.steps if s.explored),
-        r.human_strategy, r.preference.get("palm_up"), r.preference.get("palm_down"),
-        row.set_clock_start_s, r.t_reset, r.t_start, r.t_end, row.wall_start, row.wall_end,
-        row.mono_start, row.mono_end,
+        row.participant_id,
+        row.episode,
+        row.set_index,
+        row.session_id,
+        r.outcome,
+        r.end_cause,
+        r.score,
+        r.robot_reward,
+        r.seconds_left,
+        r.duration_s,
+        r.strategy,
+        r.liability,
+        r.epsilon_before,
+        r.epsilon_after,
+        len(r.steps),
+        sum(1 for s in r.steps if s.explored),
+        r.human_strategy,
+        r.preference.get("palm_up"),
+        r.preference.get("palm_down"),
+        row.set_clock_start_s,
+        r.t_reset,
+        r.t_start,
+        r.t_end,
+        row.wall_start,
+        row.wall_end,
+        row.mono_start,
+        row.mono_end,
     )
 
 
@@ -112,11 +176,30 @@ def _step_values(row: EpisodeRow) -> list[tuple]:
     out = []
     for s in row.result.steps:
         o = s.observation
-        out.append((
-            pid, ep, s.index, s.phase, s.state, s.action, s.reward, s.next_phase, s.next_state,
-            int(s.done), int(s.explored), s.epsilon, s.delta, s.t_start, s.t_end,
-            int(o.hand_in_ws), int(o.palm_up), int(o.displaced), int(o.partly_open), int(o.initial),
-        ))
+        out.append(
+            (
+                pid,
+                ep,
+                s.index,
+                s.phase,
+                s.state,
+                s.action,
+                s.reward,
+                s.next_phase,
+                s.next_state,
+                int(s.done),
+                int(s.explored),
+                s.epsilon,
+                s.delta,
+                s.t_start,
+                s.t_end,
+                int(o.hand_in_ws),
+                int(o.palm_up),
+                int(o.displaced),
+                int(o.partly_open),
+                int(o.initial),
+            )
+        )
     return out
 
 
@@ -124,8 +207,14 @@ class Store:
     """Nothing else writes the file. Live studies commit every episode; simulated ones may
     batch a set into one transaction (its seed re-creates it)."""
 
-    def __init__(self, path: str | os.PathLike | None = None, *, memory: bool = False,
-                 durable: bool = True, timeout_s: float = 5.0) -> None:
+    def __init__(
+        self,
+        path: str | os.PathLike | None = None,
+        *,
+        memory: bool = False,
+        durable: bool = True,
+        timeout_s: float = 5.0,
+    ) -> None:
         if memory:
             self.path: Path | None = None
             conn = sqlite3.connect(":memory:", isolation_level=None, check_same_thread=False)
@@ -134,8 +223,9 @@ class Store:
             if self.path.parent and not self.path.parent.exists():
                 raise StoreError(f"{self.path}: the folder {self.path.parent} does not exist")
             try:
-                conn = sqlite3.connect(str(self.path), timeout=timeout_s, isolation_level=None,
-                                       check_same_thread=False)
+                conn = sqlite3.connect(
+                    str(self.path), timeout=timeout_s, isolation_level=None, check_same_thread=False
+                )
             except sqlite3.Error as exc:
                 raise StoreError(f"{self.path}: cannot open the database ({exc})") from None
         self.conn = conn
@@ -166,20 +256,41 @@ class Store:
             yield self
 
     # -- participants ---------------------------------------------------------------------
-    def add_participant(self, pid: str, *, protocol_name: str, protocol_values: dict[str, Any],
-                        layout: str, kind: str = "live", condition: str | None = None,
-                        note: str | None = None, human: str | None = None, world: str | None = None,
-                        seed: int | None = None, variant: dict[str, Any] | None = None) -> None:
+    def add_participant(
+        self,
+        pid: str,
+        *,
+        protocol_name: str,
+        protocol_values: dict[str, Any],
+        layout: str,
+        kind: str = "live",
+        condition: str | None = None,
+        note: str | None = None,
+        human: str | None = None,
+        world: str | None = None,
+        seed: int | None = None,
+        variant: dict[str, Any] | None = None,
+    ) -> None:
         if self.participant(pid) is not None:
             raise StoreError(f"participant {pid} already exists in {self.where}")
         with self.atomic():
-            self.db["participants"].insert({
-                "id": pid, "kind": kind, "condition": condition, "note": note, "human": human,
-                "world": world, "protocol_name": protocol_name,
-                "protocol_json": json.dumps(protocol_values, sort_keys=True),
-                "variant_json": json.dumps(variant, sort_keys=True) if variant else None,
-                "seed": seed, "layout": layout, "status": "enrolled", "created_wall": time.time(),
-            })
+            self.db["participants"].insert(
+                {
+                    "id": pid,
+                    "kind": kind,
+                    "condition": condition,
+                    "note": note,
+                    "human": human,
+                    "world": world,
+                    "protocol_name": protocol_name,
+                    "protocol_json": json.dumps(protocol_values, sort_keys=True),
+                    "variant_json": json.dumps(variant, sort_keys=True) if variant else None,
+                    "seed": seed,
+                    "layout": layout,
+                    "status": "enrolled",
+                    "created_wall": time.time(),
+                }
+            )
             self.audit(pid, "participant_added", {"kind": kind, "condition": condition})
 
     @property
@@ -223,8 +334,18 @@ class Store:
         return names + ["participants"]
 
     # -- sessions and sets --------------------------------------------------------------
-    def begin_session(self, pid: str, *, world: str, human: str | None, command: str | None,
-                      wall: float, mono: float, resumed: bool, version: str) -> int:
+    def begin_session(
+        self,
+        pid: str,
+        *,
+        world: str,
+        human: str | None,
+        command: str | None,
+        wall: float,
+        mono: float,
+        resumed: bool,
+        version: str,
+    ) -> int:
         with self.atomic():
             cur = self.conn.execute(
                 "INSERT INTO sessions (participant_id, started_wall, started_mono, world, human, command,"
@@ -238,9 +359,19 @@ class Store:
     def end_session(self, session_id: int, wall: float) -> None:
         self.conn.execute("UPDATE sessions SET ended_wall = ? WHERE id = ?", (wall, session_id))
 
-    def upsert_set(self, pid: str, set_index: int, *, session_id: int | None, status: str,
-                   set_seconds: float, elapsed_s: float, episodes: int, started_wall: float | None = None,
-                   ended_wall: float | None = None) -> None:
+    def upsert_set(
+        self,
+        pid: str,
+        set_index: int,
+        *,
+        session_id: int | None,
+        status: str,
+        set_seconds: float,
+        elapsed_s: float,
+        episodes: int,
+        started_wall: float | None = None,
+        ended_wall: float | None = None,
+    ) -> None:
         self.conn.execute(
             "INSERT INTO sets (participant_id, set_index, session_id, status, set_seconds, elapsed_s,"
             " episodes, started_wall, ended_wall) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)"
@@ -248,11 +379,23 @@ class Store:
             " status = excluded.status, elapsed_s = excluded.elapsed_s, episodes = excluded.episodes,"
             " started_wall = COALESCE(sets.started_wall, excluded.started_wall),"
             " ended_wall = COALESCE(excluded.ended_wall, sets.ended_wall)",
-            (pid, set_index, session_id, status, set_seconds, elapsed_s, episodes, started_wall, ended_wall),
+            (
+                pid,
+                set_index,
+                session_id,
+                status,
+                set_seconds,
+                elapsed_s,
+                episodes,
+                started_wall,
+                ended_wall,
+            ),
         )
 
     def sets(self, pid: str) -> list[dict[str, Any]]:
-        return list(self.db.query("SELECT * FROM sets WHERE participant_id = ? ORDER BY set_index", [pid]))
+        return list(
+            self.db.query("SELECT * FROM sets WHERE participant_id = ? ORDER BY set_index", [pid])
+        )
 
     # -- episodes -----------------------------------------------------------------------
     def write_episodes(self, rows: Sequence[EpisodeRow]) -> None:
@@ -260,21 +403,40 @@ class Store:
         conn = self.conn
         conn.executemany(_INSERT_EPISODE, [_episode_values(r) for r in rows])
         conn.executemany(_INSERT_STEP, [v for r in rows for v in _step_values(r)])
-        conn.executemany(_INSERT_Q, [
-            (r.participant_id, r.episode, json.dumps([round(float(x), 12) for x in r.q_after]))
-            for r in rows if r.result.outcome != "aborted"
-        ])
+        conn.executemany(
+            _INSERT_Q,
+            [
+                (r.participant_id, r.episode, json.dumps([round(float(x), 12) for x in r.q_after]))
+                for r in rows
+                if r.result.outcome != "aborted"
+            ],
+        )
 
-    def save_checkpoint(self, pid: str, *, episode: int, set_index: int, set_elapsed_s: float,
-                        agent_state: dict[str, Any], world_state: dict[str, Any]) -> None:
+    def save_checkpoint(
+        self,
+        pid: str,
+        *,
+        episode: int,
+        set_index: int,
+        set_elapsed_s: float,
+        agent_state: dict[str, Any],
+        world_state: dict[str, Any],
+    ) -> None:
         self.conn.execute(
             "INSERT INTO checkpoints (participant_id, episode, set_index, set_elapsed_s, agent_json,"
             " world_json, updated_wall) VALUES (?, ?, ?, ?, ?, ?, ?) ON CONFLICT(participant_id) DO UPDATE"
             " SET episode = excluded.episode, set_index = excluded.set_index,"
             " set_elapsed_s = excluded.set_elapsed_s, agent_json = excluded.agent_json,"
             " world_json = excluded.world_json, updated_wall = excluded.updated_wall",
-            (pid, episode, set_index, set_elapsed_s, json.dumps(agent_state), json.dumps(world_state),
-             time.time()),
+            (
+                pid,
+                episode,
+                set_index,
+                set_elapsed_s,
+                json.dumps(agent_state),
+                json.dumps(world_state),
+                time.time(),
+            ),
         )
 
     def checkpoint(self, pid: str) -> dict[str, Any] | None:
@@ -287,18 +449,24 @@ class Store:
         return row
 
     def last_episode(self, pid: str) -> int:
-        row = self.conn.execute("SELECT MAX(episode) FROM episodes WHERE participant_id = ?", (pid,)).fetchone()
+        row = self.conn.execute(
+            "SELECT MAX(episode) FROM episodes WHERE participant_id = ?", (pid,)
+        ).fetchone()
         return int(row[0] or 0)
 
     def episodes(self, pid: str | None = None) -> list[dict[str, Any]]:
         if pid is None:
             return list(self.db.query("SELECT * FROM episodes ORDER BY participant_id, episode"))
-        return list(self.db.query("SELECT * FROM episodes WHERE participant_id = ? ORDER BY episode", [pid]))
+        return list(
+            self.db.query("SELECT * FROM episodes WHERE participant_id = ? ORDER BY episode", [pid])
+        )
 
     def episodes_with_overrides(self, pid: str | None = None) -> list[dict[str, Any]]:
         """Episodes with the experimenter's liability override (NULL where none) as a column."""
-        sql = ("SELECT e.*, o.override AS liability_override FROM episodes e LEFT JOIN liability_overrides o"
-               " ON o.participant_id = e.participant_id AND o.episode = e.episode")
+        sql = (
+            "SELECT e.*, o.override AS liability_override FROM episodes e LEFT JOIN liability_overrides o"
+            " ON o.participant_id = e.participant_id AND o.episode = e.episode"
+        )
         if pid is None:
             return list(self.db.query(sql + " ORDER BY e.participant_id, e.episode"))
         return list(self.db.query(sql + " WHERE e.participant_id = ? ORDER BY e.episode", [pid]))
@@ -307,28 +475,47 @@ class Store:
         return [
             (int(ep), json.loads(q))
             for ep, q in self.conn.execute(
-                "SELECT episode, q_json FROM qtables WHERE participant_id = ? ORDER BY episode", (pid,)
+                "SELECT episode, q_json FROM qtables WHERE participant_id = ? ORDER BY episode",
+                (pid,),
             )
         ]
 
     # -- the experimenter's marks -------------------------------------------------------
-    def add_note(self, pid: str, text: str, *, set_index: int | None, episode: int | None,
-                 wall: float, mono: float) -> None:
+    def add_note(
+        self,
+        pid: str,
+        text: str,
+        *,
+        set_index: int | None,
+        episode: int | None,
+        wall: float,
+        mono: float,
+    ) -> None:
         with self.atomic():
             self.conn.execute(
                 "INSERT INTO notes (participant_id, set_index, episode, at_wall, at_mono, text) VALUES (?, ?, ?, ?, ?, ?)",
                 (pid, set_index, episode, wall, mono, text),
             )
 
-    def override_liability(self, pid: str, episode: int, override: str, reason: str | None = None) -> None:
+    def override_liability(
+        self, pid: str, episode: int, override: str, reason: str | None = None
+    ) -> None:
         if override not in ("robot", "human"):
-            raise StoreError(f"liability override {override!r} is not allowed; allowed: robot, human")
-        rows = list(self.db.query(
-            "SELECT outcome, liability FROM episodes WHERE participant_id = ? AND episode = ?", [pid, episode]))
+            raise StoreError(
+                f"liability override {override!r} is not allowed; allowed: robot, human"
+            )
+        rows = list(
+            self.db.query(
+                "SELECT outcome, liability FROM episodes WHERE participant_id = ? AND episode = ?",
+                [pid, episode],
+            )
+        )
         if not rows:
             raise StoreError(f"participant {pid} has no episode {episode}")
         if rows[0]["outcome"] != "failure":
-            raise StoreError(f"episode {episode} of {pid} is a {rows[0]['outcome']}; only failures have a liability")
+            raise StoreError(
+                f"episode {episode} of {pid} is a {rows[0]['outcome']}; only failures have a liability"
+            )
         with self.atomic():
             self.conn.execute(
                 "INSERT INTO liability_overrides (participant_id, episode, automatic, override, reason, at_wall)"
@@ -336,8 +523,16 @@ class Store:
                 " override = excluded.override, reason = excluded.reason, at_wall = excluded.at_wall",
                 (pid, episode, rows[0]["liability"], override, reason, time.time()),
             )
-            self.audit(pid, "liability_override", {"episode": episode, "automatic": rows[0]["liability"],
-                                                   "override": override, "reason": reason})
+            self.audit(
+                pid,
+                "liability_override",
+                {
+                    "episode": episode,
+                    "automatic": rows[0]["liability"],
+                    "override": override,
+                    "reason": reason,
+                },
+            )
 
     def begin_pause(self, pid: str, set_index: int, reason: str, wall: float, mono: float) -> int:
         cur = self.conn.execute(
@@ -347,7 +542,9 @@ class Store:
         return int(cur.lastrowid)
 
     def end_pause(self, pause_id: int, wall: float, mono: float) -> None:
-        self.conn.execute("UPDATE pauses SET ended_wall = ?, ended_mono = ? WHERE id = ?", (wall, mono, pause_id))
+        self.conn.execute(
+            "UPDATE pauses SET ended_wall = ?, ended_mono = ? WHERE id = ?", (wall, mono, pause_id)
+        )
 
     def audit(self, pid: str | None, action: str, detail: dict[str, Any]) -> None:
         self.conn.execute(

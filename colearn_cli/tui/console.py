@@ -27,8 +27,8 @@ from textual.css.query import NoMatches
 from textual.screen import ModalScreen, Screen
 from textual.widgets import DataTable, Digits, Footer, Input, Static
 
-from colearn_cli.core.metrics import effective_liability, measures
-from colearn_cli.runner import (
+from colearn_cli.core.metrics import measures
+from colearn_cli.live.runner import (
     BETWEEN,
     FINISHED,
     PAUSED,
@@ -49,14 +49,27 @@ STATE_TEXT = {
     PAUSED: ("paused (space resumes)", "yellow"),
     STOPPING: ("EMERGENCY STOP: aborting the episode", "bold white on red"),
     STOPPED: ("EMERGENCY STOP: robot stopped, set paused (space resumes)", "bold white on red"),
-    WATCHDOG: ("WATCHDOG STOP: the robot is held, set paused; check the cause (space resumes)", "bold white on red"),
+    WATCHDOG: (
+        "WATCHDOG STOP: the robot is held, set paused; check the cause (space resumes)",
+        "bold white on red",
+    ),
     BETWEEN: ("questionnaire", "cyan"),
     "quitting": ("quitting", "yellow"),
     FINISHED: ("finished: every set is done (q quits)", "bold green"),
 }
-STAGE_TEXT = {None: "-", "button": "holding the button", "running": "running", "done": "score shown"}
-OBS_NAMES = (("hand_in_ws", "hand in workspace"), ("palm_up", "palm up"), ("displaced", "displaced"),
-             ("partly_open", "partly open"), ("initial", "initial"))
+STAGE_TEXT = {
+    None: "-",
+    "button": "holding the button",
+    "running": "running",
+    "done": "score shown",
+}
+OBS_NAMES = (
+    ("hand_in_ws", "hand in workspace"),
+    ("palm_up", "palm up"),
+    ("displaced", "displaced"),
+    ("partly_open", "partly open"),
+    ("initial", "initial"),
+)
 
 
 def bar(used: float, length: float, width: int = 30) -> str:
@@ -72,12 +85,25 @@ def mmss(seconds: float | None) -> str:
     return f"{s // 60:02d}:{s % 60:02d}"
 
 
-def q_table(title: str, agent_shape: Any, index: dict, phase: str, q: np.ndarray,
-            current: tuple[str, str, str] | None) -> Table:
+def q_table(
+    title: str,
+    agent_shape: Any,
+    index: dict,
+    phase: str,
+    q: np.ndarray,
+    current: tuple[str, str, str] | None,
+) -> Table:
     """One phase's Q-table: values coloured by sign, the current (state, action) highlighted."""
     actions = agent_shape.actions[phase]
-    t = Table(title=title, title_justify="left", expand=False, padding=(0, 0), show_edge=False,
-              pad_edge=False, box=box.SIMPLE_HEAD)  # narrow: the three tables fit 120 columns
+    t = Table(
+        title=title,
+        title_justify="left",
+        expand=False,
+        padding=(0, 0),
+        show_edge=False,
+        pad_edge=False,
+        box=box.SIMPLE_HEAD,
+    )  # narrow: the three tables fit 120 columns
     t.add_column("state", style="dim")
     for a in actions:
         t.add_column(a, justify="right")
@@ -137,7 +163,9 @@ class OverrideScreen(ModalScreen[str | None]):
     def compose(self) -> ComposeResult:
         with Vertical(id="override-box"):
             yield Static(self.heading)
-            yield Input(placeholder="reason (optional); enter confirms, escape cancels", id="override-input")
+            yield Input(
+                placeholder="reason (optional); enter confirms, escape cancels", id="override-input"
+            )
 
     @on(Input.Submitted)
     def _submit(self, event: Input.Submitted) -> None:
@@ -149,7 +177,9 @@ class OverrideScreen(ModalScreen[str | None]):
 
 class ConfirmQuit(ModalScreen[bool]):
     BINDINGS: ClassVar[list[BindingType]] = [
-        Binding("y,q", "answer(True)", "Yes, quit"), Binding("n,escape", "answer(False)", "No")]
+        Binding("y,q", "answer(True)", "Yes, quit"),
+        Binding("n,escape", "answer(False)", "No"),
+    ]
     DEFAULT_CSS = """
     ConfirmQuit { align: center middle; }
     #quit-box { width: 64; height: auto; border: round $error; padding: 1 2; background: $surface; }
@@ -157,8 +187,10 @@ class ConfirmQuit(ModalScreen[bool]):
 
     def compose(self) -> ComposeResult:
         with Vertical(id="quit-box"):
-            yield Static("Quit colearn run?\n\nEverything stored stays; continue later with --resume.\n\n"
-                         "y: quit    n: stay")
+            yield Static(
+                "Quit colearn run?\n\nEverything stored stays; continue later with --resume.\n\n"
+                "y: quit    n: stay"
+            )
 
     def action_answer(self, yes: bool) -> None:
         self.dismiss(yes)
@@ -281,17 +313,24 @@ class ConsoleApp(App[None]):
 
     def on_mount(self) -> None:
         log = self.query_one("#log", DataTable)
-        log.add_columns("#", "set", "outcome", "score", "strategy", "liability", "override", "steps", "ε")
+        log.add_columns(
+            "#", "set", "outcome", "score", "strategy", "liability", "override", "steps", "ε"
+        )
         log.can_focus = False
         plot = self.query_one("#pref")
         plot.plt.title("P = Q(drop) - Q(serve)")
         self.live.listener = self._listen
         self.live.after_set = self._after_set
-        for r in self.live.ops.episodes_with_overrides(self.live.pid):  # a resumed run shows its history
+        for r in self.live.ops.episodes_with_overrides(
+            self.live.pid
+        ):  # a resumed run shows its history
             self._add_row({**r, "steps": r["n_steps"]})
         if self.live.recovered is not None:
-            self.notify(f"episode {self.live.recovered} was cut off when the last run ended; it is stored as aborted",
-                        title="resumed", timeout=15)
+            self.notify(
+                f"episode {self.live.recovered} was cut off when the last run ended; it is stored as aborted",
+                title="resumed",
+                timeout=15,
+            )
         self._draw_all()
         self.set_interval(self.tick_s, self._tick)
         self._study()
@@ -316,7 +355,11 @@ class ConsoleApp(App[None]):
         try:
             self.live.run()
         except Exception as exc:  # shown on the console; the stored episodes are safe
-            self.post_message(m.RunEnded(mono=time.monotonic(), finished=False, error=f"{type(exc).__name__}: {exc}"))
+            self.post_message(
+                m.RunEnded(
+                    mono=time.monotonic(), finished=False, error=f"{type(exc).__name__}: {exc}"
+                )
+            )
 
     # -- messages ---------------------------------------------------------------------------
     @on(m.StudyMessage)
@@ -384,7 +427,9 @@ class ConsoleApp(App[None]):
 
     def _measure(self, what: str, emitted: float) -> None:
         if len(self.latencies) < 100_000:
-            self.call_after_refresh(lambda: self.latencies.append((what, time.monotonic() - emitted)))
+            self.call_after_refresh(
+                lambda: self.latencies.append((what, time.monotonic() - emitted))
+            )
 
     # -- drawing ----------------------------------------------------------------------------
     def _draw_all(self) -> None:
@@ -409,16 +454,27 @@ class ConsoleApp(App[None]):
         if cause != self._watchdog_shown:
             self._watchdog_shown = cause
             if cause is not None:
-                self.notify(f"the watchdog stopped the robot: {cause}", title="WATCHDOG STOP", severity="error",
-                            timeout=30)
+                self.notify(
+                    f"the watchdog stopped the robot: {cause}",
+                    title="WATCHDOG STOP",
+                    severity="error",
+                    timeout=30,
+                )
             self._draw_status()
         st = run.robot_state() or {}
-        parts: list[Any] = ["robot: ", (str(st.get("location") or "-"), "bold"),
-                            f" · turned {st.get('orientation') or '-'} · action {st.get('action') or '-'}"
-                            "   (s: mark handed over, x: mark dropped)"]
+        parts: list[Any] = [
+            "robot: ",
+            (str(st.get("location") or "-"), "bold"),
+            f" · turned {st.get('orientation') or '-'} · action {st.get('action') or '-'}"
+            "   (s: mark handed over, x: mark dropped)",
+        ]
         if cause is not None:
-            parts += ["\n", ("WATCHDOG STOPPED THE ROBOT: ", "bold white on red"), (cause, "bold red"),
-                      "  (it stays still; space resumes once the cause is fixed)"]
+            parts += [
+                "\n",
+                ("WATCHDOG STOPPED THE ROBOT: ", "bold white on red"),
+                (cause, "bold red"),
+                "  (it stays still; space resumes once the cause is fixed)",
+            ]
         self.query_one("#robot", Static).update(Text.assemble(*parts))
 
     def _quietly(self, draw: Any) -> None:
@@ -435,14 +491,19 @@ class ConsoleApp(App[None]):
             text = f"WATCHDOG STOP: {run.watchdog_cause} · robot held, set paused (space resumes)"
         if self.ended and not self.finished and not self.error:
             text, style = "stopped: continue later with --resume", "yellow"
-        line = Text.assemble((f" {run.pid} ", "bold"), f" protocol {run.protocol.name} · world {run.opts.world} · "
-                             f"human {getattr(run.human, 'name', None) or 'person'} · ", (text, style))
+        line = Text.assemble(
+            (f" {run.pid} ", "bold"),
+            f" protocol {run.protocol.name} · world {run.opts.world} · "
+            f"human {getattr(run.human, 'name', None) or 'person'} · ",
+            (text, style),
+        )
         self.query_one("#status", Static).update(line)
 
     def _draw_clock(self) -> None:
         left = self.live.set_left()
         self.query_one("#setclock-label", Static).update(
-            f"Set {self.set_index} of {self.live.protocol.sets} · left")
+            f"Set {self.set_index} of {self.live.protocol.sets} · left"
+        )
         text = mmss(left)
         self.query_one("#setclock", Digits).update(text)
         if text == "00:00" and self.zero_shown_at is None and self.live.state != WAITING:
@@ -461,8 +522,10 @@ class ConsoleApp(App[None]):
             stage = "aborted"
         head = f"Episode {self.episode if self.episode is not None else '-'}"
         text = Text.assemble(
-            (head, "bold"), f" · phase {self.phase or '-'} · secondary task: {stage}\n",
-            (bar(used, length), "cyan"), f" {max(0.0, length - used):4.1f} s left of {length:.0f} s",
+            (head, "bold"),
+            f" · phase {self.phase or '-'} · secondary task: {stage}\n",
+            (bar(used, length), "cyan"),
+            f" {max(0.0, length - used):4.1f} s left of {length:.0f} s",
         )
         self.query_one("#episode-box", Static).update(text)
 
@@ -484,7 +547,8 @@ class ConsoleApp(App[None]):
         agent = self.live.agent
         for phase in agent.shape.phases:
             idx = self._phase_index.setdefault(
-                phase, [i for i, e in enumerate(agent.entries) if e[0] == phase])
+                phase, [i for i, e in enumerate(agent.entries) if e[0] == phase]
+            )
             mark = self.current if self.current is not None and self.current[0] == phase else None
             key = (tuple(float(self.q[i]) for i in idx), mark, phase == self.phase)
             if self._q_drawn.get(phase) == key:
@@ -492,26 +556,37 @@ class ConsoleApp(App[None]):
             self._q_drawn[phase] = key
             title = f"{phase}{' ◀' if phase == self.phase else ''}"
             self.query_one(f"#q-{phase}", Static).update(
-                q_table(title, agent.shape, agent.index, phase, self.q, mark))
+                q_table(title, agent.shape, agent.index, phase, self.q, mark)
+            )
 
     def _draw_keyboard(self) -> None:
         if not self.keyboard:
             return
         k = self.live.human.keys
-        state = (f"your hand: {'IN' if k.hand else 'out'} · palm {'up' if k.palm_up else 'down'} · "
-                 f"{'grasping' if k.grasp else 'not grasping'} · {'PULLING' if k.pull else 'not pulling'} · "
-                 f"asteroid {'tracked' if k.tracking else 'LOST'}   (h u g p t)")
+        state = (
+            f"your hand: {'IN' if k.hand else 'out'} · palm {'up' if k.palm_up else 'down'} · "
+            f"{'grasping' if k.grasp else 'not grasping'} · {'PULLING' if k.pull else 'not pulling'} · "
+            f"asteroid {'tracked' if k.tracking else 'LOST'}   (h u g p t)"
+        )
         self.query_one("#keyboard", Static).update(state)
 
     def _add_row(self, row: dict[str, Any]) -> None:
         self.rows.append(row)
         log = self.query_one("#log", DataTable)
-        outcome_style = {"success": "green", "failure": "red", "aborted": "yellow"}.get(row["outcome"], "")
+        outcome_style = {"success": "green", "failure": "red", "aborted": "yellow"}.get(
+            row["outcome"], ""
+        )
         log.add_row(
-            str(row["episode"]), str(row["set_index"]), Text(row["outcome"], style=outcome_style),
-            "-" if row["score"] is None else f"{row['score']:.1f}", row["strategy"] or "-",
-            row["liability"] or "-", row.get("liability_override") or "", str(row["steps"]),
-            f"{row['epsilon_after']:.3f}", key=str(row["episode"]),
+            str(row["episode"]),
+            str(row["set_index"]),
+            Text(row["outcome"], style=outcome_style),
+            "-" if row["score"] is None else f"{row['score']:.1f}",
+            row["strategy"] or "-",
+            row["liability"] or "-",
+            row.get("liability_override") or "",
+            str(row["steps"]),
+            f"{row['epsilon_after']:.3f}",
+            key=str(row["episode"]),
         )
         log.scroll_end(animate=False)
 
@@ -523,8 +598,10 @@ class ConsoleApp(App[None]):
             rate = "-" if ms.performance_rate is None else f"{ms.performance_rate:.0f} %"
             lr, lh = ms.liability_shares.get("robot"), ms.liability_shares.get("human")
             split = "-" if lr is None else f"robot {lr * 100:.0f} % / human {lh * 100:.0f} %"
-            lines.append(f"set {s}: {ms.episodes} ep, performance {rate}, liability {split}"
-                         + (f", {ms.aborted} aborted" if ms.aborted else ""))
+            lines.append(
+                f"set {s}: {ms.episodes} ep, performance {rate}, liability {split}"
+                + (f", {ms.aborted} aborted" if ms.aborted else "")
+            )
         self.query_one("#perf", Static).update("\n".join(lines) or "no episodes yet")
 
     def _draw_plot(self) -> None:
@@ -533,8 +610,16 @@ class ConsoleApp(App[None]):
         plt.clear_data()
         xs = [r["episode"] for r in self.rows if r.get("p_palm_up") is not None]
         if xs:
-            plt.plot(xs, [r["p_palm_up"] for r in self.rows if r.get("p_palm_up") is not None], label="palm up")
-            plt.plot(xs, [r["p_palm_down"] for r in self.rows if r.get("p_palm_up") is not None], label="palm down")
+            plt.plot(
+                xs,
+                [r["p_palm_up"] for r in self.rows if r.get("p_palm_up") is not None],
+                label="palm up",
+            )
+            plt.plot(
+                xs,
+                [r["p_palm_down"] for r in self.rows if r.get("p_palm_up") is not None],
+                label="palm down",
+            )
         plot.refresh()
 
     # -- set boundaries ---------------------------------------------------------------------
@@ -561,19 +646,34 @@ class ConsoleApp(App[None]):
             from colearn_cli.core.questionnaire import load_questionnaire
             from colearn_cli.tui.questionnaire import QuestionnaireScreen
         except ImportError:
-            self.push_screen(PlaceholderScreen(
-                f"Questionnaire for set {set_index} (placeholder: nothing is recorded). Enter continues."), then)
+            self.push_screen(
+                PlaceholderScreen(
+                    f"Questionnaire for set {set_index} (placeholder: nothing is recorded). Enter continues."
+                ),
+                then,
+            )
             return
         q = load_questionnaire(run.protocol.questionnaire)
 
         def after(answers: Any) -> None:
             if answers is None:
-                self.notify(f"questionnaire for set {set_index} not stored; later: colearn questionnaire "
-                            f"--participant {run.pid} --set {set_index}", severity="warning", timeout=10)
+                self.notify(
+                    f"questionnaire for set {set_index} not stored; later: colearn questionnaire "
+                    f"--participant {run.pid} --set {set_index}",
+                    severity="warning",
+                    timeout=10,
+                )
             then()
 
-        self.push_screen(QuestionnaireScreen(q, participant=run.pid, set_no=set_index,
-                                             save=lambda a: run.save_questionnaire(set_index, a)), after)
+        self.push_screen(
+            QuestionnaireScreen(
+                q,
+                participant=run.pid,
+                set_no=set_index,
+                save=lambda a: run.save_questionnaire(set_index, a),
+            ),
+            after,
+        )
 
     def _push_interview(self, then: Any) -> None:
         run = self.live
@@ -582,12 +682,21 @@ class ConsoleApp(App[None]):
             from colearn_cli.store import questionnaire as qs
             from colearn_cli.tui.interview import InterviewScreen
         except ImportError:
-            self.push_screen(PlaceholderScreen("Interview (placeholder: nothing is recorded). Enter continues."), then)
+            self.push_screen(
+                PlaceholderScreen("Interview (placeholder: nothing is recorded). Enter continues."),
+                then,
+            )
             return
         interview = load_interview()
-        self.push_screen(InterviewScreen(
-            interview, participant=run.pid, notes=qs.interview_notes(run.ops, run.pid),
-            save=lambda note: qs.save_interview_note(run.ops, run.pid, interview, note)), then)
+        self.push_screen(
+            InterviewScreen(
+                interview,
+                participant=run.pid,
+                notes=qs.interview_notes(run.ops, run.pid),
+                save=lambda note: qs.save_interview_note(run.ops, run.pid, interview, note),
+            ),
+            then,
+        )
 
     # -- keys -------------------------------------------------------------------------------
     def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
@@ -604,7 +713,10 @@ class ConsoleApp(App[None]):
     def action_toggle(self) -> None:
         self.live.refusal = None
         if not self.live.toggle():
-            self.notify(self.live.refusal or f"nothing to start or pause now ({self.live.state})", severity="warning")
+            self.notify(
+                self.live.refusal or f"nothing to start or pause now ({self.live.state})",
+                severity="warning",
+            )
         self._draw_status()
 
     def action_abort(self) -> None:
@@ -636,9 +748,11 @@ class ConsoleApp(App[None]):
             return
         effective = last["override"] or last["liability"]
         other = "human" if effective == "robot" else "robot"
-        heading = (f"Episode {last['episode']} failed; liability {effective}"
-                   f"{' (override)' if last['override'] else ' (automatic)'}.\n"
-                   f"Enter changes it to {other.upper()}.")
+        heading = (
+            f"Episode {last['episode']} failed; liability {effective}"
+            f"{' (override)' if last['override'] else ' (automatic)'}.\n"
+            f"Enter changes it to {other.upper()}."
+        )
 
         def save(reason: str | None) -> None:
             if reason is None:
@@ -651,7 +765,9 @@ class ConsoleApp(App[None]):
             if str(last["episode"]) in log.rows:
                 log.update_cell(str(last["episode"]), log.ordered_columns[6].key, other)
             self._draw_perf()
-            self.notify(f"episode {last['episode']}: liability {other} (automatic {last['liability']})")
+            self.notify(
+                f"episode {last['episode']}: liability {other} (automatic {last['liability']})"
+            )
 
         self.push_screen(OverrideScreen(heading), save)
 
@@ -663,8 +779,11 @@ class ConsoleApp(App[None]):
             self.notify("finish or cancel this screen first", severity="warning")
             return
         if not self.live.can_quit():
-            self.notify("quit is possible between episodes: space pauses after this episode, e stops now",
-                        severity="warning", timeout=6)
+            self.notify(
+                "quit is possible between episodes: space pauses after this episode, e stops now",
+                severity="warning",
+                timeout=6,
+            )
             return
 
         def answer(yes: bool | None) -> None:
@@ -677,10 +796,12 @@ class ConsoleApp(App[None]):
     def action_figures(self) -> None:
         """The report's figures of this participant so far (tui/plots.py); escape returns."""
         try:
-            from colearn_cli.report import load_participant
+            from colearn_cli.analysis.report import load_participant
             from colearn_cli.tui.plots import PlotsScreen
         except ImportError:
-            self.push_screen(PlaceholderScreen("Figures (placeholder: tui/plots.py is missing). Enter returns."))
+            self.push_screen(
+                PlaceholderScreen("Figures (placeholder: tui/plots.py is missing). Enter returns.")
+            )
             return
         live = self.live
         if live.ops.last_episode(live.pid) == 0:
@@ -694,7 +815,9 @@ class ConsoleApp(App[None]):
         if self.live.mark_object(outcome):
             self.notify(f"episode {self.episode}: object marked {words.get(outcome, outcome)}")
         else:
-            self.notify("marks are for an episode in progress (after the button)", severity="warning")
+            self.notify(
+                "marks are for an episode in progress (after the button)", severity="warning"
+            )
 
     def action_key_human(self, what: str) -> None:
         self.live.human.toggle(what)

@@ -312,17 +312,30 @@ class GameApp(App[None]):
             score_w.update(format_score(score))
             self.sound.play(self, outcome == "success")
         self.query_one("#after", Static).update(
-            "Press Enter for another practice round" if self.practice else "The next episode starts soon")
+            "Press Enter for another practice round"
+            if self.practice
+            else "The next episode starts soon"
+        )
         self.query_one("#result").add_class("shown")
         self.refresh_screen()
 
-    def show_status(self, status: TaskStatus, *, episode: int, hold_fraction: float | None = None,
-                    time_left: float | None = None) -> None:
+    def show_status(
+        self,
+        status: TaskStatus,
+        *,
+        episode: int,
+        hold_fraction: float | None = None,
+        time_left: float | None = None,
+    ) -> None:
         """View mode: show a simulated human's task status (the same screen, no input)."""
         if episode != self.episode or self.game is None:
             self.begin_episode(episode, episode)
-        self._view = {"status": status, "hold_fraction": hold_fraction, "time_left": time_left,
-                      "at": self.clock()}
+        self._view = {
+            "status": status,
+            "hold_fraction": hold_fraction,
+            "time_left": time_left,
+            "at": self.clock(),
+        }
         self.refresh_screen()
 
     def pause(self, reason: str = "") -> None:
@@ -339,7 +352,9 @@ class GameApp(App[None]):
             settings = msg.get("settings")
             if isinstance(settings, dict):
                 try:
-                    self.settings = TaskSettings.from_mapping({**self.settings.as_dict(), **settings})
+                    self.settings = TaskSettings.from_mapping(
+                        {**self.settings.as_dict(), **settings}
+                    )
                 except TypeError:
                     pass
         elif msg.type == wire.EPISODE_START:
@@ -348,8 +363,12 @@ class GameApp(App[None]):
             self.show_result(msg["episode"], msg["outcome"], msg["score"])
         elif msg.type == wire.TASK_STATUS and self.mode == VIEW:
             status = TaskStatus(msg["stage"], msg["tracking"], msg["lost_for_s"], msg["failed"])
-            self.show_status(status, episode=msg["episode"], hold_fraction=msg.get("hold_fraction"),
-                             time_left=msg.get("time_left"))
+            self.show_status(
+                status,
+                episode=msg["episode"],
+                hold_fraction=msg.get("hold_fraction"),
+                time_left=msg.get("time_left"),
+            )
         elif msg.type == wire.PAUSE:
             self.pause(msg.get("reason", ""))
         elif msg.type == wire.RESUME:
@@ -363,7 +382,11 @@ class GameApp(App[None]):
             if self.game is not None and self.game.stage != DONE:
                 self.game = None  # that episode is gone with the link; the runner aborts it
                 self.episode = None
-            self._notice(f"Runner not connected: {detail}" if state == "disconnected" else f"Connecting to {detail}...")
+            self._notice(
+                f"Runner not connected: {detail}"
+                if state == "disconnected"
+                else f"Connecting to {detail}..."
+            )
         self.refresh_screen()
 
     def on_violation(self, violation: Violation) -> None:
@@ -404,14 +427,24 @@ class GameApp(App[None]):
             t = self.clock()
             if self.key.press(t):
                 self._emit(self.game.press(t))  # type: ignore[union-attr]
-        elif event.key in ("enter", "n") and self.practice and self.game is not None and self.game.stage == DONE:
+        elif (
+            event.key in ("enter", "n")
+            and self.practice
+            and self.game is not None
+            and self.game.stage == DONE
+        ):
             self.begin_episode((self.episode or 0) + 1, (self.practice_seed + (self.episode or 0)))
         elif event.key in ("q", "ctrl+q") and (self.client is None or self.practice):
             self.exit()
 
     @property
     def _playing(self) -> bool:
-        return self.mode == PLAY and self.game is not None and not self.paused and self.game.stage != DONE
+        return (
+            self.mode == PLAY
+            and self.game is not None
+            and not self.paused
+            and self.game.stage != DONE
+        )
 
     def _pointer_at(self, screen_x: int, screen_y: int) -> None:
         region = self.field.region
@@ -490,7 +523,11 @@ class GameApp(App[None]):
         field.radius = self.settings.track_radius
         if task is None:
             field.asteroid = None
-            self._put(episode, "colearn · " + ("watching a simulated participant" if self.mode == VIEW else "asteroid game"))
+            self._put(
+                episode,
+                "colearn · "
+                + ("watching a simulated participant" if self.mode == VIEW else "asteroid game"),
+            )
             self._put(cue, "")
             self._set_classes(cue, "")
             self._put(hint, HINT_WAIT)
@@ -510,7 +547,9 @@ class GameApp(App[None]):
             self._put(cue, "● TRACKING" if tracking else f"○ NOT TRACKING{lost}")
             self._set_classes(cue, "tracking" if tracking else "lost")
         if stage == BUTTON:
-            self._put(hint, HINT_VIEW_HOLD if self.mode == VIEW else HINT_HOLD.format(key=self.hold_name))
+            self._put(
+                hint, HINT_VIEW_HOLD if self.mode == VIEW else HINT_HOLD.format(key=self.hold_name)
+            )
             bar.colour, bar.fraction = "blue", hold
             bar.label = "hold" if hold < 1.0 else "full: let go!"
         elif stage in (RUNNING, "failed"):
@@ -519,7 +558,9 @@ class GameApp(App[None]):
             bar.colour, bar.fraction = "red", left / max(1e-9, self.settings.episode_seconds)
             bar.label = f"{left:4.1f} s"
         else:
-            self._put(hint, "Press Enter for another practice round" if self.practice else HINT_WAIT)
+            self._put(
+                hint, "Press Enter for another practice round" if self.practice else HINT_WAIT
+            )
             bar.colour, bar.fraction, bar.label = "grey23", 0.0, ""
         field.refresh()
 
@@ -571,14 +612,32 @@ def make_game_app(
     seed: int = 1,
 ) -> GameApp:
     """The game app, wired for the CLI and the tests alike."""
-    task_settings = settings if isinstance(settings, TaskSettings) else TaskSettings.from_mapping(settings)
+    task_settings = (
+        settings if isinstance(settings, TaskSettings) else TaskSettings.from_mapping(settings)
+    )
     factory = None
     if connect is not None:
         host, port = connect
 
         def factory(app: GameApp) -> GameClient:
-            return GameClient(host, port, on_message=app.on_wire, on_link=app.on_link, mode=mode,
-                              mono=clock, wall=wall, retry_s=retry_s, on_violation=app.on_violation)
+            return GameClient(
+                host,
+                port,
+                on_message=app.on_wire,
+                on_link=app.on_link,
+                mode=mode,
+                mono=clock,
+                wall=wall,
+                retry_s=retry_s,
+                on_violation=app.on_violation,
+            )
 
-    return GameApp(task_settings, mode=mode, client_factory=factory, practice=practice, clock=clock,
-                   sound=ResultSound(sound), seed=seed)
+    return GameApp(
+        task_settings,
+        mode=mode,
+        client_factory=factory,
+        practice=practice,
+        clock=clock,
+        sound=ResultSound(sound),
+        seed=seed,
+    )

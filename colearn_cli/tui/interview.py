@@ -64,7 +64,9 @@ class InterviewScreen(Screen[dict[str, Note]]):
         self.interview = interview
         self.participant = participant
         self._save = save
-        self.notes: dict[str, Note] = {q.id: (notes or {}).get(q.id, Note(q.id)) for q in interview.questions}
+        self.notes: dict[str, Note] = {
+            q.id: (notes or {}).get(q.id, Note(q.id)) for q in interview.questions
+        }
         self._dirty: set[str] = set()
         self._autosave_s = autosave_s
         self._timer: Timer | None = None
@@ -80,7 +82,9 @@ class InterviewScreen(Screen[dict[str, Note]]):
                     yield Static("Notes", classes="field-label")
                     yield TextArea(note.text, id=f"{q.id}-text", classes="notes", soft_wrap=True)
                     yield Static("Follow-up notes", classes="field-label")
-                    yield TextArea(note.followup, id=f"{q.id}-followup", classes="followup", soft_wrap=True)
+                    yield TextArea(
+                        note.followup, id=f"{q.id}-followup", classes="followup", soft_wrap=True
+                    )
         yield Static("Notes are saved as you type.", id="i-status")
         yield Footer()
 
@@ -114,7 +118,9 @@ class InterviewScreen(Screen[dict[str, Note]]):
         for qid in sorted(self._dirty):
             try:
                 self._save(self.notes[qid])
-            except Exception as exc:  # keep the text on screen; the experimenter can retry with ctrl+s
+            except (
+                Exception
+            ) as exc:  # keep the text on screen; the experimenter can retry with ctrl+s
                 self._status(f"Not saved: {exc}", error=True)
                 return False
             self._dirty.discard(qid)
@@ -159,7 +165,11 @@ def interview_screen(store: Store, participant: str, *, autosave_s: float = 0.5)
         qs.save_interview_note(store, participant, interview, note)
 
     return InterviewScreen(
-        interview, participant=participant, save=save, notes=qs.interview_notes(store, participant), autosave_s=autosave_s
+        interview,
+        participant=participant,
+        save=save,
+        notes=qs.interview_notes(store, participant),
+        autosave_s=autosave_s,
     )
 
 
@@ -182,7 +192,9 @@ class InterviewApp(App[dict[str, Note]]):
         if screen is None:
             if interview is None or save is None:
                 raise ValueError("InterviewApp needs an interview and save, or a screen")
-            screen = InterviewScreen(interview, participant=participant, save=save, notes=notes, autosave_s=autosave_s)
+            screen = InterviewScreen(
+                interview, participant=participant, save=save, notes=notes, autosave_s=autosave_s
+            )
         self._interview_screen = screen
 
     def on_mount(self) -> None:

@@ -115,19 +115,36 @@ def to_message(kind: str, p: dict[str, Any]) -> StudyMessage | None:
         return EpisodeClockStarted(**base, length=p["deadline"] - p["t0"])
     if kind == "decision":
         c = p["choice"]
-        return Decided(**base, phase=p["phase"], state_name=p["state"], action=c.action, explored=c.explored,
-                       epsilon=c.epsilon, observation=p["observation"].as_dict(), q=p.get("q"))
+        return Decided(
+            **base,
+            phase=p["phase"],
+            state_name=p["state"],
+            action=c.action,
+            explored=c.explored,
+            epsilon=c.epsilon,
+            observation=p["observation"].as_dict(),
+            q=p.get("q"),
+        )
     if kind == "step":
         s = p["step"]
-        return Stepped(**base, phase=s.phase, state_name=s.state, action=s.action, reward=s.reward, done=s.done,
-                       q=p.get("q"))
+        return Stepped(
+            **base,
+            phase=s.phase,
+            state_name=s.state,
+            action=s.action,
+            reward=s.reward,
+            done=s.done,
+            q=p.get("q"),
+        )
     if kind == "episode_end":
         r = p["result"]
         return EpisodeEnded(**base, outcome=r.outcome, score=r.score)
     if kind == "committed":
         return Committed(**base, row=p["row"], left=p["left"], q=p.get("q"))
     if kind == "set_end":
-        return SetEnded(**base, set_index=p["set"], episodes=p["episodes"], successes=p["successes"])
+        return SetEnded(
+            **base, set_index=p["set"], episodes=p["episodes"], successes=p["successes"]
+        )
     if kind == "between_sets":
         return SetBoundary(**base, set_index=p["set"], last=p["last"])
     if kind == "state":

@@ -23,20 +23,28 @@ from textual.screen import Screen
 from textual.widgets import Footer, Static
 from textual_plotext import PlotextPlot
 
-from colearn_cli.core import metrics
-from colearn_cli.report import (
+from colearn_cli.analysis.report import (
     LIABILITY_COLOURS,
     STRATEGY_COLOURS,
     STRATEGY_LABELS,
     ParticipantData,
     strip_category,
 )
+from colearn_cli.core import metrics
 from colearn_cli.store import questionnaire as qs
 
 LoadData = Callable[[], ParticipantData]
 
 # plotext colour names nearest the report's palette
-_TERM = {"S1": "blue+", "S2": "orange+", "S3": "green+", "robot": "gray", "human": "white", "perf": "red+", "fluency": "cyan+"}
+_TERM = {
+    "S1": "blue+",
+    "S2": "orange+",
+    "S3": "green+",
+    "robot": "gray",
+    "human": "white",
+    "perf": "red+",
+    "fluency": "cyan+",
+}
 
 
 def _value(v: float | None) -> float:
@@ -85,7 +93,9 @@ class FigurePlot(PlotextPlot):
 
 def draw_performance(plt: Any, d: ParticipantData) -> None:
     sets = list(d.sets)
-    perf = [_value(d.measures[s].performance_rate) if s in d.measures else float("nan") for s in sets]
+    perf = [
+        _value(d.measures[s].performance_rate) if s in d.measures else float("nan") for s in sets
+    ]
     fluency = [_value(d.perception.get(s, {}).get(qs.OVERALL)) for s in sets]
     plt.title("Performance rate (%, left) and perceived fluency (1-7, right) per set")
     if not _finite(perf):
@@ -93,7 +103,9 @@ def draw_performance(plt: Any, d: ParticipantData) -> None:
         return
     plt.plot(sets, perf, marker="dot", color=_TERM["perf"], label="performance %")
     if _finite(fluency):  # some set answered
-        plt.plot(sets, fluency, marker="dot", color=_TERM["fluency"], label="fluency 1-7", yside="right")
+        plt.plot(
+            sets, fluency, marker="dot", color=_TERM["fluency"], label="fluency 1-7", yside="right"
+        )
     plt.ylim(0, 100, yside="left")
     plt.ylim(1, 7, yside="right")
     plt.xticks(sets, [f"set {s}" for s in sets])
@@ -105,9 +117,16 @@ def draw_strategies(plt: Any, d: ParticipantData) -> None:
     if not sets:
         _no_data(plt, _empty_message(d))
         return
-    shares = [[100 * (d.measures[s].strategy_shares.get(n) or 0.0) for s in sets] for n in metrics.STRATEGY_NAMES]
-    plt.stacked_bar([f"set {s}" for s in sets], shares, labels=[STRATEGY_LABELS[n] for n in metrics.STRATEGY_NAMES],
-                    color=[_TERM[n] for n in metrics.STRATEGY_NAMES])
+    shares = [
+        [100 * (d.measures[s].strategy_shares.get(n) or 0.0) for s in sets]
+        for n in metrics.STRATEGY_NAMES
+    ]
+    plt.stacked_bar(
+        [f"set {s}" for s in sets],
+        shares,
+        labels=[STRATEGY_LABELS[n] for n in metrics.STRATEGY_NAMES],
+        color=[_TERM[n] for n in metrics.STRATEGY_NAMES],
+    )
     plt.ylim(0, 100)
 
 
@@ -119,8 +138,12 @@ def draw_liability(plt: Any, d: ParticipantData) -> None:
         return
     robot = [100 * (d.measures[s].liability_shares.get("robot") or 0.0) for s in sets]
     human = [100 * (d.measures[s].liability_shares.get("human") or 0.0) for s in sets]
-    plt.stacked_bar([f"set {s} ({d.measures[s].failures})" for s in sets], [robot, human],
-                    labels=["robot liable", "human liable"], color=[_TERM["robot"], _TERM["human"]])
+    plt.stacked_bar(
+        [f"set {s} ({d.measures[s].failures})" for s in sets],
+        [robot, human],
+        labels=["robot liable", "human liable"],
+        color=[_TERM["robot"], _TERM["human"]],
+    )
     plt.ylim(0, 100)
 
 
@@ -135,7 +158,10 @@ def draw_preference(plt: Any, d: ParticipantData) -> None:
     if not _finite(ups) and not _finite(downs):
         _no_data(plt, "no P_s: a flat Q-table (decomposition = false)\nhas no approach phase")
         return
-    for values, colour, label in ((ups, _TERM["S1"], "P_palm_up"), (downs, _TERM["S2"], "P_palm_down")):
+    for values, colour, label in (
+        (ups, _TERM["S1"], "P_palm_up"),
+        (downs, _TERM["S2"], "P_palm_down"),
+    ):
         if _finite(values):
             plt.plot(episodes, values, color=colour, label=label)
     plt.hline(0, "gray")
@@ -162,7 +188,13 @@ def strip_text(d: ParticipantData) -> Text:
             symbol, colour = STRIP_SYMBOLS.get(category, ("●", colours.get(category, "white")))
             text.append(symbol, style=colour)
         text.append("\n")
-    for key, label in (("S1", "S1"), ("S2", "S2"), ("S3", "S3"), ("robot", "robot liable"), ("human", "human liable")):
+    for key, label in (
+        ("S1", "S1"),
+        ("S2", "S2"),
+        ("S3", "S3"),
+        ("robot", "robot liable"),
+        ("human", "human liable"),
+    ):
         text.append("● ", style=colours[key])
         text.append(f"{label}   ")
     text.append("x aborted")
@@ -236,7 +268,7 @@ class PlotsApp(App[None]):
 if __name__ == "__main__":  # pragma: no cover - a manual look
     import sys
 
-    from colearn_cli.report import load_participant
+    from colearn_cli.analysis.report import load_participant
     from colearn_cli.store import Store
 
     with Store(sys.argv[1]) as store:

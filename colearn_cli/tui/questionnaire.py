@@ -44,7 +44,9 @@ class PointButton(Button):
     """One point of the scale for one item; clicking it answers the item."""
 
     def __init__(self, item_id: int, value: int, label: str) -> None:
-        super().__init__(f"{value}\n{label}", id=f"q{item_id}-p{value}", classes="point", compact=True)
+        super().__init__(
+            f"{value}\n{label}", id=f"q{item_id}-p{value}", classes="point", compact=True
+        )
         self.item_id = item_id
         self.value = value
         self.can_focus = False  # the keys 1..7 answer; focus stays on the form
@@ -158,7 +160,9 @@ class QuestionnaireScreen(Screen[Answers | None]):
 
     def compose(self) -> ComposeResult:
         q = self.questionnaire
-        yield Static(f"{q.title} — participant {self.participant}, after set {self.set_no}", id="q-header")
+        yield Static(
+            f"{q.title} — participant {self.participant}, after set {self.set_no}", id="q-header"
+        )
         if q.instructions:
             yield Static(q.instructions, id="q-instructions")
         items = VerticalScroll(id="q-items")
@@ -193,8 +197,11 @@ class QuestionnaireScreen(Screen[Answers | None]):
         Mount still arrives, with the children removed or being removed: the app is exiting
         (is_attached is False) or the screen has left the stack (and is pruning its children),
         and a query_one would raise NoMatches."""
-        return (self.is_attached and self in self.app.screen_stack
-                and not getattr(self, "_pruning", False))  # Textual's flag while removing the children
+        return (
+            self.is_attached
+            and self in self.app.screen_stack
+            and not getattr(self, "_pruning", False)
+        )  # Textual's flag while removing the children
 
     # --- state -----------------------------------------------------------------------------
 
@@ -247,7 +254,9 @@ class QuestionnaireScreen(Screen[Answers | None]):
         if self.reviewing:
             self.query_one("#q-review").scroll_visible(animate=False)
         else:
-            self.query_one(f"#item-{self.questionnaire.items[self.current].id}").scroll_visible(animate=False)
+            self.query_one(f"#item-{self.questionnaire.items[self.current].id}").scroll_visible(
+                animate=False
+            )
 
     def _summary(self) -> str:
         scale = self.questionnaire.scale
@@ -255,10 +264,14 @@ class QuestionnaireScreen(Screen[Answers | None]):
         for item, value in zip(self.questionnaire.items, self.answers):
             shown = f"{value} {scale.label(value)}" if value is not None else "— not answered —"
             lines.append(f"{item.id:>2}. {item.text}: {shown}")
-        missing = [str(item.id) for item, a in zip(self.questionnaire.items, self.answers) if a is None]
+        missing = [
+            str(item.id) for item, a in zip(self.questionnaire.items, self.answers) if a is None
+        ]
         lines.append("")
         lines.append(
-            "Press enter or Confirm to save." if not missing else f"Still to answer: {', '.join(missing)}."
+            "Press enter or Confirm to save."
+            if not missing
+            else f"Still to answer: {', '.join(missing)}."
         )
         return "\n".join(lines)
 
@@ -316,7 +329,9 @@ class QuestionnaireScreen(Screen[Answers | None]):
             return
         if not self.complete:
             missing = [str(i + 1) for i, a in enumerate(self.answers) if a is None]
-            self.query_one("#q-error", Static).update(f"Not saved: statements {', '.join(missing)} are unanswered.")
+            self.query_one("#q-error", Static).update(
+                f"Not saved: statements {', '.join(missing)} are unanswered."
+            )
             return
         answers: Answers = tuple(int(a) for a in self.answers if a is not None)
         if self._save is not None:
@@ -333,7 +348,13 @@ class QuestionnaireScreen(Screen[Answers | None]):
 
 
 def questionnaire_screen(
-    store: Store, participant: str, set_no: int, *, replace: bool = False, layout: str = ITEM, allow_cancel: bool = True
+    store: Store,
+    participant: str,
+    set_no: int,
+    *,
+    replace: bool = False,
+    layout: str = ITEM,
+    allow_cancel: bool = True,
 ) -> QuestionnaireScreen:
     """The form wired to the store, for `colearn questionnaire` and between the sets of `colearn run`.
 
@@ -349,7 +370,12 @@ def questionnaire_screen(
         qs.record_questionnaire(store, participant, set_no, questionnaire, answers, replace=replace)
 
     return QuestionnaireScreen(
-        questionnaire, participant=participant, set_no=set_no, save=save, layout=layout, allow_cancel=allow_cancel
+        questionnaire,
+        participant=participant,
+        set_no=set_no,
+        save=save,
+        layout=layout,
+        allow_cancel=allow_cancel,
     )
 
 
@@ -372,7 +398,9 @@ class QuestionnaireApp(App[Answers | None]):
         if screen is None:
             if questionnaire is None:
                 raise ValueError("QuestionnaireApp needs a questionnaire or a screen")
-            screen = QuestionnaireScreen(questionnaire, participant=participant, set_no=set_no, save=save, layout=layout)
+            screen = QuestionnaireScreen(
+                questionnaire, participant=participant, set_no=set_no, save=save, layout=layout
+            )
         self._form = screen
 
     def on_mount(self) -> None:

@@ -24,14 +24,18 @@ class CalibrationError(ValueError):
     """The recorded samples cannot give a calibration (too few, degenerate)."""
 
 
-def fit_transform(tracker: Sequence[Sequence[float]], base: Sequence[Sequence[float]]) -> tuple[np.ndarray, np.ndarray, float]:
+def fit_transform(
+    tracker: Sequence[Sequence[float]], base: Sequence[Sequence[float]]
+) -> tuple[np.ndarray, np.ndarray, float]:
     """The rotation R and translation t with base ~ R @ tracker + t (Kabsch), and the RMS error in m."""
     a = np.asarray(tracker, float)
     b = np.asarray(base, float)
     if a.shape != b.shape or a.ndim != 2 or a.shape[1] != 3:
         raise CalibrationError("tracker and robot points must be matching lists of 3-D points")
     if len(a) < 3:
-        raise CalibrationError(f"{len(a)} point pairs; the transform needs at least 3, not on one line")
+        raise CalibrationError(
+            f"{len(a)} point pairs; the transform needs at least 3, not on one line"
+        )
     ca, cb = a.mean(axis=0), b.mean(axis=0)
     h = (a - ca).T @ (b - cb)
     if np.linalg.matrix_rank(a - ca, tol=1e-3) < 2:
@@ -44,7 +48,9 @@ def fit_transform(tracker: Sequence[Sequence[float]], base: Sequence[Sequence[fl
     return r, t, rms
 
 
-def workspace_box(points: Sequence[Sequence[float]], margin_m: float = 0.0) -> tuple[list[float], list[float]]:
+def workspace_box(
+    points: Sequence[Sequence[float]], margin_m: float = 0.0
+) -> tuple[list[float], list[float]]:
     """The axis-aligned box around the swept positions (base frame), grown by `margin_m`."""
     p = np.asarray(points, float)
     if p.ndim != 2 or len(p) < 2:
@@ -53,7 +59,8 @@ def workspace_box(points: Sequence[Sequence[float]], margin_m: float = 0.0) -> t
     if np.any(hi - lo < 0.02):
         raise CalibrationError(
             "the sweep spans less than 2 cm on some axis ("
-            + ", ".join(f"{k} {v:.3f} m" for k, v in zip("xyz", hi - lo)) + "); move the glove through the whole box"
+            + ", ".join(f"{k} {v:.3f} m" for k, v in zip("xyz", hi - lo))
+            + "); move the glove through the whole box"
         )
     return [round(float(x), 4) for x in lo], [round(float(x), 4) for x in hi]
 
@@ -75,11 +82,15 @@ def palm_axis(orientations_up: Sequence[Sequence[float]], rotation: np.ndarray) 
     return [round(float(x), 4) for x in mean / n]
 
 
-def palm_angle_deg(orientation: Sequence[float], axis: Sequence[float], rotation: np.ndarray, up: bool) -> float:
+def palm_angle_deg(
+    orientation: Sequence[float], axis: Sequence[float], rotation: np.ndarray, up: bool
+) -> float:
     """How far (degrees) the palm normal of one orientation is from straight up (or down)."""
     n = np.asarray(rotation, float) @ (rosmsg.quat_to_matrix(orientation) @ np.asarray(axis, float))
     target = 1.0 if up else -1.0
-    return math.degrees(math.acos(max(-1.0, min(1.0, float(n[2]) * target / float(np.linalg.norm(n))))))
+    return math.degrees(
+        math.acos(max(-1.0, min(1.0, float(n[2]) * target / float(np.linalg.norm(n)))))
+    )
 
 
 @dataclass(frozen=True, slots=True)
@@ -104,16 +115,22 @@ class GloveFeed:
         if bridge is None and (hw["glove.source"] == "ros" or need_robot):
             from colearn_cli.worlds.ros import RoslibpyBridge  # noqa: PLC0415
 
-            self.bridge = RoslibpyBridge(hw["bridge.host"], int(hw["bridge.port"]), float(hw["bridge.connect_timeout_s"]))
+            self.bridge = RoslibpyBridge(
+                hw["bridge.host"], int(hw["bridge.port"]), float(hw["bridge.connect_timeout_s"])
+            )
         if hw["glove.source"] == "ros":
             self.bridge.subscribe(hw["glove.pose_topic"], hw["glove.pose_type"], self._on_pose)
         else:
             from colearn_cli.worlds.natnet import NatNetReceiver, parse_version  # noqa: PLC0415
 
             self._natnet = NatNetReceiver(
-                int(hw["glove.rigid_body_id"]), parse_version(hw["glove.natnet_version"]), self._on_natnet,
-                local=hw["glove.natnet_local"], data_port=int(hw["glove.natnet_data_port"]),
-                multicast=hw["glove.natnet_multicast"], server=hw["glove.natnet_server"],
+                int(hw["glove.rigid_body_id"]),
+                parse_version(hw["glove.natnet_version"]),
+                self._on_natnet,
+                local=hw["glove.natnet_local"],
+                data_port=int(hw["glove.natnet_data_port"]),
+                multicast=hw["glove.natnet_multicast"],
+                server=hw["glove.natnet_server"],
                 command_port=int(hw["glove.natnet_command_port"]),
             )
         if need_robot:
@@ -135,7 +152,11 @@ class GloveFeed:
         except rosmsg.MessageError:
             return
         ok = all(math.isfinite(v) for v in p.position + p.orientation)
-        self._add(GloveSample(time.monotonic(), p.position if ok else None, p.orientation if ok else None, ok))
+        self._add(
+            GloveSample(
+                time.monotonic(), p.position if ok else None, p.orientation if ok else None, ok
+            )
+        )
 
     def _on_natnet(self, sample: Any) -> None:
         b = sample.body
@@ -188,7 +209,12 @@ class GloveFeed:
             self.bridge.close()
 
 
-def to_base(hw: HardwareProfile, position: Sequence[float], rotation: np.ndarray | None = None, translation: np.ndarray | None = None) -> np.ndarray:
+def to_base(
+    hw: HardwareProfile,
+    position: Sequence[float],
+    rotation: np.ndarray | None = None,
+    translation: np.ndarray | None = None,
+) -> np.ndarray:
     r = np.array(hw["calibration.rotation"], float) if rotation is None else rotation
     t = np.array(hw["calibration.translation_m"], float) if translation is None else translation
     return r @ np.asarray(position, float) + t

@@ -22,8 +22,8 @@ from colearn_cli.core.signals import (
     DONE,
     FLOOR,
     HUMAN_HAND,
-    RUNNING,
     ROBOT_HAND,
+    RUNNING,
     Signals,
     TaskStatus,
 )
@@ -83,8 +83,14 @@ class EventWorld(World):
 
     name = "events"
 
-    def __init__(self, protocol: Protocol, human: HumanModel, rng: np.random.Generator,
-                 human_rng: np.random.Generator, durations: Durations | None = None) -> None:
+    def __init__(
+        self,
+        protocol: Protocol,
+        human: HumanModel,
+        rng: np.random.Generator,
+        human_rng: np.random.Generator,
+        durations: Durations | None = None,
+    ) -> None:
         self.protocol = protocol
         self.human = human
         self.rng = rng
@@ -156,7 +162,9 @@ class EventWorld(World):
         self.human.begin_episode(self.human_rng)
         # the robot goes back home and takes the object (reset_seconds); then the human presses
         # the button after a reaction
-        self._schedule(self.protocol.reset_seconds + self.human.reaction_time(self.human_rng), "button_down")
+        self._schedule(
+            self.protocol.reset_seconds + self.human.reaction_time(self.human_rng), "button_down"
+        )
         return self.signals()
 
     def now(self) -> float:
@@ -179,11 +187,17 @@ class EventWorld(World):
             return
         if action in ("drop", "serve"):
             if self.loc == HOME:
-                self._schedule(self._sample(d.orient_at_home), f"motion_end:{action}@home", "motion")
+                self._schedule(
+                    self._sample(d.orient_at_home), f"motion_end:{action}@home", "motion"
+                )
             elif self.loc == MOVING:
-                self._schedule(self._sample(d.orient_and_arrive), f"motion_end:{action}@human", "motion")
+                self._schedule(
+                    self._sample(d.orient_and_arrive), f"motion_end:{action}@human", "motion"
+                )
             else:  # already there: only the wrist turns
-                self._schedule(self._sample(d.orient_at_home), f"motion_end:{action}@human", "motion")
+                self._schedule(
+                    self._sample(d.orient_at_home), f"motion_end:{action}@human", "motion"
+                )
             return
         if action == "open_partial":
             dur = self._sample(d.open_partial) if self.closure > self.partial else 0.1
@@ -218,7 +232,9 @@ class EventWorld(World):
         sig = self._sig
         if sig is None:
             running = self.stage == RUNNING
-            lost_for = (self.t - self.lost_since) if (running and self.lost_since is not None) else 0.0
+            lost_for = (
+                (self.t - self.lost_since) if (running and self.lost_since is not None) else 0.0
+            )
             sig = Signals(
                 t=self.t,
                 hand_position=self._in_pos if self.hand_in else self._out_pos,
@@ -249,7 +265,9 @@ class EventWorld(World):
         t = self.t - self.t0 if running else -1.0
         return Perception(
             t=t,
-            time_left=max(0.0, self.protocol.episode_seconds - t) if running else self.protocol.episode_seconds,
+            time_left=max(0.0, self.protocol.episode_seconds - t)
+            if running
+            else self.protocol.episode_seconds,
             robot_location=self.loc,
             robot_orientation=self.orient,
             closure=self.closure,
@@ -265,7 +283,7 @@ class EventWorld(World):
     def _handle(self, kind: str) -> None:
         d = self.d
         if kind.startswith("motion_end:"):
-            self._motion_end(kind[len("motion_end:"):])
+            self._motion_end(kind[len("motion_end:") :])
         elif kind == "consult":
             self._consult_at = math.inf
             self._consult()
@@ -319,7 +337,9 @@ class EventWorld(World):
                 self._release_falling()
         elif kind == "land":
             if self.obj == FALLING:
-                self.obj = WITH_HUMAN if self.catch_ok and self.hand_in and self.palm_up else ON_FLOOR
+                self.obj = (
+                    WITH_HUMAN if self.catch_ok and self.hand_in and self.palm_up else ON_FLOOR
+                )
                 self._changed()
         elif kind == "track_fail":
             if self.stage == RUNNING and self.lost_since is not None:
@@ -371,7 +391,9 @@ class EventWorld(World):
             self._schedule(self._sample(self.d.pull_build), "pull_on")
 
     def _consult(self) -> None:
-        intent = self.human.act(self._perception(), self.t - self.t0 if self.stage == RUNNING else -1.0)
+        intent = self.human.act(
+            self._perception(), self.t - self.t0 if self.stage == RUNNING else -1.0
+        )
         self.intent = intent
         d = self.d
         if self.stage != RUNNING:

@@ -61,7 +61,11 @@ class Key:
 
     def allowed(self) -> str:
         if self.types:
-            return "one of " + ", ".join(self.types) + (" (or empty: not used)" if self.optional else "")
+            return (
+                "one of "
+                + ", ".join(self.types)
+                + (" (or empty: not used)" if self.optional else "")
+            )
         if self.choices:
             return "one of " + ", ".join(self.choices)
         if self.kind == "bool":
@@ -73,7 +77,9 @@ class Key:
         if self.kind == "mat3":
             return "a 3x3 rotation matrix (rows), orthonormal with determinant 1"
         if self.kind == "joints":
-            return "a list of 7 joint angles in rad" + (" (or empty: not used)" if self.optional else "")
+            return "a list of 7 joint angles in rad" + (
+                " (or empty: not used)" if self.optional else ""
+            )
         if self.kind == "names":
             return "a list of joint names"
         if self.kind == "str":
@@ -95,79 +101,254 @@ SCHEMA: dict[str, Key] = {
     # where rosbridge listens
     "bridge.host": _k("bridge", "str", "127.0.0.1", "rosbridge host"),
     "bridge.port": _k("bridge", "int", 9090, "rosbridge websocket port", lo=1, hi=65535),
-    "bridge.connect_timeout_s": _k("bridge", "float", 5.0, "give up connecting after", lo=0.1, hi=120),
-    "bridge.action_topic": _k("bridge", "str", "/colearn/action", "colearn announces each action it starts here (std_msgs/String, for rosbag records)", optional=True),
+    "bridge.connect_timeout_s": _k(
+        "bridge", "float", 5.0, "give up connecting after", lo=0.1, hi=120
+    ),
+    "bridge.action_topic": _k(
+        "bridge",
+        "str",
+        "/colearn/action",
+        "colearn announces each action it starts here (std_msgs/String, for rosbag records)",
+        optional=True,
+    ),
     # the arm
-    "arm.driver": _k("arm", "str", "iiwa_stack", "the ROS driver", choices=("iiwa_stack", "lbr_fri_ros2", "other")),
+    "arm.driver": _k(
+        "arm",
+        "str",
+        "iiwa_stack",
+        "the ROS driver",
+        choices=("iiwa_stack", "lbr_fri_ros2", "other"),
+    ),
     "arm.command_topic": _k("arm", "str", "/iiwa/command/CartesianPose", "where set-points go"),
-    "arm.command_type": _k("arm", "str", "geometry_msgs/PoseStamped", "set-point message type", types=ARM_COMMAND_TYPES),
+    "arm.command_type": _k(
+        "arm", "str", "geometry_msgs/PoseStamped", "set-point message type", types=ARM_COMMAND_TYPES
+    ),
     "arm.state_topic": _k("arm", "str", "/iiwa/state/CartesianPose", "the measured arm state"),
-    "arm.state_type": _k("arm", "str", "geometry_msgs/PoseStamped", "arm state message type", types=ARM_STATE_TYPES),
-    "arm.wrench_topic": _k("arm", "str", "/iiwa/state/CartesianWrench", "end-effector wrench", optional=True),
-    "arm.wrench_type": _k("arm", "str", "geometry_msgs/WrenchStamped", "wrench message type", types=WRENCH_TYPES),
-    "arm.joint_names": _k("arm", "names", [f"iiwa_joint_{i}" for i in range(1, 8)], "joint order for JointState"),
+    "arm.state_type": _k(
+        "arm", "str", "geometry_msgs/PoseStamped", "arm state message type", types=ARM_STATE_TYPES
+    ),
+    "arm.wrench_topic": _k(
+        "arm", "str", "/iiwa/state/CartesianWrench", "end-effector wrench", optional=True
+    ),
+    "arm.wrench_type": _k(
+        "arm", "str", "geometry_msgs/WrenchStamped", "wrench message type", types=WRENCH_TYPES
+    ),
+    "arm.joint_names": _k(
+        "arm", "names", [f"iiwa_joint_{i}" for i in range(1, 8)], "joint order for JointState"
+    ),
     "arm.frame_id": _k("arm", "str", "iiwa_link_0", "the robot base frame of the set-points"),
-    "arm.tool_offset_m": _k("arm", "float", 0.126, "flange to tool centre along the flange z (forward kinematics)", lo=0, hi=1),
-    "arm.command_rate_hz": _k("arm", "float", 50.0, "how often interpolated set-points are sent", lo=1, hi=1000),
+    "arm.tool_offset_m": _k(
+        "arm",
+        "float",
+        0.126,
+        "flange to tool centre along the flange z (forward kinematics)",
+        lo=0,
+        hi=1,
+    ),
+    "arm.command_rate_hz": _k(
+        "arm", "float", 50.0, "how often interpolated set-points are sent", lo=1, hi=1000
+    ),
     # the qb SoftHand (synergy controller)
-    "hand.command_topic": _k("hand", "str", "/qbhand1/control/qbhand1_synergy_trajectory_controller/command", "closure trajectory"),
-    "hand.command_type": _k("hand", "str", "trajectory_msgs/JointTrajectory", "closure command type", types=HAND_COMMAND_TYPES),
-    "hand.joint_name": _k("hand", "str", "qbhand1_synergy_joint", "the synergy joint, 0 open .. 1 closed"),
-    "hand.state_topic": _k("hand", "str", "/qbhand1/joint_states", "the measured closure", optional=True),
-    "hand.state_type": _k("hand", "str", "sensor_msgs/JointState", "hand state type", types=HAND_STATE_TYPES),
+    "hand.command_topic": _k(
+        "hand",
+        "str",
+        "/qbhand1/control/qbhand1_synergy_trajectory_controller/command",
+        "closure trajectory",
+    ),
+    "hand.command_type": _k(
+        "hand",
+        "str",
+        "trajectory_msgs/JointTrajectory",
+        "closure command type",
+        types=HAND_COMMAND_TYPES,
+    ),
+    "hand.joint_name": _k(
+        "hand", "str", "qbhand1_synergy_joint", "the synergy joint, 0 open .. 1 closed"
+    ),
+    "hand.state_topic": _k(
+        "hand", "str", "/qbhand1/joint_states", "the measured closure", optional=True
+    ),
+    "hand.state_type": _k(
+        "hand", "str", "sensor_msgs/JointState", "hand state type", types=HAND_STATE_TYPES
+    ),
     # the glove
-    "glove.source": _k("glove", "str", "ros", "where the glove pose comes from", choices=("ros", "natnet")),
-    "glove.pose_topic": _k("glove", "str", "/mocap_node/glove/pose", "mocap_optitrack / vrpn_client_ros pose"),
-    "glove.pose_type": _k("glove", "str", "geometry_msgs/PoseStamped", "glove pose type", types=GLOVE_POSE_TYPES),
-    "glove.grasp_topic": _k("glove", "str", "", "the glove's own grasp signal, if it has one", optional=True),
-    "glove.grasp_type": _k("glove", "str", "std_msgs/Bool", "grasp message type", types=GRASP_TYPES),
-    "glove.natnet_server": _k("glove", "str", "127.0.0.1", "Motive's address (unicast: where NAT_CONNECT goes)"),
-    "glove.natnet_multicast": _k("glove", "str", "239.255.42.99", "multicast group (empty: unicast)", optional=True),
+    "glove.source": _k(
+        "glove", "str", "ros", "where the glove pose comes from", choices=("ros", "natnet")
+    ),
+    "glove.pose_topic": _k(
+        "glove", "str", "/mocap_node/glove/pose", "mocap_optitrack / vrpn_client_ros pose"
+    ),
+    "glove.pose_type": _k(
+        "glove", "str", "geometry_msgs/PoseStamped", "glove pose type", types=GLOVE_POSE_TYPES
+    ),
+    "glove.grasp_topic": _k(
+        "glove", "str", "", "the glove's own grasp signal, if it has one", optional=True
+    ),
+    "glove.grasp_type": _k(
+        "glove", "str", "std_msgs/Bool", "grasp message type", types=GRASP_TYPES
+    ),
+    "glove.natnet_server": _k(
+        "glove", "str", "127.0.0.1", "Motive's address (unicast: where NAT_CONNECT goes)"
+    ),
+    "glove.natnet_multicast": _k(
+        "glove", "str", "239.255.42.99", "multicast group (empty: unicast)", optional=True
+    ),
     "glove.natnet_local": _k("glove", "str", "0.0.0.0", "local interface address to receive on"),
     "glove.natnet_data_port": _k("glove", "int", 1511, "NatNet data port", lo=0, hi=65535),
     "glove.natnet_command_port": _k("glove", "int", 1510, "NatNet command port", lo=0, hi=65535),
-    "glove.natnet_version": _k("glove", "str", "3.1", "NatNet protocol version Motive streams", choices=("2.6", "2.7", "2.8", "2.9", "2.10", "2.11", "3.0", "3.1", "4.0", "4.1")),
-    "glove.rigid_body_id": _k("glove", "int", 1, "streaming id of the glove's rigid body", lo=0, hi=2**31 - 1),
+    "glove.natnet_version": _k(
+        "glove",
+        "str",
+        "3.1",
+        "NatNet protocol version Motive streams",
+        choices=("2.6", "2.7", "2.8", "2.9", "2.10", "2.11", "3.0", "3.1", "4.0", "4.1"),
+    ),
+    "glove.rigid_body_id": _k(
+        "glove", "int", 1, "streaming id of the glove's rigid body", lo=0, hi=2**31 - 1
+    ),
     # calibration (written by `colearn calibrate`)
-    "calibration.rotation": _k("calibration", "mat3", _I3, "tracker frame -> robot base frame, rotation"),
-    "calibration.translation_m": _k("calibration", "vec3", [0.0, 0.0, 0.0], "tracker frame -> robot base frame, translation"),
-    "calibration.palm_axis": _k("calibration", "vec3", [0.0, 0.0, -1.0], "the palm normal in the glove's body frame"),
-    "calibration.workspace_lo": _k("calibration", "vec3", [0.35, -0.35, 0.55], "workspace box, lower corner, robot base frame"),
-    "calibration.workspace_hi": _k("calibration", "vec3", [0.85, 0.35, 1.15], "workspace box, upper corner, robot base frame"),
-    "calibration.grasp_radius_m": _k("calibration", "float", 0.16, "glove this close to the robot hand is at the object (a palm held up to catch waits 14 cm below)", lo=0.01, hi=1),
-    "calibration.take_away_m": _k("calibration", "float", 0.12, "a grasping glove this far from the open hand has taken the object", lo=0.01, hi=1),
+    "calibration.rotation": _k(
+        "calibration", "mat3", _I3, "tracker frame -> robot base frame, rotation"
+    ),
+    "calibration.translation_m": _k(
+        "calibration", "vec3", [0.0, 0.0, 0.0], "tracker frame -> robot base frame, translation"
+    ),
+    "calibration.palm_axis": _k(
+        "calibration", "vec3", [0.0, 0.0, -1.0], "the palm normal in the glove's body frame"
+    ),
+    "calibration.workspace_lo": _k(
+        "calibration", "vec3", [0.35, -0.35, 0.55], "workspace box, lower corner, robot base frame"
+    ),
+    "calibration.workspace_hi": _k(
+        "calibration", "vec3", [0.85, 0.35, 1.15], "workspace box, upper corner, robot base frame"
+    ),
+    "calibration.grasp_radius_m": _k(
+        "calibration",
+        "float",
+        0.16,
+        "glove this close to the robot hand is at the object (a palm held up to catch waits 14 cm below)",
+        lo=0.01,
+        hi=1,
+    ),
+    "calibration.take_away_m": _k(
+        "calibration",
+        "float",
+        0.12,
+        "a grasping glove this far from the open hand has taken the object",
+        lo=0.01,
+        hi=1,
+    ),
     # the predetermined motions (robot base frame; quaternions x, y, z, w). The defaults are the
     # PyBullet world's (tests/worlds/test_ros_hardware.py keeps them equal): tool frame z out of
     # the flange towards the human, y the SoftHand's palm normal.
     "poses.home_position": _k("poses", "vec3", [0.35, -0.25, 0.75], "home, holding the object"),
-    "poses.home_orientation": _k("poses", "quat", [0.0, 0.7071068, 0.0, 0.7071068], "home and en route: palm sideways"),
-    "poses.handover_position": _k("poses", "vec3", [0.60, 0.0, 0.92], "the handover point when no hand is in the workspace"),
+    "poses.home_orientation": _k(
+        "poses", "quat", [0.0, 0.7071068, 0.0, 0.7071068], "home and en route: palm sideways"
+    ),
+    "poses.handover_position": _k(
+        "poses", "vec3", [0.60, 0.0, 0.92], "the handover point when no hand is in the workspace"
+    ),
     "poses.drop_orientation": _k("poses", "quat", [-0.5, 0.5, -0.5, 0.5], "robot palm down (drop)"),
     "poses.serve_orientation": _k("poses", "quat", [0.5, 0.5, 0.5, 0.5], "robot palm up (serve)"),
-    "poses.en_route": _k("poses", "float", 0.6, "go_to_human goes this fraction of the way; drop / serve arrive", lo=0.0, hi=1.0),
-    "poses.follow_hand": _k("poses", "bool", True, "hand over above the tracked hand when it is in the workspace (Cartesian commands only)"),
-    "poses.catch_above_m": _k("poses", "float", 0.14, "the object this far above a hand in the workspace", lo=0.0, hi=0.5),
-    "poses.reach_lo": _k("poses", "vec3", [0.50, -0.25, 0.85], "handover targets are clamped into this box, lower corner"),
-    "poses.reach_hi": _k("poses", "vec3", [0.70, 0.25, 0.98], "handover targets are clamped into this box, upper corner"),
-    "poses.home_joints": _k("poses", "joints", [], "home, joint space (joint commands only)", optional=True),
-    "poses.handover_joints": _k("poses", "joints", [], "at the handover point, palm sideways, joint space", optional=True),
-    "poses.drop_joints": _k("poses", "joints", [], "drop at the handover point, joint space", optional=True),
-    "poses.serve_joints": _k("poses", "joints", [], "serve at the handover point, joint space", optional=True),
+    "poses.en_route": _k(
+        "poses",
+        "float",
+        0.6,
+        "go_to_human goes this fraction of the way; drop / serve arrive",
+        lo=0.0,
+        hi=1.0,
+    ),
+    "poses.follow_hand": _k(
+        "poses",
+        "bool",
+        True,
+        "hand over above the tracked hand when it is in the workspace (Cartesian commands only)",
+    ),
+    "poses.catch_above_m": _k(
+        "poses", "float", 0.14, "the object this far above a hand in the workspace", lo=0.0, hi=0.5
+    ),
+    "poses.reach_lo": _k(
+        "poses",
+        "vec3",
+        [0.50, -0.25, 0.85],
+        "handover targets are clamped into this box, lower corner",
+    ),
+    "poses.reach_hi": _k(
+        "poses",
+        "vec3",
+        [0.70, 0.25, 0.98],
+        "handover targets are clamped into this box, upper corner",
+    ),
+    "poses.home_joints": _k(
+        "poses", "joints", [], "home, joint space (joint commands only)", optional=True
+    ),
+    "poses.handover_joints": _k(
+        "poses", "joints", [], "at the handover point, palm sideways, joint space", optional=True
+    ),
+    "poses.drop_joints": _k(
+        "poses", "joints", [], "drop at the handover point, joint space", optional=True
+    ),
+    "poses.serve_joints": _k(
+        "poses", "joints", [], "serve at the handover point, joint space", optional=True
+    ),
     # limits colearn never exceeds (the controller's own limits stay in charge)
-    "limits.max_speed_m_s": _k("limits", "float", 0.25, "end-effector speed of the set-points", lo=0.001, hi=1.0),
-    "limits.max_angular_speed_rad_s": _k("limits", "float", 0.8, "end-effector rotation speed", lo=0.001, hi=3.0),
-    "limits.max_joint_speed_rad_s": _k("limits", "float", 0.6, "joint speed of the set-points", lo=0.001, hi=2.0),
-    "limits.closure_s": _k("limits", "float", 0.6, "the hand's fastest full open/close", lo=0.05, hi=10),
+    "limits.max_speed_m_s": _k(
+        "limits", "float", 0.25, "end-effector speed of the set-points", lo=0.001, hi=1.0
+    ),
+    "limits.max_angular_speed_rad_s": _k(
+        "limits", "float", 0.8, "end-effector rotation speed", lo=0.001, hi=3.0
+    ),
+    "limits.max_joint_speed_rad_s": _k(
+        "limits", "float", 0.6, "joint speed of the set-points", lo=0.001, hi=2.0
+    ),
+    "limits.closure_s": _k(
+        "limits", "float", 0.6, "the hand's fastest full open/close", lo=0.05, hi=10
+    ),
     # the watchdog
-    "watchdog.quiet_limit_s": _k("watchdog", "float", 0.3, "a stream quiet for longer trips the watchdog", lo=0.02, hi=5),
-    "watchdog.stop_within_s": _k("watchdog", "float", 0.05, "the stop is commanded within this after a trip", lo=0.005, hi=1),
-    "watchdog.sensor_rate_hz": _k("watchdog", "float", 100.0, "how often the watchdog and advance() look", lo=10, hi=2000),
-    "watchdog.max_hand_jump_m": _k("watchdog", "float", 0.25, "glove moving further between two frames is a jump", lo=0.01, hi=5),
-    "watchdog.max_ee_jump_m": _k("watchdog", "float", 0.05, "end effector moving further between two states is a jump", lo=0.001, hi=1),
-    "watchdog.tracking_invalid_trips": _k("watchdog", "bool", True, "invalid tracking for longer than the limit trips"),
+    "watchdog.quiet_limit_s": _k(
+        "watchdog", "float", 0.3, "a stream quiet for longer trips the watchdog", lo=0.02, hi=5
+    ),
+    "watchdog.stop_within_s": _k(
+        "watchdog", "float", 0.05, "the stop is commanded within this after a trip", lo=0.005, hi=1
+    ),
+    "watchdog.sensor_rate_hz": _k(
+        "watchdog", "float", 100.0, "how often the watchdog and advance() look", lo=10, hi=2000
+    ),
+    "watchdog.max_hand_jump_m": _k(
+        "watchdog",
+        "float",
+        0.25,
+        "glove moving further between two frames is a jump",
+        lo=0.01,
+        hi=5,
+    ),
+    "watchdog.max_ee_jump_m": _k(
+        "watchdog",
+        "float",
+        0.05,
+        "end effector moving further between two states is a jump",
+        lo=0.001,
+        hi=1,
+    ),
+    "watchdog.tracking_invalid_trips": _k(
+        "watchdog", "bool", True, "invalid tracking for longer than the limit trips"
+    ),
     # how the outcome is judged
-    "outcome.mode": _k("outcome", "str", "inferred", "inferred: from closure and glove; operator: only the experimenter's mark", choices=("inferred", "operator")),
-    "outcome.fall_s": _k("outcome", "float", 0.5, "released with no hand at the object: on the floor after", lo=0.05, hi=5),
+    "outcome.mode": _k(
+        "outcome",
+        "str",
+        "inferred",
+        "inferred: from closure and glove; operator: only the experimenter's mark",
+        choices=("inferred", "operator"),
+    ),
+    "outcome.fall_s": _k(
+        "outcome",
+        "float",
+        0.5,
+        "released with no hand at the object: on the floor after",
+        lo=0.05,
+        hi=5,
+    ),
 }
 
 SECTIONS = tuple(dict.fromkeys(k.section for k in SCHEMA.values()))
@@ -232,7 +413,9 @@ def _coerce(key: str, raw: Any, origin: str) -> Any:
         # renormalise only what needs it, so that a profile written back reads back the same
         return [float(x) / norm for x in raw] if abs(norm - 1.0) > 1e-9 else [float(x) for x in raw]
     if kind == "mat3":
-        if len(raw) != 3 or not all(isinstance(r, list) and len(r) == 3 and all(_number(x) for x in r) for r in raw):
+        if len(raw) != 3 or not all(
+            isinstance(r, list) and len(r) == 3 and all(_number(x) for x in r) for r in raw
+        ):
             raise _fail(origin, key, raw, "has the wrong shape")
         m = [[float(x) for x in r] for r in raw]
         for i in range(3):
@@ -265,10 +448,14 @@ def _check_relations(values: dict[str, Any], origin: str) -> None:
         )
     axis = values["calibration.palm_axis"]
     if math.sqrt(sum(x * x for x in axis)) < 1e-6:
-        raise HardwareError(f"{origin}: calibration.palm_axis = {axis} is zero; allowed: a non-zero vector")
+        raise HardwareError(
+            f"{origin}: calibration.palm_axis = {axis} is zero; allowed: a non-zero vector"
+        )
     rlo, rhi = values["poses.reach_lo"], values["poses.reach_hi"]
     if not all(a <= b for a, b in zip(rlo, rhi)):
-        raise HardwareError(f"{origin}: poses.reach_lo = {rlo} is above poses.reach_hi = {rhi}; allowed: lo <= hi on every axis")
+        raise HardwareError(
+            f"{origin}: poses.reach_lo = {rlo} is above poses.reach_hi = {rhi}; allowed: lo <= hi on every axis"
+        )
     if normalise_type(values["arm.command_type"]) in JOINT_COMMAND_TYPES:
         if values["poses.follow_hand"]:
             raise HardwareError(
@@ -282,7 +469,11 @@ def _check_relations(values: dict[str, Any], origin: str) -> None:
                     f"{origin}: {key} is empty but arm.command_type = {values['arm.command_type']!r} "
                     "sends joint positions; allowed: a list of 7 joint angles in rad"
                 )
-    if values["glove.source"] == "natnet" and values["glove.natnet_data_port"] == 0 and values["glove.natnet_multicast"]:
+    if (
+        values["glove.source"] == "natnet"
+        and values["glove.natnet_data_port"] == 0
+        and values["glove.natnet_multicast"]
+    ):
         raise HardwareError(
             f"{origin}: glove.natnet_data_port = 0 with multicast; allowed: the port Motive streams to (1511)"
         )
@@ -313,7 +504,13 @@ class HardwareProfile:
     def __getattr__(self, section: str) -> Section:
         if section in SECTIONS:
             prefix = section + "."
-            return Section({k[len(prefix):]: v for k, v in self.__dict__["values"].items() if k.startswith(prefix)})
+            return Section(
+                {
+                    k[len(prefix) :]: v
+                    for k, v in self.__dict__["values"].items()
+                    if k.startswith(prefix)
+                }
+            )
         raise AttributeError(section)
 
     def __getitem__(self, key: str) -> Any:
@@ -369,7 +566,10 @@ def load_hardware(name_or_path: str | Path) -> HardwareProfile:
 
 
 def profile_from_dict(
-    data: dict[str, Any], origin: str = "profile", path: str | None = None, default_name: str = "custom"
+    data: dict[str, Any],
+    origin: str = "profile",
+    path: str | None = None,
+    default_name: str = "custom",
 ) -> HardwareProfile:
     """A profile from nested TOML-like data (sections of keys); missing keys take their defaults."""
     data = dict(data)
@@ -378,14 +578,18 @@ def profile_from_dict(
     values = {k: spec.default for k, spec in SCHEMA.items()}
     for section, body in data.items():
         if section not in SECTIONS:
-            raise HardwareError(f"{origin}: unknown section [{section}]; allowed: {', '.join(SECTIONS)}")
+            raise HardwareError(
+                f"{origin}: unknown section [{section}]; allowed: {', '.join(SECTIONS)}"
+            )
         if not isinstance(body, dict):
             raise HardwareError(f"{origin}: [{section}] must be a table of keys")
         for key, raw in body.items():
             full = f"{section}.{key}"
             if full not in SCHEMA:
                 allowed = [k.split(".", 1)[1] for k, s in SCHEMA.items() if s.section == section]
-                raise HardwareError(f"{origin}: unknown key {full}; allowed in [{section}]: {', '.join(allowed)}")
+                raise HardwareError(
+                    f"{origin}: unknown key {full}; allowed in [{section}]: {', '.join(allowed)}"
+                )
             values[full] = _coerce(full, raw, origin)
     _check_relations(values, origin)
     return HardwareProfile(name=str(name), path=path, values=values, description=str(description))

@@ -108,7 +108,10 @@ class _Reader:
 def parse_frame(payload: bytes | memoryview, version: tuple[int, int]) -> Frame:
     """Parse the body of a NAT_FRAMEOFDATA message (after the 4-byte header) up to its rigid bodies."""
     major, minor = version
-    sized = (major, minor) >= (4, 1)  # NatNet 4.1: every section's count is followed by its byte size
+    sized = (major, minor) >= (
+        4,
+        1,
+    )  # NatNet 4.1: every section's count is followed by its byte size
     r = _Reader(payload)
     number = r.int()
     # marker sets: name, n markers x 3 floats
@@ -240,7 +243,10 @@ class NatNetReceiver:
         while not self._stop.is_set():
             if not self._multicast and time.monotonic() - last_keepalive > 1.0:
                 try:
-                    self.sock.sendto(connect_packet() if last_keepalive == 0.0 else keepalive_packet(), self._server)
+                    self.sock.sendto(
+                        connect_packet() if last_keepalive == 0.0 else keepalive_packet(),
+                        self._server,
+                    )
                 except OSError:
                     pass
                 last_keepalive = time.monotonic()

@@ -14,7 +14,7 @@ import threading
 
 from colearn_cli.core.clock import Clock
 from colearn_cli.core.signals import Signals
-from colearn_cli.core.world import Until, WorldWrapper
+from colearn_cli.core.world import Until, World, WorldWrapper
 
 #: longest single wait, s of real time: the abort poll rate while nothing happens
 MAX_WAIT_S = 0.02

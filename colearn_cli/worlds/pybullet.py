@@ -50,7 +50,9 @@ from colearn_cli.core.signals import (
 from colearn_cli.worlds.base import Until, World
 
 # -- simulation rates ------------------------------------------------------------------------
-DT: Final = 1.0 / 120.0  # physics step, s (120 Hz holds these masses and grips; half the cost of 240)
+DT: Final = (
+    1.0 / 120.0
+)  # physics step, s (120 Hz holds these masses and grips; half the cost of 240)
 CONTROL_EVERY: Final = 2  # physics steps per control tick (60 Hz): setpoints, grasps, `until`
 CONTROL_DT: Final = DT * CONTROL_EVERY
 SOLVER_ITERATIONS: Final = 20
@@ -90,12 +92,20 @@ TCP_REACH_HI: Final = (0.70, 0.25, 0.98)  # the arm reaches every orientation wi
 REACH_TOLERANCE_M: Final = 0.002  # an IK solution further off than this is retried from other seeds
 ROTATION_TOLERANCE_RAD: Final = 0.01  # (about half a degree)
 #: further IK seeds (elbow and wrist configurations) tried when the first seed falls short
-IK_SEEDS: Final = ((0.0, 0.6, 0.0, -1.4, 0.0, -0.8, 0.0), (0.0, -0.3, 0.0, -1.8, 0.0, 0.6, 0.0),
-                   (0.0, 0.3, 0.0, -1.2, 0.0, 1.6, 0.0), (0.0, 0.8, 0.0, -1.0, 0.0, 1.3, 0.0),
-                   (0.4, 0.7, -0.5, -1.3, 0.3, 1.0, 0.0), (-0.4, 0.7, 0.5, -1.3, -0.3, 1.0, 0.0))
+IK_SEEDS: Final = (
+    (0.0, 0.6, 0.0, -1.4, 0.0, -0.8, 0.0),
+    (0.0, -0.3, 0.0, -1.8, 0.0, 0.6, 0.0),
+    (0.0, 0.3, 0.0, -1.2, 0.0, 1.6, 0.0),
+    (0.0, 0.8, 0.0, -1.0, 0.0, 1.3, 0.0),
+    (0.4, 0.7, -0.5, -1.3, 0.3, 1.0, 0.0),
+    (-0.4, 0.7, 0.5, -1.3, -0.3, 1.0, 0.0),
+)
 EN_ROUTE: Final = 0.6  # go_to_human goes this fraction of the way; drop/serve arrive
 HUMAN_REST: Final = (1.15, 0.20, 0.80)  # the hand, out of the workspace, beside the body
-TABLE_CENTRE: Final = (1.25, 0.75)  # the participant's desk (screen and mouse), off the handover line
+TABLE_CENTRE: Final = (
+    1.25,
+    0.75,
+)  # the participant's desk (screen and mouse), off the handover line
 TABLE_HALF: Final = (0.40, 0.30, 0.36)
 
 # Orientations of the flange frame (columns: x, y = palm normal, z = flange axis), world frame.
@@ -126,16 +136,36 @@ def _quat_from_matrix(m: np.ndarray) -> tuple[float, float, float, float]:
     t = m[0, 0] + m[1, 1] + m[2, 2]
     if t > 0:
         s = math.sqrt(t + 1.0) * 2
-        w, x, y, z = 0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s
+        w, x, y, z = (
+            0.25 * s,
+            (m[2, 1] - m[1, 2]) / s,
+            (m[0, 2] - m[2, 0]) / s,
+            (m[1, 0] - m[0, 1]) / s,
+        )
     elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
         s = math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2]) * 2
-        w, x, y, z = (m[2, 1] - m[1, 2]) / s, 0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s
+        w, x, y, z = (
+            (m[2, 1] - m[1, 2]) / s,
+            0.25 * s,
+            (m[0, 1] + m[1, 0]) / s,
+            (m[0, 2] + m[2, 0]) / s,
+        )
     elif m[1, 1] > m[2, 2]:
         s = math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2]) * 2
-        w, x, y, z = (m[0, 2] - m[2, 0]) / s, (m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s
+        w, x, y, z = (
+            (m[0, 2] - m[2, 0]) / s,
+            (m[0, 1] + m[1, 0]) / s,
+            0.25 * s,
+            (m[1, 2] + m[2, 1]) / s,
+        )
     else:
         s = math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1]) * 2
-        w, x, y, z = (m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s
+        w, x, y, z = (
+            (m[1, 0] - m[0, 1]) / s,
+            (m[0, 2] + m[2, 0]) / s,
+            (m[1, 2] + m[2, 1]) / s,
+            0.25 * s,
+        )
     return (x, y, z, w)
 
 
@@ -148,8 +178,14 @@ def _human_quat(roll: float) -> tuple[float, float, float, float]:
     return (0.0, -math.sin(roll / 2), math.cos(roll / 2), 0.0)
 
 
-def _clamp(p: tuple[float, float, float], lo: tuple[float, ...], hi: tuple[float, ...]) -> tuple[float, float, float]:
-    return (min(max(p[0], lo[0]), hi[0]), min(max(p[1], lo[1]), hi[1]), min(max(p[2], lo[2]), hi[2]))
+def _clamp(
+    p: tuple[float, float, float], lo: tuple[float, ...], hi: tuple[float, ...]
+) -> tuple[float, float, float]:
+    return (
+        min(max(p[0], lo[0]), hi[0]),
+        min(max(p[1], lo[1]), hi[1]),
+        min(max(p[2], lo[2]), hi[2]),
+    )
 
 
 def _smooth(tau: float) -> tuple[float, float]:
@@ -168,8 +204,9 @@ def _turned(q: np.ndarray, now: str | None, then: str | None) -> np.ndarray:
     return seed
 
 
-def _rngs(rng: int | np.random.Generator | None,
-          human_rng: np.random.Generator | None) -> tuple[np.random.Generator, np.random.Generator]:
+def _rngs(
+    rng: int | np.random.Generator | None, human_rng: np.random.Generator | None
+) -> tuple[np.random.Generator, np.random.Generator]:
     """The world's and the human's random streams, separate (DESIGN.md: seeded streams)."""
     if isinstance(rng, np.random.Generator):
         world = rng
@@ -186,10 +223,16 @@ class PyBulletWorld(World):
 
     name = "pybullet"
 
-    def __init__(self, protocol: Protocol, human: HumanModel,
-                 rng: int | np.random.Generator | None = None, gui: bool = False,
-                 human_rng: np.random.Generator | None = None,
-                 rules: DetectRules | None = None, realtime: bool = False) -> None:
+    def __init__(
+        self,
+        protocol: Protocol,
+        human: HumanModel,
+        rng: int | np.random.Generator | None = None,
+        gui: bool = False,
+        human_rng: np.random.Generator | None = None,
+        rules: DetectRules | None = None,
+        realtime: bool = False,
+    ) -> None:
         import pybullet as pb
         import pybullet_data
 
@@ -204,23 +247,37 @@ class PyBulletWorld(World):
             Workspace(tuple(protocol.workspace_lo), tuple(protocol.workspace_hi)),
             displacement_m=protocol.displacement_m,
         )
-        if gui and sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        if (
+            gui
+            and sys.platform.startswith("linux")
+            and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+        ):
             # pybullet would print "cannot connect to X server" and end the whole process
             from colearn_cli.errors import UsageError
 
-            raise UsageError("--gui: no display (DISPLAY is not set); allowed: run without --gui, "
-                             "or `colearn snapshot` for a picture")
+            raise UsageError(
+                "--gui: no display (DISPLAY is not set); allowed: run without --gui, "
+                "or `colearn snapshot` for a picture"
+            )
         self._pb = pb
         self.cid = pb.connect(pb.GUI if gui else pb.DIRECT)
         self._ik_cid = pb.connect(pb.DIRECT)  # a kinematic twin for IK and FK checks
         self._human_every = max(1, round(protocol.human_tick_s / CONTROL_DT))
         # the hand's rest pose must lie outside the workspace, whatever box the protocol sets
         hi = self.rules.workspace.hi
-        self.rest = HUMAN_REST if not self.rules.workspace.contains(HUMAN_REST) else (hi[0] + 0.3, HUMAN_REST[1], HUMAN_REST[2])
-        self.reaches: deque[Reach] = deque(maxlen=1000)  # the IK solutions used lately, with their errors
+        self.rest = (
+            HUMAN_REST
+            if not self.rules.workspace.contains(HUMAN_REST)
+            else (hi[0] + 0.3, HUMAN_REST[1], HUMAN_REST[2])
+        )
+        self.reaches: deque[Reach] = deque(
+            maxlen=1000
+        )  # the IK solutions used lately, with their errors
         self._build(pybullet_data.getDataPath())
         self._ticks = 0  # control ticks since the world was built: the world's clock
-        self.physics_wall_s = 0.0  # wall seconds spent inside stepSimulation (the benchmark's baseline)
+        self.physics_wall_s = (
+            0.0  # wall seconds spent inside stepSimulation (the benchmark's baseline)
+        )
         self._t = 0.0
         self._reset_state()
 
@@ -235,28 +292,52 @@ class PyBulletWorld(World):
         pb.setGravity(0, 0, -9.81, physicsClientId=cid)
         pb.setTimeStep(DT, physicsClientId=cid)
         # 20 solver iterations (pybullet default 50) hold these few constraints and contacts as well
-        pb.setPhysicsEngineParameter(deterministicOverlappingPairs=1, numSolverIterations=SOLVER_ITERATIONS,
-                                     physicsClientId=cid)
+        pb.setPhysicsEngineParameter(
+            deterministicOverlappingPairs=1,
+            numSolverIterations=SOLVER_ITERATIONS,
+            physicsClientId=cid,
+        )
 
         self.floor = pb.loadURDF("plane.urdf", physicsClientId=cid)
         tx, ty = TABLE_CENTRE
         hx, hy, hz = TABLE_HALF
         top = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=(hx, hy, 0.02), physicsClientId=cid)
-        top_v = pb.createVisualShape(pb.GEOM_BOX, halfExtents=(hx, hy, 0.02),
-                                     rgbaColor=(0.55, 0.40, 0.25, 1), physicsClientId=cid)
-        leg_v = pb.createVisualShape(pb.GEOM_BOX, halfExtents=(0.025, 0.025, hz - 0.02),
-                                     rgbaColor=(0.35, 0.25, 0.15, 1), physicsClientId=cid)
-        legs = [(sx * (hx - 0.05), sy * (hy - 0.05), -hz) for sx in (-1, 1) for sy in (-1, 1)]
-        self.table = pb.createMultiBody(
-            0, top, top_v, (tx, ty, 2 * hz - 0.02),
-            linkMasses=[0] * 4, linkCollisionShapeIndices=[-1] * 4, linkVisualShapeIndices=[leg_v] * 4,
-            linkPositions=legs, linkOrientations=[(0, 0, 0, 1)] * 4,
-            linkInertialFramePositions=[(0, 0, 0)] * 4, linkInertialFrameOrientations=[(0, 0, 0, 1)] * 4,
-            linkParentIndices=[0] * 4, linkJointTypes=[pb.JOINT_FIXED] * 4, linkJointAxis=[(0, 0, 1)] * 4,
+        top_v = pb.createVisualShape(
+            pb.GEOM_BOX,
+            halfExtents=(hx, hy, 0.02),
+            rgbaColor=(0.55, 0.40, 0.25, 1),
             physicsClientId=cid,
         )
-        screen_v = pb.createVisualShape(pb.GEOM_BOX, halfExtents=(0.02, 0.22, 0.14),
-                                        rgbaColor=(0.1, 0.1, 0.12, 1), physicsClientId=cid)
+        leg_v = pb.createVisualShape(
+            pb.GEOM_BOX,
+            halfExtents=(0.025, 0.025, hz - 0.02),
+            rgbaColor=(0.35, 0.25, 0.15, 1),
+            physicsClientId=cid,
+        )
+        legs = [(sx * (hx - 0.05), sy * (hy - 0.05), -hz) for sx in (-1, 1) for sy in (-1, 1)]
+        self.table = pb.createMultiBody(
+            0,
+            top,
+            top_v,
+            (tx, ty, 2 * hz - 0.02),
+            linkMasses=[0] * 4,
+            linkCollisionShapeIndices=[-1] * 4,
+            linkVisualShapeIndices=[leg_v] * 4,
+            linkPositions=legs,
+            linkOrientations=[(0, 0, 0, 1)] * 4,
+            linkInertialFramePositions=[(0, 0, 0)] * 4,
+            linkInertialFrameOrientations=[(0, 0, 0, 1)] * 4,
+            linkParentIndices=[0] * 4,
+            linkJointTypes=[pb.JOINT_FIXED] * 4,
+            linkJointAxis=[(0, 0, 1)] * 4,
+            physicsClientId=cid,
+        )
+        screen_v = pb.createVisualShape(
+            pb.GEOM_BOX,
+            halfExtents=(0.02, 0.22, 0.14),
+            rgbaColor=(0.1, 0.1, 0.12, 1),
+            physicsClientId=cid,
+        )
         pb.createMultiBody(0, -1, screen_v, (tx + 0.2, ty, 2 * hz + 0.14), physicsClientId=cid)
 
         # no self-collision (the predetermined motions never fold the arm onto itself), and the
@@ -275,12 +356,18 @@ class PyBulletWorld(World):
         rims = [(s * (OBJECT_HALF + 0.008), -0.0075, 0.0) for s in (-1, 1)]
         # the palm ends flush with the object, so a hand reaching for the object's face meets no edge
         halves = [(0.045, 0.012, OBJECT_HALF), (0.008, 0.0225, 0.025), (0.008, 0.0225, 0.025)]
-        col = pb.createCollisionShapeArray([pb.GEOM_BOX] * 3, halfExtents=halves,
-                                           collisionFramePositions=[palm, *rims], physicsClientId=cid)
+        col = pb.createCollisionShapeArray(
+            [pb.GEOM_BOX] * 3,
+            halfExtents=halves,
+            collisionFramePositions=[palm, *rims],
+            physicsClientId=cid,
+        )
         grey = (0.25, 0.25, 0.28, 1)
         vis = pb.createVisualShapeArray(
             [pb.GEOM_BOX] * 3 + [pb.GEOM_CYLINDER],
-            halfExtents=halves + [(0, 0, 0)], radii=[0, 0, 0, 0.035], lengths=[0, 0, 0, 0.07],
+            halfExtents=halves + [(0, 0, 0)],
+            radii=[0, 0, 0, 0.035],
+            lengths=[0, 0, 0, 0.07],
             rgbaColors=[grey, (0.85, 0.3, 0.2, 1), (0.85, 0.3, 0.2, 1), (0.6, 0.6, 0.62, 1)],
             visualFramePositions=[palm, *rims, (0.0, -0.02, -0.085)],
             physicsClientId=cid,
@@ -289,30 +376,52 @@ class PyBulletWorld(World):
         for link in range(-1, N_JOINTS):
             pb.setCollisionFilterPair(self.robot, self.robot_hand, link, -1, 0, physicsClientId=cid)
 
-        box = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=(OBJECT_HALF,) * 3, physicsClientId=cid)
-        box_v = pb.createVisualShape(pb.GEOM_BOX, halfExtents=(OBJECT_HALF,) * 3,
-                                     rgbaColor=(0.15, 0.45, 0.9, 1), physicsClientId=cid)
+        box = pb.createCollisionShape(
+            pb.GEOM_BOX, halfExtents=(OBJECT_HALF,) * 3, physicsClientId=cid
+        )
+        box_v = pb.createVisualShape(
+            pb.GEOM_BOX,
+            halfExtents=(OBJECT_HALF,) * 3,
+            rgbaColor=(0.15, 0.45, 0.9, 1),
+            physicsClientId=cid,
+        )
         self.object = pb.createMultiBody(OBJECT_MASS, box, box_v, HOME_TCP, physicsClientId=cid)
-        pb.changeDynamics(self.object, -1, lateralFriction=0.9, restitution=0.0, physicsClientId=cid)
+        pb.changeDynamics(
+            self.object, -1, lateralFriction=0.9, restitution=0.0, physicsClientId=cid
+        )
 
         hx, hy, hz = HUMAN_HALF
         skin = (0.93, 0.75, 0.62, 1)
         h_col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=HUMAN_HALF, physicsClientId=cid)
         h_vis = pb.createVisualShapeArray(
             [pb.GEOM_BOX, pb.GEOM_CYLINDER, pb.GEOM_BOX],
-            halfExtents=[HUMAN_HALF, (0, 0, 0), (0.02, 0.012, 0.012)], radii=[0, 0.032, 0],
+            halfExtents=[HUMAN_HALF, (0, 0, 0), (0.02, 0.012, 0.012)],
+            radii=[0, 0.032, 0],
             lengths=[0, 0.30, 0],
             rgbaColors=[skin, (0.3, 0.45, 0.7, 1), skin],
-            visualFramePositions=[(0, 0, 0), (-hx - 0.15, 0, 0), (0.0, hy + 0.01, hz)],  # palm, sleeve, thumb
-            visualFrameOrientations=[(0, 0, 0, 1), (0, math.sqrt(0.5), 0, math.sqrt(0.5)), (0, 0, 0, 1)],
+            visualFramePositions=[
+                (0, 0, 0),
+                (-hx - 0.15, 0, 0),
+                (0.0, hy + 0.01, hz),
+            ],  # palm, sleeve, thumb
+            visualFrameOrientations=[
+                (0, 0, 0, 1),
+                (0, math.sqrt(0.5), 0, math.sqrt(0.5)),
+                (0, 0, 0, 1),
+            ],
             physicsClientId=cid,
         )
-        self.human_hand = pb.createMultiBody(HUMAN_MASS, h_col, h_vis, self.rest, _human_quat(math.pi),
-                                             physicsClientId=cid)
+        self.human_hand = pb.createMultiBody(
+            HUMAN_MASS, h_col, h_vis, self.rest, _human_quat(math.pi), physicsClientId=cid
+        )
         for body in (self.robot_hand, self.human_hand):
             pb.changeDynamics(body, -1, lateralFriction=1.0, physicsClientId=cid)
-        self._names = {self.robot_hand: ROBOT_HAND, self.human_hand: HUMAN_HAND, self.floor: FLOOR,
-                       self.table: TABLE}
+        self._names = {
+            self.robot_hand: ROBOT_HAND,
+            self.human_hand: HUMAN_HAND,
+            self.floor: FLOOR,
+            self.table: TABLE,
+        }
 
         # home: the IK of the home pose, seeded from a folded rest pose
         self.q_rest = np.array([0.0, 0.45, 0.0, -1.6, 0.0, 1.1, 0.0])
@@ -323,12 +432,30 @@ class PyBulletWorld(World):
         # the arm is stiff, so the arm's link and the setpoint agree to well under a millimetre.
         self._carried = self._fk(self.q_home)
         self._coupling = pb.createConstraint(
-            self.robot_hand, -1, -1, -1, pb.JOINT_FIXED, (0, 0, 0), (0, 0, 0), self._carried[0],
-            childFrameOrientation=self._carried[1], physicsClientId=cid)
+            self.robot_hand,
+            -1,
+            -1,
+            -1,
+            pb.JOINT_FIXED,
+            (0, 0, 0),
+            (0, 0, 0),
+            self._carried[0],
+            childFrameOrientation=self._carried[1],
+            physicsClientId=cid,
+        )
         pb.changeConstraint(self._coupling, maxForce=WRIST_YIELD_N, physicsClientId=cid)
         self._driver = pb.createConstraint(
-            self.human_hand, -1, -1, -1, pb.JOINT_FIXED, (0, 0, 0), (0, 0, 0), self.rest,
-            childFrameOrientation=_human_quat(math.pi), physicsClientId=cid)
+            self.human_hand,
+            -1,
+            -1,
+            -1,
+            pb.JOINT_FIXED,
+            (0, 0, 0),
+            (0, 0, 0),
+            self.rest,
+            childFrameOrientation=_human_quat(math.pi),
+            physicsClientId=cid,
+        )
         pb.changeConstraint(self._driver, maxForce=HUMAN_FORCE_N, physicsClientId=cid)
         self._grip: int | None = None
         self._human_grip: int | None = None
@@ -347,48 +474,76 @@ class PyBulletWorld(World):
         for body in (self.robot_hand, self.object):
             pb.resetBasePositionAndOrientation(body, pos, orn, physicsClientId=cid)
             pb.resetBaseVelocity(body, (0, 0, 0), (0, 0, 0), physicsClientId=cid)
-        pb.resetBasePositionAndOrientation(self.human_hand, self.rest, _human_quat(math.pi), physicsClientId=cid)
+        pb.resetBasePositionAndOrientation(
+            self.human_hand, self.rest, _human_quat(math.pi), physicsClientId=cid
+        )
         pb.resetBaseVelocity(self.human_hand, (0, 0, 0), (0, 0, 0), physicsClientId=cid)
-        pb.changeConstraint(self._driver, self.rest, jointChildFrameOrientation=_human_quat(math.pi),
-                            maxForce=HUMAN_FORCE_N, physicsClientId=cid)
+        pb.changeConstraint(
+            self._driver,
+            self.rest,
+            jointChildFrameOrientation=_human_quat(math.pi),
+            maxForce=HUMAN_FORCE_N,
+            physicsClientId=cid,
+        )
         if self._human_grip is not None:
             pb.removeConstraint(self._human_grip, physicsClientId=cid)
             self._human_grip = None
         if self._grip is None:
-            self._grip = pb.createConstraint(self.robot_hand, -1, self.object, -1, pb.JOINT_FIXED,
-                                             (0, 0, 0), (0, 0, 0), (0, 0, 0), physicsClientId=cid)
+            self._grip = pb.createConstraint(
+                self.robot_hand,
+                -1,
+                self.object,
+                -1,
+                pb.JOINT_FIXED,
+                (0, 0, 0),
+                (0, 0, 0),
+                (0, 0, 0),
+                physicsClientId=cid,
+            )
         pb.changeConstraint(self._grip, maxForce=GRIP_N, physicsClientId=cid)
 
     # -- kinematics -------------------------------------------------------------------------
-    def _ik(self, tcp: tuple[float, float, float], orientation: str | None,
-            seed: np.ndarray) -> tuple[np.ndarray, Reach]:
+    def _ik(
+        self, tcp: tuple[float, float, float], orientation: str | None, seed: np.ndarray
+    ) -> tuple[np.ndarray, Reach]:
         """Joint positions that put the tool centre point at `tcp` with `orientation`,
         seeded from `seed` (then from IK_SEEDS if it falls short); the reach error is checked
         by forward kinematics and kept in `self.reaches`."""
+
         def miss(r: Reach) -> float:  # metres, a degree of rotation counted as ~1 mm
             return r.position_error_m + 0.05 * r.rotation_error_rad
 
         best: tuple[np.ndarray, Reach] | None = None
-        wrist_turns = [np.array(q) + (0, 0, 0, 0, 0, 0, d) for q in IK_SEEDS for d in (math.pi / 2, -math.pi / 2)]
+        wrist_turns = [
+            np.array(q) + (0, 0, 0, 0, 0, 0, d)
+            for q in IK_SEEDS
+            for d in (math.pi / 2, -math.pi / 2)
+        ]
         for start in (seed, *IK_SEEDS, *wrist_turns):
             q, reach = self._ik_from(tcp, orientation, np.asarray(start, dtype=float))
             if best is None or miss(reach) < miss(best[1]):
                 best = (q, reach)
-            if reach.position_error_m <= REACH_TOLERANCE_M and reach.rotation_error_rad <= ROTATION_TOLERANCE_RAD:
+            if (
+                reach.position_error_m <= REACH_TOLERANCE_M
+                and reach.rotation_error_rad <= ROTATION_TOLERANCE_RAD
+            ):
                 break
         assert best is not None
         self.reaches.append(best[1])
         return best
 
-    def _ik_from(self, tcp: tuple[float, float, float], orientation: str | None,
-                 seed: np.ndarray) -> tuple[np.ndarray, Reach]:
+    def _ik_from(
+        self, tcp: tuple[float, float, float], orientation: str | None, seed: np.ndarray
+    ) -> tuple[np.ndarray, Reach]:
         pb, ik = self._pb, self._ik_cid
         rot = ORIENTATIONS[orientation]
         flange = np.asarray(tcp) - rot[:, 2] * TCP_OFFSET
         quat = _quat_from_matrix(rot)
         q = np.clip(seed, self.q_lo, self.q_hi)
         ranges = (self.q_hi - self.q_lo).tolist()
-        limits = dict(lowerLimits=self.q_lo.tolist(), upperLimits=self.q_hi.tolist(), jointRanges=ranges)
+        limits = dict(
+            lowerLimits=self.q_lo.tolist(), upperLimits=self.q_hi.tolist(), jointRanges=ranges
+        )
         for i in range(6):
             # re-solving from the last solution refines the damped least squares; the null-space
             # passes keep the joints near the seed, the plain passes then polish the residual
@@ -396,17 +551,30 @@ class PyBulletWorld(World):
                 pb.resetJointState(self._ik_robot, j, float(q[j]), physicsClientId=ik)
             extra = dict(limits, restPoses=q.tolist()) if i < 3 else {}
             sol = pb.calculateInverseKinematics(
-                self._ik_robot, FLANGE_LINK, flange.tolist(), quat, maxNumIterations=200,
-                residualThreshold=1e-6, physicsClientId=ik, **extra)
+                self._ik_robot,
+                FLANGE_LINK,
+                flange.tolist(),
+                quat,
+                maxNumIterations=200,
+                residualThreshold=1e-6,
+                physicsClientId=ik,
+                **extra,
+            )
             q = np.clip(np.array(sol[:N_JOINTS]), self.q_lo, self.q_hi)
         for j in range(N_JOINTS):
             pb.resetJointState(self._ik_robot, j, float(q[j]), physicsClientId=ik)
-        state = pb.getLinkState(self._ik_robot, FLANGE_LINK, computeForwardKinematics=True, physicsClientId=ik)
+        state = pb.getLinkState(
+            self._ik_robot, FLANGE_LINK, computeForwardKinematics=True, physicsClientId=ik
+        )
         got = np.array(pb.getMatrixFromQuaternion(state[5])).reshape(3, 3)
         pos = np.array(state[4]) + got[:, 2] * TCP_OFFSET
         cos = (np.trace(got.T @ rot) - 1.0) / 2.0
-        reach = Reach(tuple(float(x) for x in tcp), orientation, float(np.linalg.norm(pos - np.asarray(tcp))),
-                      float(math.acos(max(-1.0, min(1.0, cos)))))
+        reach = Reach(
+            tuple(float(x) for x in tcp),
+            orientation,
+            float(np.linalg.norm(pos - np.asarray(tcp))),
+            float(math.acos(max(-1.0, min(1.0, cos)))),
+        )
         return q, reach
 
     def reach(self, tcp: tuple[float, float, float], orientation: str | None = None) -> Reach:
@@ -422,7 +590,9 @@ class PyBulletWorld(World):
         pb, ik = self._pb, self._ik_cid
         for j in range(N_JOINTS):
             pb.resetJointState(self._ik_robot, j, float(q[j]), physicsClientId=ik)
-        st = pb.getLinkState(self._ik_robot, FLANGE_LINK, computeForwardKinematics=True, physicsClientId=ik)
+        st = pb.getLinkState(
+            self._ik_robot, FLANGE_LINK, computeForwardKinematics=True, physicsClientId=ik
+        )
         return pb.multiplyTransforms(st[4], st[5], (0, 0, TCP_OFFSET), (0, 0, 0, 1))
 
     def reach_report(self) -> dict[str, float]:
@@ -443,12 +613,23 @@ class PyBulletWorld(World):
         """Joint setpoints for the arm, and the hand's commanded pose that goes with them."""
         pb = self._pb
         pb.setJointMotorControlArray(
-            self.robot, list(range(N_JOINTS)), pb.POSITION_CONTROL, targetPositions=q.tolist(),
-            targetVelocities=qd.tolist(), forces=[MOTOR_FORCE] * N_JOINTS, physicsClientId=self.cid)
+            self.robot,
+            list(range(N_JOINTS)),
+            pb.POSITION_CONTROL,
+            targetPositions=q.tolist(),
+            targetVelocities=qd.tolist(),
+            forces=[MOTOR_FORCE] * N_JOINTS,
+            physicsClientId=self.cid,
+        )
         if hasattr(self, "_coupling"):
             self._carried = self._fk(q)
-            pb.changeConstraint(self._coupling, self._carried[0], jointChildFrameOrientation=self._carried[1],
-                                maxForce=WRIST_YIELD_N, physicsClientId=self.cid)
+            pb.changeConstraint(
+                self._coupling,
+                self._carried[0],
+                jointChildFrameOrientation=self._carried[1],
+                maxForce=WRIST_YIELD_N,
+                physicsClientId=self.cid,
+            )
 
     # -- episode state ----------------------------------------------------------------------
     def _reset_state(self) -> None:
@@ -487,8 +668,11 @@ class PyBulletWorld(World):
         self.human.begin_episode(self.human_rng)
         # the human's own handover spot in the workspace, where the hand goes before the robot comes
         lo, hi = self.rules.workspace.lo, self.rules.workspace.hi
-        spot = (0.62 + self.rng.uniform(-0.04, 0.04), self.rng.uniform(-0.08, 0.08),
-                0.80 + self.rng.uniform(-0.04, 0.04))
+        spot = (
+            0.62 + self.rng.uniform(-0.04, 0.04),
+            self.rng.uniform(-0.08, 0.08),
+            0.80 + self.rng.uniform(-0.04, 0.04),
+        )
         self._spot = _clamp(spot, tuple(a + 0.05 for a in lo), tuple(b - 0.05 for b in hi))
         # a palm held up beneath the object fumbles the catch with the human's 1 - catch_skill (as
         # the event world samples a catch): as the robot opens fully, the hand drifts off to one
@@ -498,7 +682,9 @@ class PyBulletWorld(World):
         self._catch_offset = (MISS_M if self.rng.random() < 0.5 else -MISS_M) if miss else 0.0
         # the button stage: pressed after a reaction, full after hold_seconds, released after a reaction
         down = self.human.reaction_time(self.human_rng)
-        self._release_at = self._t + down + self.protocol.hold_seconds + self.human.reaction_time(self.human_rng)
+        self._release_at = (
+            self._t + down + self.protocol.hold_seconds + self.human.reaction_time(self.human_rng)
+        )
         return self.signals()
 
     def now(self) -> float:
@@ -549,8 +735,13 @@ class PyBulletWorld(World):
             self._handover = _clamp(target, TCP_REACH_LO, TCP_REACH_HI)
         return self._handover
 
-    def _move_to(self, tcp: tuple[float, float, float], orientation: str | None, loc: str,
-                 orient_after: str | None) -> None:
+    def _move_to(
+        self,
+        tcp: tuple[float, float, float],
+        orientation: str | None,
+        loc: str,
+        orient_after: str | None,
+    ) -> None:
         q1, _ = self._ik(tcp, orientation, _turned(self._q_cmd, self._orient, orientation))
         q0 = self._q_cmd.copy()
         span = float(np.max(np.abs(q1 - q0)))
@@ -602,11 +793,17 @@ class PyBulletWorld(World):
         if self._closure != self._closure_target:
             step = CLOSURE_RATE * CONTROL_DT
             c = self._closure
-            c = max(self._closure_target, c - step) if c > self._closure_target else min(self._closure_target, c + step)
+            c = (
+                max(self._closure_target, c - step)
+                if c > self._closure_target
+                else min(self._closure_target, c + step)
+            )
             self._closure = c
             if self._grip is not None:
                 if c <= self.rules.holds_above:
-                    pb.removeConstraint(self._grip, physicsClientId=cid)  # the fingers no longer wrap it
+                    pb.removeConstraint(
+                        self._grip, physicsClientId=cid
+                    )  # the fingers no longer wrap it
                     self._grip = None
                 else:
                     pb.changeConstraint(self._grip, maxForce=GRIP_N * c, physicsClientId=cid)
@@ -625,7 +822,8 @@ class PyBulletWorld(World):
         if not self._motion_done and self._motion is None:
             opening_done = self._closure == self._closure_target and self._closure_target < 1.0
             if (self._motion_until >= 0 and t >= self._motion_until - 1e-9) or (
-                self._motion_until < 0 and opening_done):
+                self._motion_until < 0 and opening_done
+            ):
                 self._motion_done = True
                 self._motion_until = -1.0
         # the object pulled out of the fingers
@@ -638,15 +836,25 @@ class PyBulletWorld(World):
         # the human grasps what the hand touches
         wants = self._intent.grasp and self._intent.hand_in_ws and self._stage == RUNNING
         if wants and self._human_grip is None and self._within_reach():
-            if pb.getContactPoints(self.human_hand, self.object, physicsClientId=cid) or \
-                    pb.getClosestPoints(self.human_hand, self.object, 0.004, physicsClientId=cid):
+            if pb.getContactPoints(
+                self.human_hand, self.object, physicsClientId=cid
+            ) or pb.getClosestPoints(self.human_hand, self.object, 0.004, physicsClientId=cid):
                 hp, ho = pb.getBasePositionAndOrientation(self.human_hand, physicsClientId=cid)
                 op, oo = pb.getBasePositionAndOrientation(self.object, physicsClientId=cid)
                 ip, io = pb.invertTransform(hp, ho)
                 rp, ro = pb.multiplyTransforms(ip, io, op, oo)
                 self._human_grip = pb.createConstraint(
-                    self.human_hand, -1, self.object, -1, pb.JOINT_FIXED, (0, 0, 0), rp, (0, 0, 0),
-                    parentFrameOrientation=ro, physicsClientId=cid)
+                    self.human_hand,
+                    -1,
+                    self.object,
+                    -1,
+                    pb.JOINT_FIXED,
+                    (0, 0, 0),
+                    rp,
+                    (0, 0, 0),
+                    parentFrameOrientation=ro,
+                    physicsClientId=cid,
+                )
                 pb.changeConstraint(self._human_grip, maxForce=HUMAN_GRIP_N, physicsClientId=cid)
                 self._grip_anchor = tuple(hp)
         elif not wants and self._human_grip is not None:
@@ -659,7 +867,10 @@ class PyBulletWorld(World):
             self._t0 = t
             self._consult()
         elif self._stage == RUNNING:
-            if self._lost_since is not None and t - self._lost_since > self.protocol.track_grace_seconds:
+            if (
+                self._lost_since is not None
+                and t - self._lost_since > self.protocol.track_grace_seconds
+            ):
                 self._failed = True
             if self._ticks % self._human_every == 0:
                 self._watch_human()
@@ -681,13 +892,19 @@ class PyBulletWorld(World):
             if self._grip is not None:
                 rx, ry, rz = self._tcp_pose()[0]
             else:
-                rx, ry, rz = self._pb.getBasePositionAndOrientation(self.object, physicsClientId=self.cid)[0]
+                rx, ry, rz = self._pb.getBasePositionAndOrientation(
+                    self.object, physicsClientId=self.cid
+                )[0]
             level = math.hypot(self._hand_cmd[1] - ry, self._hand_cmd[2] - rz) < 0.005
             target = (rx + reach_x + (0.002 if level else SIDE_GAP), ry, rz)
         elif hand_in and self._loc == AT_HUMAN and self._motion is None:  # the arm is there, still
             tx, ty, tz = self._handover or HANDOVER_TCP
             fumble = self._catch_offset if self._closure_target == 0.0 else 0.0
-            target = (tx, ty + fumble, tz - CATCH_BELOW) if palm_up else (tx + reach_x + SIDE_GAP, ty, tz)
+            target = (
+                (tx, ty + fumble, tz - CATCH_BELOW)
+                if palm_up
+                else (tx + reach_x + SIDE_GAP, ty, tz)
+            )
         elif hand_in:
             target = self._spot
         else:
@@ -712,10 +929,16 @@ class PyBulletWorld(World):
             f = step / dist
             self._hand_cmd = (cx + dx * f, cy + dy * f, cz + dz * f)
         turn = HUMAN_TURN * CONTROL_DT
-        self._hand_roll = roll_target if abs(droll) <= turn else self._hand_roll + math.copysign(turn, droll)
-        self._pb.changeConstraint(self._driver, self._hand_cmd,
-                                  jointChildFrameOrientation=_human_quat(self._hand_roll),
-                                  maxForce=HUMAN_FORCE_N, physicsClientId=self.cid)
+        self._hand_roll = (
+            roll_target if abs(droll) <= turn else self._hand_roll + math.copysign(turn, droll)
+        )
+        self._pb.changeConstraint(
+            self._driver,
+            self._hand_cmd,
+            jointChildFrameOrientation=_human_quat(self._hand_roll),
+            maxForce=HUMAN_FORCE_N,
+            physicsClientId=self.cid,
+        )
 
     def _within_reach(self) -> bool:
         """The human reaches for the object once the robot has brought it (as in worlds/events.py),
@@ -752,8 +975,18 @@ class PyBulletWorld(World):
         """A perceived change reaches the human after a reaction time (as in worlds/events.py);
         `reconsider_after` asks again on the human's own schedule."""
         p = self._perception(self.signals())
-        seen = (p.robot_location, p.robot_orientation, round(p.closure, 1), p.object_state,
-                p.object_falling, p.hand_in_ws, p.palm_up, p.grasping, p.pulling, p.task_stage)
+        seen = (
+            p.robot_location,
+            p.robot_orientation,
+            round(p.closure, 1),
+            p.object_state,
+            p.object_falling,
+            p.hand_in_ws,
+            p.palm_up,
+            p.grasping,
+            p.pulling,
+            p.task_stage,
+        )
         if seen != self._last_seen:
             self._last_seen = seen
             when = self._t + self.human.reaction_time(self.human_rng)
@@ -787,7 +1020,9 @@ class PyBulletWorld(World):
         normal = (m[2], m[5], m[8])
         actual, _ = pb.getBasePositionAndOrientation(self.robot_hand, physicsClientId=cid)
         carried, _ = self._tcp_pose()
-        contacts = {self._names.get(c[2]) for c in pb.getContactPoints(self.object, physicsClientId=cid)}
+        contacts = {
+            self._names.get(c[2]) for c in pb.getContactPoints(self.object, physicsClientId=cid)
+        }
         contacts.discard(None)
         if self._grip is not None:
             contacts.add(ROBOT_HAND)  # the soft hand wraps the object: a grasp is a contact
@@ -798,7 +1033,9 @@ class PyBulletWorld(World):
         force = 0.0
         if self._closure > 0.0 or self._grip is not None:
             f = pb.getConstraintState(self._coupling, physicsClientId=cid)
-            force = max(0.0, math.sqrt(f[0] ** 2 + f[1] ** 2 + f[2] ** 2) - 9.81 * (HAND_MASS + OBJECT_MASS))
+            force = max(
+                0.0, math.sqrt(f[0] ** 2 + f[1] ** 2 + f[2] ** 2) - 9.81 * (HAND_MASS + OBJECT_MASS)
+            )
         sig = Signals(
             t=self._t,
             hand_position=tuple(hand_pos),
@@ -822,8 +1059,14 @@ class PyBulletWorld(World):
 
     def stop(self) -> None:
         """Hold the arm where it is, the hand as it is."""
-        q = np.array([s[0] for s in self._pb.getJointStates(self.robot, list(range(N_JOINTS)),
-                                                               physicsClientId=self.cid)])
+        q = np.array(
+            [
+                s[0]
+                for s in self._pb.getJointStates(
+                    self.robot, list(range(N_JOINTS)), physicsClientId=self.cid
+                )
+            ]
+        )
         self._motion = None
         self._q_cmd = q
         self._command(q, np.zeros(N_JOINTS))
@@ -855,15 +1098,27 @@ class PyBulletWorld(World):
         self.human.load_state_dict(state["human"])
 
     # -- pictures -------------------------------------------------------------------------------
-    def render(self, width: int = 480, height: int = 360,
-               eye: tuple[float, float, float] = (1.40, -1.00, 1.20),
-               target: tuple[float, float, float] = (0.50, 0.02, 0.58)) -> np.ndarray:
+    def render(
+        self,
+        width: int = 480,
+        height: int = 360,
+        eye: tuple[float, float, float] = (1.40, -1.00, 1.20),
+        target: tuple[float, float, float] = (0.50, 0.02, 0.58),
+    ) -> np.ndarray:
         """The scene as an RGB image (height, width, 3), rendered without a window."""
         pb = self._pb
         view = pb.computeViewMatrix(eye, target, (0, 0, 1))
         proj = pb.computeProjectionMatrixFOV(45, width / height, 0.05, 10)
-        img = pb.getCameraImage(width, height, view, proj, renderer=pb.ER_TINY_RENDERER,
-                                lightDirection=(1.0, -0.6, 2.0), shadow=1, physicsClientId=self.cid)
+        img = pb.getCameraImage(
+            width,
+            height,
+            view,
+            proj,
+            renderer=pb.ER_TINY_RENDERER,
+            lightDirection=(1.0, -0.6, 2.0),
+            shadow=1,
+            physicsClientId=self.cid,
+        )
         rgba = np.reshape(np.asarray(img[2], dtype=np.uint8), (height, width, 4))
         return rgba[:, :, :3].copy()
 
@@ -874,10 +1129,14 @@ class PyBulletWorld(World):
             pb.stepSimulation(physicsClientId=cid)
 
 
-def make_pybullet_world(protocol: Protocol, human: HumanModel,
-                        rng: int | np.random.Generator | None = None, gui: bool = False,
-                        human_rng: np.random.Generator | None = None,
-                        realtime: bool = False) -> PyBulletWorld:
+def make_pybullet_world(
+    protocol: Protocol,
+    human: HumanModel,
+    rng: int | np.random.Generator | None = None,
+    gui: bool = False,
+    human_rng: np.random.Generator | None = None,
+    realtime: bool = False,
+) -> PyBulletWorld:
     """The PyBullet world as `--world pybullet` builds it (wiring.py calls this).
 
     `rng`: the world's random stream (a Generator, or a seed from which the world's and the
@@ -890,6 +1149,10 @@ def debug_state(world: PyBulletWorld) -> dict[str, Any]:
     """Positions of the scene's bodies, for tests and the snapshot captions."""
     pb, cid = world._pb, world.cid
     out: dict[str, Any] = {}
-    for name, body in (("object", world.object), ("robot_hand", world.robot_hand), ("human_hand", world.human_hand)):
+    for name, body in (
+        ("object", world.object),
+        ("robot_hand", world.robot_hand),
+        ("human_hand", world.human_hand),
+    ):
         out[name] = pb.getBasePositionAndOrientation(body, physicsClientId=cid)[0]
     return out

@@ -22,7 +22,8 @@ from abc import ABC, abstractmethod
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Protocol as TypingProtocol
+from typing import Any
+from typing import Protocol as TypingProtocol
 
 import numpy as np
 
@@ -106,7 +107,9 @@ class RoslibpyBridge(Bridge):
             self.ros.run(timeout=timeout)
         except Exception:  # roslibpy raises its own timeout error, or a Twisted failure
             self._stop_trying()
-            raise WorldError(f"rosbridge at {self.url} did not answer within {timeout:g} s") from None
+            raise WorldError(
+                f"rosbridge at {self.url} did not answer within {timeout:g} s"
+            ) from None
 
     @property
     def connected(self) -> bool:
@@ -231,7 +234,9 @@ def cartesian_motion(p0, q0, p1, q1, max_speed: float, max_turn: float, rate_hz:
     angle = rosmsg.quat_angle(q0, q1)
     seconds = max(dist / max_speed, angle / max_turn)
     steps = max(1, math.ceil(seconds * rate_hz - 1e-9))
-    return Motion(tuple(p0), tuple(p1), steps, orientation_start=tuple(q0), orientation_goal=tuple(q1))
+    return Motion(
+        tuple(p0), tuple(p1), steps, orientation_start=tuple(q0), orientation_goal=tuple(q1)
+    )
 
 
 def joint_motion(q0, q1, max_joint_speed: float, rate_hz: float) -> Motion:
@@ -272,14 +277,20 @@ class RosWorld(World):
         # a core Clock (its monotonic now()) or a plain callable; time.monotonic by default
         self.clock = clock.now if hasattr(clock, "now") else clock
         self.task_source = task_source if task_source is not None else ImmediateTask()
-        ws = Workspace(tuple(hardware["calibration.workspace_lo"]), tuple(hardware["calibration.workspace_hi"]))
-        self.rules = rules or DetectRules(workspace=ws, displacement_m=float(protocol.displacement_m))
+        ws = Workspace(
+            tuple(hardware["calibration.workspace_lo"]), tuple(hardware["calibration.workspace_hi"])
+        )
+        self.rules = rules or DetectRules(
+            workspace=ws, displacement_m=float(protocol.displacement_m)
+        )
         self.partial_closure = float(protocol.partial_closure)
         self.joint_mode = joint_command(hardware)
         self.state_is_joints = normalise_type(hardware["arm.state_type"]) in JOINT_STATE_TYPES
         self.rate_hz = float(hardware["arm.command_rate_hz"])
         self.sensor_period = 1.0 / float(hardware["watchdog.sensor_rate_hz"])
-        self.wait_first_s = float(hardware["bridge.connect_timeout_s"]) if wait_first_s is None else wait_first_s
+        self.wait_first_s = (
+            float(hardware["bridge.connect_timeout_s"]) if wait_first_s is None else wait_first_s
+        )
         self._R = np.array(hardware["calibration.rotation"], float)
         self._t = np.array(hardware["calibration.translation_m"], float)
         axis = np.array(hardware["calibration.palm_axis"], float)
@@ -326,8 +337,14 @@ class RosWorld(World):
         self._orient: str | None = None
         self._handover: tuple[float, float, float] | None = None
 
-        self.bridge = bridge if bridge is not None else RoslibpyBridge(
-            hardware["bridge.host"], int(hardware["bridge.port"]), float(hardware["bridge.connect_timeout_s"])
+        self.bridge = (
+            bridge
+            if bridge is not None
+            else RoslibpyBridge(
+                hardware["bridge.host"],
+                int(hardware["bridge.port"]),
+                float(hardware["bridge.connect_timeout_s"]),
+            )
         )
         self._closed = False
         self._awaiting: str | None = None  # a watchdog cause the experimenter has not acknowledged
@@ -337,9 +354,13 @@ class RosWorld(World):
         #: sight and the runner calls acknowledge() when the experimenter resumes.
         self.wait_for_acknowledge = True
         # the guard exists before the first message can arrive (the callbacks use its lock)
-        self.guard = Guard(self.watchdog, self._on_trip, period_s=self.sensor_period, clock=self.clock)
+        self.guard = Guard(
+            self.watchdog, self._on_trip, period_s=self.sensor_period, clock=self.clock
+        )
         self._wire(natnet_receiver)
-        self._streamer = threading.Thread(target=self._stream, name="colearn-setpoints", daemon=True)
+        self._streamer = threading.Thread(
+            target=self._stream, name="colearn-setpoints", daemon=True
+        )
         self._streamer_halt = threading.Event()
         self._streamer.start()
 
@@ -349,8 +370,14 @@ class RosWorld(World):
         b = self.bridge
         self._pub_arm = b.publisher(hw["arm.command_topic"], hw["arm.command_type"])
         self._pub_hand = b.publisher(hw["hand.command_topic"], hw["hand.command_type"])
-        string_type = "std_msgs/msg/String" if "/msg/" in hw["arm.state_type"] else "std_msgs/String"  # ROS 2 spelling
-        self._pub_action = b.publisher(hw["bridge.action_topic"], string_type) if hw["bridge.action_topic"] else None
+        string_type = (
+            "std_msgs/msg/String" if "/msg/" in hw["arm.state_type"] else "std_msgs/String"
+        )  # ROS 2 spelling
+        self._pub_action = (
+            b.publisher(hw["bridge.action_topic"], string_type)
+            if hw["bridge.action_topic"]
+            else None
+        )
         b.subscribe(hw["arm.state_topic"], hw["arm.state_type"], self._on_arm)
         if hw["arm.wrench_topic"]:
             b.subscribe(hw["arm.wrench_topic"], hw["arm.wrench_type"], self._on_wrench)
@@ -389,9 +416,16 @@ class RosWorld(World):
         try:
             if self.state_is_joints:
                 r = rosmsg.read_joints(msg, self.hw["arm.state_type"], self.hw["arm.joint_names"])
-                pos, rot = rosmsg.iiwa7_fk(r.positions, self.hw["arm.tool_offset_m"]) if all(
-                    math.isfinite(x) for x in r.positions) else (np.full(3, math.nan), None)
-                stamp, joints, quat = r.stamp, r.positions, (rosmsg.matrix_to_quat(rot) if rot is not None else None)
+                pos, rot = (
+                    rosmsg.iiwa7_fk(r.positions, self.hw["arm.tool_offset_m"])
+                    if all(math.isfinite(x) for x in r.positions)
+                    else (np.full(3, math.nan), None)
+                )
+                stamp, joints, quat = (
+                    r.stamp,
+                    r.positions,
+                    (rosmsg.matrix_to_quat(rot) if rot is not None else None),
+                )
             else:
                 p = rosmsg.read_pose(msg, self.hw["arm.state_type"])
                 pos, stamp, joints, quat = np.array(p.position), p.stamp, None, p.orientation
@@ -462,9 +496,13 @@ class RosWorld(World):
         if body is None:
             self.on_glove(t, None, None, valid=False, stamp=float(sample.frame))
         else:
-            self.on_glove(t, body.position, body.orientation, valid=body.valid, stamp=float(sample.frame))
+            self.on_glove(
+                t, body.position, body.orientation, valid=body.valid, stamp=float(sample.frame)
+            )
 
-    def on_glove(self, t: float, position, orientation, *, valid: bool, stamp: float | None) -> None:
+    def on_glove(
+        self, t: float, position, orientation, *, valid: bool, stamp: float | None
+    ) -> None:
         """One glove frame in the tracker's frame; transformed to the robot base frame here."""
         base_p: tuple[float, float, float] | None = None
         normal: tuple[float, float, float] | None = None
@@ -482,36 +520,69 @@ class RosWorld(World):
                     base_p = (float(bp[0]), float(bp[1]), float(bp[2]))
                     normal = tuple(float(x) for x in n / np.linalg.norm(n))  # type: ignore[assignment]
         with self.guard.lock:
-            trip = self.watchdog.feed(TRACKING, t, values, stamp=stamp, position=base_p, valid=valid and base_p is not None)
+            trip = self.watchdog.feed(
+                TRACKING,
+                t,
+                values,
+                stamp=stamp,
+                position=base_p,
+                valid=valid and base_p is not None,
+            )
         if trip is None:
             with self.lock:
                 if valid and base_p is not None:
-                    self.glove.position, self.glove.normal, self.glove.valid, self.glove.t = base_p, normal, True, t
+                    self.glove.position, self.glove.normal, self.glove.valid, self.glove.t = (
+                        base_p,
+                        normal,
+                        True,
+                        t,
+                    )
                 elif not valid:
-                    self.glove.position, self.glove.normal, self.glove.valid, self.glove.t = None, None, False, t
+                    self.glove.position, self.glove.normal, self.glove.valid, self.glove.t = (
+                        None,
+                        None,
+                        False,
+                        t,
+                    )
         self._trip_feed(trip)
 
     def _on_bridge_closed(self) -> None:
         if self._closed:
             return
         with self.guard.lock:
-            self._trip_feed(self.watchdog.lost("bridge", self.clock(), "rosbridge connection closed"))
+            self._trip_feed(
+                self.watchdog.lost("bridge", self.clock(), "rosbridge connection closed")
+            )
 
     # ------------------------------------------------------------ commands
-    def _publish_arm(self, setpoint: tuple[float, ...], orientation: tuple[float, ...] | None, kind: str) -> None:
+    def _publish_arm(
+        self, setpoint: tuple[float, ...], orientation: tuple[float, ...] | None, kind: str
+    ) -> None:
         t = self.clock()
         if self.joint_mode:
-            msg = rosmsg.joint_command(self.hw["arm.command_type"], setpoint, self.hw["arm.frame_id"], time.time())
+            msg = rosmsg.joint_command(
+                self.hw["arm.command_type"], setpoint, self.hw["arm.frame_id"], time.time()
+            )
         else:
-            msg = rosmsg.pose_command(self.hw["arm.command_type"], setpoint, orientation or (0, 0, 0, 1), self.hw["arm.frame_id"], time.time())
+            msg = rosmsg.pose_command(
+                self.hw["arm.command_type"],
+                setpoint,
+                orientation or (0, 0, 0, 1),
+                self.hw["arm.frame_id"],
+                time.time(),
+            )
         self._pub_arm(msg)
         self.commands.append((t, kind, msg))
 
     def _publish_hand(self, closure: float, kind: str = "hand") -> None:
         with self.lock:
-            now_closure = self.closure_measured if self.closure_measured is not None else self.closure_target
+            now_closure = (
+                self.closure_measured if self.closure_measured is not None else self.closure_target
+            )
         seconds = max(0.05, abs(closure - now_closure) * float(self.hw["limits.closure_s"]))
-        msg = rosmsg.hand_command(self.hw["hand.command_type"], self.hw["hand.joint_name"], closure, seconds)
+        msg = rosmsg.hand_command(
+            self.hw["hand.command_type"], self.hw["hand.joint_name"], closure, seconds
+        )
         self._pub_hand(msg)
         t = self.clock()
         self.commands.append((t, kind, msg))
@@ -526,7 +597,12 @@ class RosWorld(World):
         while not self._streamer_halt.is_set():
             with self.lock:
                 motion = self.motion
-                if motion is not None and not motion.finished and not self.halted and self.watchdog.trip is None:
+                if (
+                    motion is not None
+                    and not motion.finished
+                    and not self.halted
+                    and self.watchdog.trip is None
+                ):
                     p, q = motion.step()
                     self.setpoint, self.setpoint_q = p, (q if q is not None else self.setpoint_q)
                     self._publish_arm(p, self.setpoint_q, "setpoint")
@@ -548,7 +624,11 @@ class RosWorld(World):
                 hold = self.joints if self.joints is not None else self.setpoint
                 q = None
             else:
-                hold = tuple(self.ee_position) if self.ee_position is not None and all(map(math.isfinite, self.ee_position)) else self.setpoint
+                hold = (
+                    tuple(self.ee_position)
+                    if self.ee_position is not None and all(map(math.isfinite, self.ee_position))
+                    else self.setpoint
+                )
                 q = self.ee_orientation if self.ee_orientation is not None else self.setpoint_q
             if hold is not None:
                 self.setpoint = tuple(hold)
@@ -558,7 +638,9 @@ class RosWorld(World):
                     self._publish_arm(self.setpoint, self.setpoint_q, kind)
                 except Exception:
                     pass  # a dead bridge: the controller holds the last set-point on its own
-            closure = self.closure_measured if self.closure_measured is not None else self.closure_target
+            closure = (
+                self.closure_measured if self.closure_measured is not None else self.closure_target
+            )
         try:
             self._publish_hand(closure, kind + "_hand")
         except Exception:
@@ -623,20 +705,30 @@ class RosWorld(World):
         deadline = since + self.wait_first_s
         while not self.bridge.connected:
             if self.clock() > deadline:
-                raise WorldError(f"rosbridge is not connected (waited {self.wait_first_s:g} s); is rosbridge running?")
+                raise WorldError(
+                    f"rosbridge is not connected (waited {self.wait_first_s:g} s); is rosbridge running?"
+                )
             time.sleep(0.02)
         while True:
             with self.guard.lock:
-                silent = [s.name for s in self.watchdog.streams.values()
-                          if s.required and (s.last_fresh is None or s.last_fresh < since)]
+                silent = [
+                    s.name
+                    for s in self.watchdog.streams.values()
+                    if s.required and (s.last_fresh is None or s.last_fresh < since)
+                ]
             with self.lock:
                 if self.ee_position is None and ROBOT not in silent:
                     silent.append(ROBOT)
             if not silent:
                 return
             if self.clock() > deadline:
-                topics = {TRACKING: self.hw["glove.pose_topic"] if self.hw["glove.source"] == "ros" else "NatNet",
-                          ROBOT: self.hw["arm.state_topic"], HAND: self.hw["hand.state_topic"]}
+                topics = {
+                    TRACKING: self.hw["glove.pose_topic"]
+                    if self.hw["glove.source"] == "ros"
+                    else "NatNet",
+                    ROBOT: self.hw["arm.state_topic"],
+                    HAND: self.hw["hand.state_topic"],
+                }
                 names = ", ".join(f"{n} ({topics.get(n, n)})" for n in silent)
                 raise WorldError(f"no valid messages within {self.wait_first_s:g} s from: {names}")
             time.sleep(0.005)
@@ -645,11 +737,19 @@ class RosWorld(World):
         """Go home and close the hand. After a watchdog stop this first waits until the
         experimenter calls `acknowledge()`, then clears the trip (with `wait_for_acknowledge`
         False it raises the unacknowledged cause instead of waiting)."""
-        if self._awaiting is not None and not self.wait_for_acknowledge and not self._acknowledged.is_set():
-            raise WorldError(f"watchdog: {self._awaiting} (the robot stays stopped until the experimenter resumes)")
+        if (
+            self._awaiting is not None
+            and not self.wait_for_acknowledge
+            and not self._acknowledged.is_set()
+        ):
+            raise WorldError(
+                f"watchdog: {self._awaiting} (the robot stays stopped until the experimenter resumes)"
+            )
         while self._awaiting is not None and not self._acknowledged.wait(0.1):
             if self._closed:
-                raise WorldError(f"closed while waiting for the experimenter after: {self._awaiting}")
+                raise WorldError(
+                    f"closed while waiting for the experimenter after: {self._awaiting}"
+                )
         self._awaiting = None
         with self.guard.lock:
             self.guard.stopped = None
@@ -678,7 +778,9 @@ class RosWorld(World):
             reset_task()
         return self.signals()
 
-    def _move_to(self, goal: tuple[float, ...], orientation: tuple[float, ...] | None = None) -> None:
+    def _move_to(
+        self, goal: tuple[float, ...], orientation: tuple[float, ...] | None = None
+    ) -> None:
         """A speed-limited straight motion from the current set-point to `goal` (a tool position
         with `orientation`, or 7 joint angles in joint mode)."""
         hw = self.hw
@@ -687,16 +789,25 @@ class RosWorld(World):
                 start = self.setpoint or self.joints
                 if start is None:
                     raise WorldError("no arm state yet: cannot plan a joint motion")
-                self.motion = joint_motion(start, goal, float(hw["limits.max_joint_speed_rad_s"]), self.rate_hz)
+                self.motion = joint_motion(
+                    start, goal, float(hw["limits.max_joint_speed_rad_s"]), self.rate_hz
+                )
                 return
-            p0 = self.setpoint or (tuple(self.ee_position) if self.ee_position is not None else None)
+            p0 = self.setpoint or (
+                tuple(self.ee_position) if self.ee_position is not None else None
+            )
             q0 = self.setpoint_q or self.ee_orientation or tuple(hw["poses.home_orientation"])
             if p0 is None:
                 raise WorldError("no arm state yet: cannot plan a Cartesian motion")
             q1 = tuple(orientation) if orientation is not None else tuple(q0)
             self.motion = cartesian_motion(
-                p0, q0, tuple(goal), q1,
-                float(hw["limits.max_speed_m_s"]), float(hw["limits.max_angular_speed_rad_s"]), self.rate_hz,
+                p0,
+                q0,
+                tuple(goal),
+                q1,
+                float(hw["limits.max_speed_m_s"]),
+                float(hw["limits.max_angular_speed_rad_s"]),
+                self.rate_hz,
             )
             if self.setpoint_q is None:
                 self.setpoint_q = tuple(q0)
@@ -748,7 +859,10 @@ class RosWorld(World):
                 return  # already on the way or there: nothing to do
             f = float(hw["poses.en_route"])
             if self.joint_mode:
-                home, there = np.array(hw["poses.home_joints"]), np.array(hw["poses.handover_joints"])
+                home, there = (
+                    np.array(hw["poses.home_joints"]),
+                    np.array(hw["poses.handover_joints"]),
+                )
             else:
                 home, there = np.array(hw["poses.home_position"]), np.array(self._handover_target())
             via = tuple(float(x) for x in home + f * (there - home))
@@ -784,7 +898,9 @@ class RosWorld(World):
 
     def advance(self, until: Until, timeout: float) -> Signals:
         deadline = self.clock() + max(0.0, timeout)
-        check_task = getattr(self.task_source, "check", None)  # the game link raises if the game went away
+        check_task = getattr(
+            self.task_source, "check", None
+        )  # the game link raises if the game went away
         while True:
             self._raise_if_tripped()
             if callable(check_task):
@@ -805,7 +921,12 @@ class RosWorld(World):
         return self.ee_position
 
     def _contacts(
-        self, t: float, closure: float, hand_at_object: bool, grasping: bool, grasp_signal: bool | None = None
+        self,
+        t: float,
+        closure: float,
+        hand_at_object: bool,
+        grasping: bool,
+        grasp_signal: bool | None = None,
     ) -> frozenset[str]:
         """Object contacts inferred from closure and glove (the real robot cannot sense them).
 
@@ -839,12 +960,18 @@ class RosWorld(World):
             partly_open = closure <= self.rules.closed_above
             if partly_open and hand_at_object and grasping:
                 self._was_at_object_open = True
-            elif partly_open and self._was_at_object_open and grasp_signal is not False and inferred:
+            elif (
+                partly_open and self._was_at_object_open and grasp_signal is not False and inferred
+            ):
                 # without a grasp signal a hand that leaves the open hand after being at the
                 # object is taken to carry it (the experimenter's mark corrects a wrong guess)
                 with self.lock:
                     pos, tcp = self.glove.position, self._tcp()
-                if pos is not None and tcp is not None and math.dist(pos, tcp) > float(self.hw["calibration.take_away_m"]):
+                if (
+                    pos is not None
+                    and tcp is not None
+                    and math.dist(pos, tcp) > float(self.hw["calibration.take_away_m"])
+                ):
                     self._taken = True
                     return frozenset({HUMAN_HAND})
             return frozenset(contacts)
@@ -853,23 +980,41 @@ class RosWorld(World):
         if hand_at_object and grasping:
             self._taken = True
             return frozenset({HUMAN_HAND})
-        if self._released_at is not None and t - self._released_at >= float(self.hw["outcome.fall_s"]):
+        if self._released_at is not None and t - self._released_at >= float(
+            self.hw["outcome.fall_s"]
+        ):
             return frozenset({FLOOR})
         return frozenset()  # falling
 
     def signals(self) -> Signals:
         t = self.clock()
         with self.lock:
-            glove = _Glove(self.glove.t, self.glove.position, self.glove.normal, self.glove.valid, self.glove.grasp)
-            closure = self.closure_measured if self.closure_measured is not None else self.closure_target
+            glove = _Glove(
+                self.glove.t,
+                self.glove.position,
+                self.glove.normal,
+                self.glove.valid,
+                self.glove.grasp,
+            )
+            closure = (
+                self.closure_measured if self.closure_measured is not None else self.closure_target
+            )
             ee = self.ee_position
             if self.joint_mode:
-                cmd = rosmsg.iiwa7_fk(self.setpoint, self.hw["arm.tool_offset_m"])[0] if self.setpoint is not None else None
+                cmd = (
+                    rosmsg.iiwa7_fk(self.setpoint, self.hw["arm.tool_offset_m"])[0]
+                    if self.setpoint is not None
+                    else None
+                )
             else:
                 cmd = np.array(self.setpoint) if self.setpoint is not None else None
-            displacement = float(np.linalg.norm(ee - cmd)) if ee is not None and cmd is not None else 0.0
+            displacement = (
+                float(np.linalg.norm(ee - cmd)) if ee is not None and cmd is not None else 0.0
+            )
             turned = (
-                self.joint_mode or self.ee_orientation is None or self.setpoint_q is None
+                self.joint_mode
+                or self.ee_orientation is None
+                or self.setpoint_q is None
                 or rosmsg.quat_angle(self.ee_orientation, self.setpoint_q) <= ARRIVED_RAD
             )
             arrived = self.motion is None or (
@@ -877,15 +1022,22 @@ class RosWorld(World):
                 and (
                     # the arm has arrived, or has had time to (a pulled arm never quite does)
                     (displacement <= ARRIVED_M and turned)
-                    or (self.motion.finished_at is not None and t - self.motion.finished_at >= SETTLE_S)
+                    or (
+                        self.motion.finished_at is not None
+                        and t - self.motion.finished_at >= SETTLE_S
+                    )
                 )
             )
             motion_done = arrived and t >= self.hand_done_at
             if self.hw["hand.state_topic"] and self.closure_measured is not None:
-                motion_done = motion_done and abs(self.closure_measured - self.closure_target) <= 0.05
+                motion_done = (
+                    motion_done and abs(self.closure_measured - self.closure_target) <= 0.05
+                )
             force = self.force_n
         hand_at_object = (
-            glove.valid and glove.position is not None and ee is not None
+            glove.valid
+            and glove.position is not None
+            and ee is not None
             and math.dist(glove.position, ee) <= float(self.hw["calibration.grasp_radius_m"])
         )
         grasping = hand_at_object if glove.grasp is None else (glove.grasp and hand_at_object)
@@ -936,7 +1088,9 @@ def protocol_overrides(hardware: HardwareProfile) -> dict[str, list[float]]:
     }
 
 
-def make_ros_world(protocol: Any, hardware: str | HardwareProfile, task_source: TaskSource | None = None, **kw: Any) -> RosWorld:
+def make_ros_world(
+    protocol: Any, hardware: str | HardwareProfile, task_source: TaskSource | None = None, **kw: Any
+) -> RosWorld:
     """The factory the wiring calls for `--world ros --hardware NAME_OR_PATH`."""
     profile = hardware if isinstance(hardware, HardwareProfile) else load_hardware(hardware)
     return RosWorld(protocol, profile, task_source=task_source, **kw)

@@ -91,7 +91,14 @@ def iiwa7_fk(q: Sequence[float], tool_offset_m: float = 0.126) -> tuple[np.ndarr
     for theta, di, alpha in zip(q, d, IIWA7_ALPHA):
         ct, st = math.cos(theta), math.sin(theta)
         ca, sa = math.cos(alpha), math.sin(alpha)
-        t = t @ np.array([[ct, -st * ca, st * sa, 0.0], [st, ct * ca, -ct * sa, 0.0], [0.0, sa, ca, di], [0.0, 0.0, 0.0, 1.0]])
+        t = t @ np.array(
+            [
+                [ct, -st * ca, st * sa, 0.0],
+                [st, ct * ca, -ct * sa, 0.0],
+                [0.0, sa, ca, di],
+                [0.0, 0.0, 0.0, 1.0],
+            ]
+        )
     return t[:3, 3].copy(), t[:3, :3].copy()
 
 
@@ -211,7 +218,9 @@ def read_bool(msg: dict) -> bool:
 
 
 # ---------------------------------------------------------------- commands
-def pose_command(msg_type: str, position: Sequence[float], orientation: Sequence[float], frame_id: str, t: float) -> dict:
+def pose_command(
+    msg_type: str, position: Sequence[float], orientation: Sequence[float], frame_id: str, t: float
+) -> dict:
     """A Cartesian set-point as geometry_msgs/PoseStamped or iiwa_msgs/CartesianPose."""
     ros2 = "/msg/" in msg_type
     stamped = {
@@ -232,15 +241,32 @@ def joint_command(msg_type: str, q: Sequence[float], frame_id: str, t: float) ->
     values = [float(v) for v in q]
     if normalise_type(msg_type) == "lbr_fri_idl/LBRJointPositionCommand":
         return {"joint_position": values}
-    return {"header": header(frame_id, t, False), "position": {f"a{i + 1}": v for i, v in enumerate(values)}}
+    return {
+        "header": header(frame_id, t, False),
+        "position": {f"a{i + 1}": v for i, v in enumerate(values)},
+    }
 
 
-def hand_command(msg_type: str, joint_name: str, closure: float, seconds: float, ros2: bool = False) -> dict:
+def hand_command(
+    msg_type: str, joint_name: str, closure: float, seconds: float, ros2: bool = False
+) -> dict:
     """trajectory_msgs/JointTrajectory with one point: the synergy joint to `closure` in `seconds`."""
     sec = int(seconds)
     nsec = int(round((seconds - sec) * 1e9))
-    duration = {"sec": sec, "nanosec": nsec} if ros2 or "/msg/" in msg_type else {"secs": sec, "nsecs": nsec}
+    duration = (
+        {"sec": sec, "nanosec": nsec}
+        if ros2 or "/msg/" in msg_type
+        else {"secs": sec, "nsecs": nsec}
+    )
     return {
         "joint_names": [joint_name],
-        "points": [{"positions": [float(closure)], "velocities": [], "accelerations": [], "effort": [], "time_from_start": duration}],
+        "points": [
+            {
+                "positions": [float(closure)],
+                "velocities": [],
+                "accelerations": [],
+                "effort": [],
+                "time_from_start": duration,
+            }
+        ],
     }

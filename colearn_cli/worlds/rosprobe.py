@@ -35,7 +35,12 @@ class TopicReport:
     subscribers: list[str] | None = None  # command topics: who listens (None: rosapi did not say)
 
     def rate_hz(self, seconds: float) -> float:
-        if self.count >= 2 and self.first is not None and self.last is not None and self.last > self.first:
+        if (
+            self.count >= 2
+            and self.first is not None
+            and self.last is not None
+            and self.last > self.first
+        ):
             return (self.count - 1) / (self.last - self.first)
         return self.count / seconds if seconds > 0 else 0.0
 
@@ -68,13 +73,19 @@ def probe(hw: HardwareProfile, seconds: float = 3.0, bridge: Any = None) -> Prob
     from colearn_cli.worlds.ros import RoslibpyBridge
 
     url = f"ws://{hw['bridge.host']}:{hw['bridge.port']}"
-    report = ProbeReport(bridge_url=url, seconds=seconds, min_rate_hz=2.0 / float(hw["watchdog.quiet_limit_s"]))
+    report = ProbeReport(
+        bridge_url=url, seconds=seconds, min_rate_hz=2.0 / float(hw["watchdog.quiet_limit_s"])
+    )
     if bridge is None:
         try:
-            bridge = RoslibpyBridge(hw["bridge.host"], int(hw["bridge.port"]), float(hw["bridge.connect_timeout_s"]))
+            bridge = RoslibpyBridge(
+                hw["bridge.host"], int(hw["bridge.port"]), float(hw["bridge.connect_timeout_s"])
+            )
         except WorldError as exc:
             report.bridge_error = str(exc)
-            report.missing.append(f"rosbridge at {url} (start it: roslaunch rosbridge_server rosbridge_websocket.launch)")
+            report.missing.append(
+                f"rosbridge at {url} (start it: roslaunch rosbridge_server rosbridge_websocket.launch)"
+            )
             return report
     report.bridge_ok = True
     lock = threading.Lock()
@@ -85,7 +96,11 @@ def probe(hw: HardwareProfile, seconds: float = 3.0, bridge: Any = None) -> Prob
 
     def glove(position: Any, orientation: Any, valid: bool) -> None:
         report.tracking_frames += 1
-        if not valid or position is None or not all(math.isfinite(v) for v in tuple(position) + tuple(orientation)):
+        if (
+            not valid
+            or position is None
+            or not all(math.isfinite(v) for v in tuple(position) + tuple(orientation))
+        ):
             return
         report.tracking_valid += 1
         p = R @ np.array(position, float) + t
@@ -106,6 +121,7 @@ def probe(hw: HardwareProfile, seconds: float = 3.0, bridge: Any = None) -> Prob
                         then(msg)
                     except (rosmsg.MessageError, KeyError, TypeError, ValueError):
                         pass
+
         return on
 
     def on_glove_msg(msg: dict) -> None:
@@ -119,16 +135,37 @@ def probe(hw: HardwareProfile, seconds: float = 3.0, bridge: Any = None) -> Prob
         (TopicReport("arm state", hw["arm.state_topic"], hw["arm.state_type"], True), None),
     ]
     if hw["arm.wrench_topic"]:
-        listen.append((TopicReport("arm wrench", hw["arm.wrench_topic"], hw["arm.wrench_type"], False), None))
+        listen.append(
+            (TopicReport("arm wrench", hw["arm.wrench_topic"], hw["arm.wrench_type"], False), None)
+        )
     if hw["hand.state_topic"]:
-        listen.append((TopicReport("hand state", hw["hand.state_topic"], hw["hand.state_type"], True), on_hand))
+        listen.append(
+            (
+                TopicReport("hand state", hw["hand.state_topic"], hw["hand.state_type"], True),
+                on_hand,
+            )
+        )
     if hw["glove.source"] == "ros":
-        listen.append((TopicReport("glove pose", hw["glove.pose_topic"], hw["glove.pose_type"], True), on_glove_msg))
+        listen.append(
+            (
+                TopicReport("glove pose", hw["glove.pose_topic"], hw["glove.pose_type"], True),
+                on_glove_msg,
+            )
+        )
     if hw["glove.grasp_topic"]:
-        listen.append((TopicReport("glove grasp", hw["glove.grasp_topic"], hw["glove.grasp_type"], False), None))
+        listen.append(
+            (
+                TopicReport("glove grasp", hw["glove.grasp_topic"], hw["glove.grasp_type"], False),
+                None,
+            )
+        )
     commands = [
-        TopicReport("arm command", hw["arm.command_topic"], hw["arm.command_type"], True, listens=False),
-        TopicReport("hand command", hw["hand.command_topic"], hw["hand.command_type"], True, listens=False),
+        TopicReport(
+            "arm command", hw["arm.command_topic"], hw["arm.command_type"], True, listens=False
+        ),
+        TopicReport(
+            "hand command", hw["hand.command_topic"], hw["hand.command_type"], True, listens=False
+        ),
     ]
     for rep, then in listen:
         bridge.subscribe(rep.topic, rep.msg_type, counter(rep, then))
@@ -137,18 +174,31 @@ def probe(hw: HardwareProfile, seconds: float = 3.0, bridge: Any = None) -> Prob
     if hw["glove.source"] == "natnet":
         from colearn_cli.worlds.natnet import NatNetReceiver, parse_version
 
-        natnet_rep = TopicReport("glove (NatNet)", f"udp :{hw['glove.natnet_data_port']} body {hw['glove.rigid_body_id']}", f"NatNet {hw['glove.natnet_version']}", True)
+        natnet_rep = TopicReport(
+            "glove (NatNet)",
+            f"udp :{hw['glove.natnet_data_port']} body {hw['glove.rigid_body_id']}",
+            f"NatNet {hw['glove.natnet_version']}",
+            True,
+        )
 
         def on_sample(s: Any) -> None:
             counter(natnet_rep)({})
             with lock:
-                glove(s.body.position if s.body else None, s.body.orientation if s.body else None, bool(s.body and s.body.valid))
+                glove(
+                    s.body.position if s.body else None,
+                    s.body.orientation if s.body else None,
+                    bool(s.body and s.body.valid),
+                )
 
         try:
             receiver = NatNetReceiver(
-                int(hw["glove.rigid_body_id"]), parse_version(hw["glove.natnet_version"]), on_sample,
-                local=hw["glove.natnet_local"], data_port=int(hw["glove.natnet_data_port"]),
-                multicast=hw["glove.natnet_multicast"], server=hw["glove.natnet_server"],
+                int(hw["glove.rigid_body_id"]),
+                parse_version(hw["glove.natnet_version"]),
+                on_sample,
+                local=hw["glove.natnet_local"],
+                data_port=int(hw["glove.natnet_data_port"]),
+                multicast=hw["glove.natnet_multicast"],
+                server=hw["glove.natnet_server"],
                 command_port=int(hw["glove.natnet_command_port"]),
             )
         except OSError as exc:
@@ -170,39 +220,77 @@ def probe(hw: HardwareProfile, seconds: float = 3.0, bridge: Any = None) -> Prob
         report.topics.append(rep)
         if not rep.listens:
             if rep.subscribers == [] or (rep.subscribers is None and rep.known is False):
-                report.missing.append(f"{rep.role}: nobody subscribes {rep.topic}, so commands would go nowhere (is the driver running?)")
+                report.missing.append(
+                    f"{rep.role}: nobody subscribes {rep.topic}, so commands would go nowhere (is the driver running?)"
+                )
             continue
         rate = rep.rate_hz(seconds)
         if rep.count == 0:
-            hint = "" if rep.known is None else (" (ROS knows the topic, but nothing was published)" if rep.known else " (ROS does not know this topic)")
+            hint = (
+                ""
+                if rep.known is None
+                else (
+                    " (ROS knows the topic, but nothing was published)"
+                    if rep.known
+                    else " (ROS does not know this topic)"
+                )
+            )
             report.missing.append(f"{rep.role}: no messages on {rep.topic} in {seconds:g} s{hint}")
         elif rep.required and rate < report.min_rate_hz:
-            report.missing.append(f"{rep.role}: {rate:.1f} Hz on {rep.topic} is too slow for the watchdog (needs > {report.min_rate_hz:.1f} Hz)")
+            report.missing.append(
+                f"{rep.role}: {rate:.1f} Hz on {rep.topic} is too slow for the watchdog (needs > {report.min_rate_hz:.1f} Hz)"
+            )
     if report.tracking_frames and not report.tracking_valid:
-        report.missing.append("glove: frames arrive but the rigid body is never tracked (occluded, or the wrong rigid body id)")
+        report.missing.append(
+            "glove: frames arrive but the rigid body is never tracked (occluded, or the wrong rigid body id)"
+        )
     if report.natnet_errors:
-        report.missing.append(f"NatNet: {report.natnet_errors} packets did not parse as version {hw['glove.natnet_version']} (check glove.natnet_version)")
+        report.missing.append(
+            f"NatNet: {report.natnet_errors} packets did not parse as version {hw['glove.natnet_version']} (check glove.natnet_version)"
+        )
     return report
 
 
 def format_report(r: ProbeReport) -> list[str]:
     """The report as the lines `colearn doctor` prints."""
-    lines = [f"bridge   {r.bridge_url}: " + ("connected" if r.bridge_ok else f"NOT reachable ({r.bridge_error})")]
+    lines = [
+        f"bridge   {r.bridge_url}: "
+        + ("connected" if r.bridge_ok else f"NOT reachable ({r.bridge_error})")
+    ]
     for rep in r.topics:
-        known = "" if rep.known is None else ("  [known to ROS" + (f" as {rep.known_type}" if rep.known_type else "") + "]" if rep.known else "  [not known to ROS]")
+        known = (
+            ""
+            if rep.known is None
+            else (
+                "  [known to ROS" + (f" as {rep.known_type}" if rep.known_type else "") + "]"
+                if rep.known
+                else "  [not known to ROS]"
+            )
+        )
         if rep.listens:
-            lines.append(f"{rep.role:<14} {rep.topic:<58} {rep.rate_hz(r.seconds):7.1f} Hz  {rep.count:5d} msgs{known}")
+            lines.append(
+                f"{rep.role:<14} {rep.topic:<58} {rep.rate_hz(r.seconds):7.1f} Hz  {rep.count:5d} msgs{known}"
+            )
         else:
-            who = "" if rep.subscribers is None else (
-                f"  subscribed by {', '.join(rep.subscribers)}" if rep.subscribers else "  NO subscriber")
+            who = (
+                ""
+                if rep.subscribers is None
+                else (
+                    f"  subscribed by {', '.join(rep.subscribers)}"
+                    if rep.subscribers
+                    else "  NO subscriber"
+                )
+            )
             lines.append(f"{rep.role:<14} {rep.topic:<58} (command topic){who}{known}")
     if r.tracking_frames:
         share = r.tracking_valid / r.tracking_frames
         lines.append(f"tracking {r.tracking_valid}/{r.tracking_frames} frames valid ({share:.0%})")
     if r.hand_position is not None:
         p = ", ".join(f"{x:.3f}" for x in r.hand_position)
-        lines.append(f"glove    at ({p}) m in the robot base frame, "
-                     f"{'inside' if r.in_workspace else 'outside'} the workspace, palm {'up' if r.palm_up else 'down'}")
+        lines.append(
+            f"glove    at ({p}) m in the robot base frame, "
+            f"{'inside' if r.in_workspace else 'outside'} the workspace, palm {'up' if r.palm_up else 'down'}"
+        )
     if r.closure is not None:
         lines.append(f"hand     closure {r.closure:.2f} (1 closed, 0 open)")
     if r.missing:

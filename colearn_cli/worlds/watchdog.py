@@ -124,7 +124,9 @@ class Watchdog:
                     s.last_position = p
                     return self._trip(
                         f"{name}: jumped {jump:.3f} m between two messages (limit {s.max_jump:g} m)",
-                        name, t, s.last_fresh,
+                        name,
+                        t,
+                        s.last_fresh,
                     )
             s.last_position = p
         s.last_fresh = t
@@ -134,13 +136,22 @@ class Watchdog:
 
     def lost(self, name: str, t: float, why: str) -> Trip | None:
         """A stream is gone for certain (the bridge closed): trip at once."""
-        return self._trip(f"{name}: {why}", name, t, self.streams[name].last_fresh if name in self.streams else None)
+        return self._trip(
+            f"{name}: {why}",
+            name,
+            t,
+            self.streams[name].last_fresh if name in self.streams else None,
+        )
 
     def next_deadline(self) -> float | None:
         """The earliest time at which a stream would be quiet for too long."""
         if not self.armed or self.trip is not None:
             return None
-        times = [s.last_fresh + self.quiet_limit_s for s in self.streams.values() if s.required and s.last_fresh is not None]
+        times = [
+            s.last_fresh + self.quiet_limit_s
+            for s in self.streams.values()
+            if s.required and s.last_fresh is not None
+        ]
         return min(times) if times else None
 
     def check(self, now: float) -> Trip | None:
@@ -162,7 +173,9 @@ class Watchdog:
                     why = "quiet"
                 return self._trip(
                     f"{s.name}: {why} for {quiet * 1000:.0f} ms (limit {self.quiet_limit_s * 1000:.0f} ms)",
-                    s.name, now, s.last_fresh,
+                    s.name,
+                    now,
+                    s.last_fresh,
                 )
         return None
 

@@ -7,8 +7,8 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
+from colearn_cli.analysis.codebook import FILES
 from colearn_cli.cli.main import app
-from colearn_cli.codebook import FILES
 from colearn_cli.core.questionnaire import load_questionnaire
 
 DOCS = Path(__file__).resolve().parents[2] / "docs"

@@ -8,7 +8,12 @@ from pathlib import Path
 from typer.testing import CliRunner
 
 from colearn_cli.cli.main import app
-from colearn_cli.participants import ALPHABET, ID_PATTERN, check_participant_id, new_participant_id
+from colearn_cli.live.participants import (
+    ALPHABET,
+    ID_PATTERN,
+    check_participant_id,
+    new_participant_id,
+)
 from colearn_cli.store import Store
 
 runner = CliRunner()
@@ -85,8 +90,15 @@ def test_withdraw_deletes_every_row_and_keeps_only_the_deletion(tmp_path: Path) 
         assert store.participant("P-AAAA") is None
         for table in store.participant_tables():
             col = "id" if table == "participants" else "participant_id"
-            assert store.conn.execute(f"SELECT COUNT(*) FROM [{table}] WHERE [{col}] = 'P-AAAA'").fetchone()[0] == 0
-        audit = store.conn.execute("SELECT action FROM audit_log WHERE participant_id = 'P-AAAA'").fetchall()
+            assert (
+                store.conn.execute(
+                    f"SELECT COUNT(*) FROM [{table}] WHERE [{col}] = 'P-AAAA'"
+                ).fetchone()[0]
+                == 0
+            )
+        audit = store.conn.execute(
+            "SELECT action FROM audit_log WHERE participant_id = 'P-AAAA'"
+        ).fetchall()
     assert audit == [("participant_withdrawn",)]
 
 
@@ -100,7 +112,7 @@ def test_check_participant_id_accepts_an_experimenters_own_list() -> None:
 
 
 def test_withdraw_is_refused_while_the_participant_runs(tmp_path: Path) -> None:
-    from colearn_cli.runner import ParticipantLock
+    from colearn_cli.live.runner import ParticipantLock
 
     db = tmp_path / "s.db"
     _run(db, "add", "P-AAAA")

@@ -9,9 +9,9 @@ from typer.testing import CliRunner
 
 from colearn_cli.cli.main import app
 from colearn_cli.core.protocol import load_protocol
-from colearn_cli.simulate import simulate
 from colearn_cli.store import Store
 from colearn_cli.store import questionnaire as qs
+from colearn_cli.sweeps.simulate import simulate
 
 runner = CliRunner()
 
@@ -66,25 +66,43 @@ def test_every_bad_answers_form_is_refused_with_exit_2_and_nothing_stored(
     result = _run(db, "questionnaire", "--participant", pid, "--set", "1", "--answers", answers)
     assert result.exit_code == 2
     lines = [line for line in result.stderr.splitlines() if line.strip()]
-    assert len(lines) == 1 and lines[0].startswith("colearn: error: --answers: ") and fragment in lines[0]
+    assert (
+        len(lines) == 1
+        and lines[0].startswith("colearn: error: --answers: ")
+        and fragment in lines[0]
+    )
     assert "1..7" in lines[0]
     assert _stored(db) == []
 
 
 def test_answering_a_set_again_needs_replace(study: tuple[Path, str]) -> None:
     db, pid = study
-    assert _run(db, "questionnaire", "-p", pid, "--set", "1", "--answers", ",".join(["4"] * 15)).exit_code == 0
+    assert (
+        _run(
+            db, "questionnaire", "-p", pid, "--set", "1", "--answers", ",".join(["4"] * 15)
+        ).exit_code
+        == 0
+    )
     again = _run(db, "questionnaire", "-p", pid, "--set", "1", "--answers", ",".join(["5"] * 15))
     assert again.exit_code == 2 and "--replace" in again.stderr
     assert {r["raw"] for r in _stored(db)} == {4}
-    replaced = _run(db, "questionnaire", "-p", pid, "--set", "1", "--replace", "--answers", ",".join(["5"] * 15))
+    replaced = _run(
+        db, "questionnaire", "-p", pid, "--set", "1", "--replace", "--answers", ",".join(["5"] * 15)
+    )
     assert replaced.exit_code == 0 and {r["raw"] for r in _stored(db)} == {5}
 
 
-@pytest.mark.parametrize(("pid", "set_no", "fragment"), [("P-NOBODY", "1", "unknown participant"), (None, "9", "out of range")])
-def test_an_unknown_participant_or_set_is_refused(study: tuple[Path, str], pid: str | None, set_no: str, fragment: str) -> None:
+@pytest.mark.parametrize(
+    ("pid", "set_no", "fragment"),
+    [("P-NOBODY", "1", "unknown participant"), (None, "9", "out of range")],
+)
+def test_an_unknown_participant_or_set_is_refused(
+    study: tuple[Path, str], pid: str | None, set_no: str, fragment: str
+) -> None:
     db, known = study
-    result = _run(db, "questionnaire", "-p", pid or known, "--set", set_no, "--answers", ",".join(["4"] * 15))
+    result = _run(
+        db, "questionnaire", "-p", pid or known, "--set", set_no, "--answers", ",".join(["4"] * 15)
+    )
     assert result.exit_code == 2 and fragment in result.stderr and _stored(db) == []
 
 
@@ -101,19 +119,33 @@ def test_interview_notes_from_a_markdown_file(study: tuple[Path, str], tmp_path:
     assert "To hand over quickly." in shown.output and "Why? The score." in shown.output
     with Store(db) as store:
         stored = qs.interview_notes(store, pid)
-    assert stored["Q1"].followup == "Why? The score." and stored["Q3"].text == "No." and "Q2" not in stored
+    assert (
+        stored["Q1"].followup == "Why? The score."
+        and stored["Q3"].text == "No."
+        and "Q2" not in stored
+    )
 
 
 @pytest.mark.parametrize(
     ("content", "fragment"),
-    [("## Q4\nx\n", "names question Q4"), ("just text\n", "no question headings"), ("## Q1\na\n## Q1\nb\n", "appears twice")],
+    [
+        ("## Q4\nx\n", "names question Q4"),
+        ("just text\n", "no question headings"),
+        ("## Q1\na\n## Q1\nb\n", "appears twice"),
+    ],
 )
-def test_a_wrong_notes_file_is_refused_in_one_line(study: tuple[Path, str], tmp_path: Path, content: str, fragment: str) -> None:
+def test_a_wrong_notes_file_is_refused_in_one_line(
+    study: tuple[Path, str], tmp_path: Path, content: str, fragment: str
+) -> None:
     db, pid = study
     notes = tmp_path / "notes.md"
     notes.write_text(content, encoding="utf-8")
     result = _run(db, "interview", "-p", pid, "--from-file", str(notes))
-    assert result.exit_code == 2 and fragment in result.stderr and len(result.stderr.strip().splitlines()) == 1
+    assert (
+        result.exit_code == 2
+        and fragment in result.stderr
+        and len(result.stderr.strip().splitlines()) == 1
+    )
     with Store(db) as store:
         assert qs.interview_notes(store, pid) == {}
 

@@ -35,11 +35,18 @@ def lab(tmp_path):
 
 def test_doctor_lists_every_topic_and_says_ready(app, lab):
     lab.robot.set_glove_base((0.6, 0.0, 0.8), palm_up=True)
-    res = CliRunner().invoke(app, ["doctor", "--world", "ros", "--hardware", str(lab.path), "--seconds", "0.5"])
+    res = CliRunner().invoke(
+        app, ["doctor", "--world", "ros", "--hardware", str(lab.path), "--seconds", "0.5"]
+    )
     assert res.exit_code == 0, res.output
     out = res.output
     assert "connected" in out
-    for topic in ("/iiwa/state/CartesianPose", "/iiwa/state/CartesianWrench", "/qbhand1/joint_states", "/mocap_node/glove/pose"):
+    for topic in (
+        "/iiwa/state/CartesianPose",
+        "/iiwa/state/CartesianWrench",
+        "/qbhand1/joint_states",
+        "/mocap_node/glove/pose",
+    ):
         assert topic in out
     assert "inside the workspace, palm up" in out
     assert "closure 1.00" in out
@@ -51,12 +58,17 @@ def test_doctor_says_plainly_what_is_missing(app, lab):
     lab.robot.glove_mode = "silent"
     lab.robot.hand_silent = True
     lab.server.drivers.pop(lab.hw["hand.command_topic"])  # the hand's controller is not running
-    res = CliRunner().invoke(app, ["doctor", "--world", "ros", "--hardware", str(lab.path), "--seconds", "0.5"])
+    res = CliRunner().invoke(
+        app, ["doctor", "--world", "ros", "--hardware", str(lab.path), "--seconds", "0.5"]
+    )
     assert res.exit_code == 1
     assert "MISSING:" in res.output
     assert "glove pose: no messages on /mocap_node/glove/pose" in res.output
     assert "hand state: no messages on /qbhand1/joint_states" in res.output
-    assert "hand command: nobody subscribes /qbhand1/control/qbhand1_synergy_trajectory_controller/command" in res.output
+    assert (
+        "hand command: nobody subscribes /qbhand1/control/qbhand1_synergy_trajectory_controller/command"
+        in res.output
+    )
 
 
 def test_doctor_without_a_bridge_says_so(app, tmp_path):
@@ -67,7 +79,13 @@ def test_doctor_without_a_bridge_says_so(app, tmp_path):
     port = s.getsockname()[1]
     s.close()  # a port nobody listens on
     path = tmp_path / "nobody.toml"
-    path.write_text(load_hardware("iiwa_stack").with_values({"bridge.host": "127.0.0.1", "bridge.port": port, "bridge.connect_timeout_s": 0.5}).to_toml())
+    path.write_text(
+        load_hardware("iiwa_stack")
+        .with_values(
+            {"bridge.host": "127.0.0.1", "bridge.port": port, "bridge.connect_timeout_s": 0.5}
+        )
+        .to_toml()
+    )
     res = CliRunner().invoke(app, ["doctor", "--hardware", str(path), "--seconds", "0.2"])
     assert res.exit_code == 1
     assert "NOT reachable" in res.output and "rosbridge" in res.output
@@ -85,7 +103,13 @@ def test_calibrate_records_the_workspace_box_and_the_palm_axis(app, lab, monkeyp
     """A scripted experimenter: sweeps the glove through a box, then palm up, then palm down."""
     robot = lab.robot
     robot.set_glove_base((0.4, -0.2, 0.6), palm_up=True, jump=True)
-    corners = [(0.4, -0.2, 0.6), (0.8, 0.3, 1.0), (0.4, 0.3, 0.6), (0.8, -0.2, 1.0), (0.6, 0.0, 0.8)]
+    corners = [
+        (0.4, -0.2, 0.6),
+        (0.8, 0.3, 1.0),
+        (0.4, 0.3, 0.6),
+        (0.8, -0.2, 1.0),
+        (0.6, 0.0, 0.8),
+    ]
     stop = threading.Event()
 
     def experimenter() -> None:
@@ -117,7 +141,17 @@ def test_calibrate_records_the_workspace_box_and_the_palm_axis(app, lab, monkeyp
     try:
         res = CliRunner().invoke(
             app,
-            ["calibrate", "--hardware", str(lab.path), "--out", str(out), "--sweep-seconds", "1.5", "--hold-seconds", "0.2"],
+            [
+                "calibrate",
+                "--hardware",
+                str(lab.path),
+                "--out",
+                str(out),
+                "--sweep-seconds",
+                "1.5",
+                "--hold-seconds",
+                "0.2",
+            ],
             input="\n\n\n",
         )
     finally:
@@ -125,7 +159,9 @@ def test_calibrate_records_the_workspace_box_and_the_palm_axis(app, lab, monkeyp
     assert res.exit_code == 0, res.output
     cal = load_hardware(out)
     lo, hi = np.array(cal["calibration.workspace_lo"]), np.array(cal["calibration.workspace_hi"])
-    assert np.all(lo >= np.array([0.39, -0.21, 0.59])) and np.all(hi <= np.array([0.81, 0.31, 1.01]))
+    assert np.all(lo >= np.array([0.39, -0.21, 0.59])) and np.all(
+        hi <= np.array([0.81, 0.31, 1.01])
+    )
     assert np.all(hi - lo > np.array([0.3, 0.4, 0.3]))  # the sweep covered most of the box
     # the palm axis maps palm-up orientations to +z in the base frame
     assert "palm down reads" in res.output
@@ -156,11 +192,22 @@ def test_calibrate_fits_the_tracker_transform_from_glove_on_tool_points(app, tmp
     import math
 
     angle = math.pi / 2
-    r_true = [[math.cos(angle), -math.sin(angle), 0.0], [math.sin(angle), math.cos(angle), 0.0], [0.0, 0.0, 1.0]]
-    lab = Lab(world=False, updates={"calibration.rotation": r_true, "calibration.translation_m": [0.1, -0.2, 0.05]})
+    r_true = [
+        [math.cos(angle), -math.sin(angle), 0.0],
+        [math.sin(angle), math.cos(angle), 0.0],
+        [0.0, 0.0, 1.0],
+    ]
+    lab = Lab(
+        world=False,
+        updates={"calibration.rotation": r_true, "calibration.translation_m": [0.1, -0.2, 0.05]},
+    )
     try:
-        start = lab.hw.with_values({"calibration.rotation": [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
-                                    "calibration.translation_m": [0.0, 0.0, 0.0]})
+        start = lab.hw.with_values(
+            {
+                "calibration.rotation": [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+                "calibration.translation_m": [0.0, 0.0, 0.0],
+            }
+        )
         path = tmp_path / "lab.toml"
         path.write_text(start.to_toml())
         touches = iter([(0.5, 0.0, 0.8), (0.6, 0.2, 0.9), (0.45, -0.2, 1.0)])
@@ -191,7 +238,18 @@ def test_calibrate_fits_the_tracker_transform_from_glove_on_tool_points(app, tmp
 
         monkeypatch.setattr(calibration.GloveFeed, "record", record)
         res = CliRunner().invoke(
-            app, ["calibrate", "--hardware", str(path), "--points", "3", "--sweep-seconds", "0.1", "--hold-seconds", "0.2"],
+            app,
+            [
+                "calibrate",
+                "--hardware",
+                str(path),
+                "--points",
+                "3",
+                "--sweep-seconds",
+                "0.1",
+                "--hold-seconds",
+                "0.2",
+            ],
             input="\n\n\n\n\n\n",
         )
         assert res.exit_code == 0, res.output
@@ -214,9 +272,17 @@ def test_doctor_reads_the_glove_from_natnet(app, tmp_path):
     probe.bind(("127.0.0.1", 0))
     port = probe.getsockname()[1]
     probe.close()  # a free port for the doctor's receiver
-    hw = lab.hw.with_values({"glove.source": "natnet", "glove.natnet_multicast": "", "glove.natnet_local": "127.0.0.1",
-                             "glove.natnet_data_port": port, "glove.natnet_server": "127.0.0.1", "glove.natnet_command_port": 9,
-                             "glove.rigid_body_id": 7})
+    hw = lab.hw.with_values(
+        {
+            "glove.source": "natnet",
+            "glove.natnet_multicast": "",
+            "glove.natnet_local": "127.0.0.1",
+            "glove.natnet_data_port": port,
+            "glove.natnet_server": "127.0.0.1",
+            "glove.natnet_command_port": 9,
+            "glove.rigid_body_id": 7,
+        }
+    )
     path = tmp_path / "natnet.toml"
     path.write_text(hw.to_toml())
     stop = threading.Event()
@@ -226,7 +292,10 @@ def test_doctor_reads_the_glove_from_natnet(app, tmp_path):
         frame = 0
         while not stop.is_set():
             frame += 1
-            sender.sendto(build_frame(frame, [(7, (0.6, 0.0, 0.8), (1.0, 0.0, 0.0, 0.0), True)]), ("127.0.0.1", port))
+            sender.sendto(
+                build_frame(frame, [(7, (0.6, 0.0, 0.8), (1.0, 0.0, 0.0, 0.0), True)]),
+                ("127.0.0.1", port),
+            )
             time.sleep(0.01)
 
     threading.Thread(target=stream, daemon=True).start()

@@ -8,7 +8,7 @@ import pytest
 from typer.testing import CliRunner
 
 from colearn_cli.cli.main import app
-from colearn_cli.runner import ParticipantLock
+from colearn_cli.live.runner import ParticipantLock
 from colearn_cli.store import Store
 
 runner = CliRunner()
@@ -27,13 +27,17 @@ def db(tmp_path: Path) -> Path:
     proto = tmp_path / "tiny.toml"
     proto.write_text(TINY)
     path = tmp_path / "s.db"
-    res = runner.invoke(app, ["participant", "add", "P-7K3Q", "--protocol", str(proto), "--db", str(path)])
+    res = runner.invoke(
+        app, ["participant", "add", "P-7K3Q", "--protocol", str(proto), "--db", str(path)]
+    )
     assert res.exit_code == 0, res.output
     return path
 
 
 def _run(db: Path, *args: str):
-    return runner.invoke(app, ["run", "--db", str(db), "--headless", "--human", "puller", "--speed", "0", *args])
+    return runner.invoke(
+        app, ["run", "--db", str(db), "--headless", "--human", "puller", "--speed", "0", *args]
+    )
 
 
 def _one_error_line(res) -> str:
@@ -63,7 +67,9 @@ def test_a_participant_who_finished(db: Path) -> None:
 
 
 def test_a_set_out_of_range(db: Path) -> None:
-    assert "--set 3 is out of range; allowed: 1..2" in _one_error_line(_run(db, "-p", "P-7K3Q", "--set", "3"))
+    assert "--set 3 is out of range; allowed: 1..2" in _one_error_line(
+        _run(db, "-p", "P-7K3Q", "--set", "3")
+    )
 
 
 def test_a_participant_busy_in_another_run(db: Path) -> None:
@@ -91,5 +97,7 @@ def test_the_keyboard_human_needs_the_console(db: Path) -> None:
 
 def test_an_unknown_world_or_human(db: Path) -> None:
     assert "--world" in _one_error_line(_run(db, "-p", "P-7K3Q", "--world", "mars"))
-    res = runner.invoke(app, ["run", "--db", str(db), "-p", "P-7K3Q", "--headless", "--human", "nobody"])
+    res = runner.invoke(
+        app, ["run", "--db", str(db), "-p", "P-7K3Q", "--headless", "--human", "nobody"]
+    )
     assert "unknown human" in _one_error_line(res)

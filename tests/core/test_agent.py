@@ -9,7 +9,9 @@ from colearn_cli.core.agent import FlatQLearner, Hyper, PhaseQLearner, next_epsi
 from colearn_cli.core.spaces import decomposed_shape, flat_shape, merged_first_two_phases_sizes
 
 
-def learner(alpha: float = 0.5, gamma: float = 0.9, lam: float = 0.8, seed: int = 0) -> PhaseQLearner:
+def learner(
+    alpha: float = 0.5, gamma: float = 0.9, lam: float = 0.8, seed: int = 0
+) -> PhaseQLearner:
     return PhaseQLearner(Hyper(alpha=alpha, gamma=gamma, lam=lam), np.random.default_rng(seed))
 
 
@@ -36,12 +38,18 @@ def test_worked_example_of_method_md_three_steps_success_with_12_seconds_left():
     # step 3, terminal: r = -1 + 10 + 12 = 21, delta 21; E(go) = 0.5184, E(drop) = 0.72
     d3 = a.update("transfer", "closed", "open_full", 21.0, None, None, True)
     assert d3 == pytest.approx(21.0)
-    assert a.value("start", "in_ws", "go_to_human") == pytest.approx(-0.86 + 0.5 * 21 * 0.5184)  # 4.5832
+    assert a.value("start", "in_ws", "go_to_human") == pytest.approx(
+        -0.86 + 0.5 * 21 * 0.5184
+    )  # 4.5832
     assert a.value("start", "in_ws", "go_to_human") == pytest.approx(4.5832)
     assert a.value("approach", "palm_up", "drop") == pytest.approx(7.06)
     assert a.value("transfer", "closed", "open_full") == pytest.approx(10.5)
     # every other entry is untouched
-    touched = {("start", "in_ws", "go_to_human"), ("approach", "palm_up", "drop"), ("transfer", "closed", "open_full")}
+    touched = {
+        ("start", "in_ws", "go_to_human"),
+        ("approach", "palm_up", "drop"),
+        ("transfer", "closed", "open_full"),
+    }
     for entry, q in zip(a.entries, a.q):
         if entry not in touched:
             assert q == 0.0
@@ -57,7 +65,9 @@ def test_two_step_episode_bootstraps_from_the_phase_reached():
     a = learner()
     a.q[a.index[("approach", "palm_up", "serve")]] = 4.0
     a.begin_episode()
-    assert a.update("start", "in_ws", "go_to_human", -1.0, "approach", "palm_up", False) == pytest.approx(2.6)
+    assert a.update(
+        "start", "in_ws", "go_to_human", -1.0, "approach", "palm_up", False
+    ) == pytest.approx(2.6)
     assert a.value("start", "in_ws", "go_to_human") == pytest.approx(1.3)
     assert a.update("approach", "palm_up", "serve", -10.0, None, None, True) == pytest.approx(-14.0)
     assert a.value("approach", "palm_up", "serve") == pytest.approx(-3.0)
@@ -75,7 +85,7 @@ def test_traces_reset_at_every_episode():
 
 def one_step_q(q: dict, transitions, alpha: float, gamma: float, actions) -> dict:
     """Plain one-step Q-learning written independently of the agent."""
-    for (phase, s, a, r, np_, ns, done) in transitions:
+    for phase, s, a, r, np_, ns, done in transitions:
         target = r if done else r + gamma * max(q[(np_, ns, b)] for b in actions[np_])
         q[(phase, s, a)] += alpha * (target - q[(phase, s, a)])
     return q
@@ -93,7 +103,9 @@ def test_lambda_zero_is_one_step_q_learning():
         for k in range(6):
             s = shape.states[phase][rng.integers(len(shape.states[phase]))]
             act = shape.actions[phase][rng.integers(len(shape.actions[phase]))]
-            nxt = {"go_to_human": "approach", "drop": "transfer", "serve": "transfer"}.get(act, phase)
+            nxt = {"go_to_human": "approach", "drop": "transfer", "serve": "transfer"}.get(
+                act, phase
+            )
             done = act == "open_full" or k == 5
             ns = None if done else shape.states[nxt][rng.integers(len(shape.states[nxt]))]
             r = float(rng.normal(0, 5))

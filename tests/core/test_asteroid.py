@@ -127,8 +127,13 @@ def test_early_release_empties_the_bar():
 
 
 # -- the task's stages ------------------------------------------------------------------
-SETTINGS = TaskSettings(hold_seconds=3.0, track_grace_seconds=1.0, asteroid_speed=0.12,
-                        track_radius=0.08, episode_seconds=20.0)
+SETTINGS = TaskSettings(
+    hold_seconds=3.0,
+    track_grace_seconds=1.0,
+    asteroid_speed=0.12,
+    track_radius=0.08,
+    episode_seconds=20.0,
+)
 
 
 def on_target(task: SecondaryTask, t: float):

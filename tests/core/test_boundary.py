@@ -8,8 +8,20 @@ import sys
 
 import colearn_cli.core
 
-FORBIDDEN = ("typer", "textual", "sqlite_utils", "sqlite3", "pybullet", "roslibpy", "matplotlib",
-             "rich", "colearn_cli.store", "colearn_cli.tui", "colearn_cli.cli", "colearn_cli.worlds")
+FORBIDDEN = (
+    "typer",
+    "textual",
+    "sqlite_utils",
+    "sqlite3",
+    "pybullet",
+    "roslibpy",
+    "matplotlib",
+    "rich",
+    "colearn_cli.store",
+    "colearn_cli.tui",
+    "colearn_cli.cli",
+    "colearn_cli.worlds",
+)
 
 
 def test_core_modules_import_nothing_forbidden():
@@ -34,4 +46,4 @@ def test_import_linter_contract_is_kept():
     root = Path(__file__).resolve().parents[2]
     out = subprocess.run([exe], capture_output=True, text=True, cwd=root)
     assert out.returncode == 0, out.stdout + out.stderr
-    assert "1 kept, 0 broken" in out.stdout
+    assert " 0 broken" in out.stdout and "Layers: each imports only the layers below it (no circles) KEPT" in out.stdout

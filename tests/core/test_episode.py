@@ -17,7 +17,9 @@ RULES = DetectRules.from_protocol(P)
 
 
 def play(human: HumanModel, pol, seed: int = 0, protocol=P, abort=None):
-    world = EventWorld(protocol, human, np.random.default_rng(seed), np.random.default_rng(seed + 1))
+    world = EventWorld(
+        protocol, human, np.random.default_rng(seed), np.random.default_rng(seed + 1)
+    )
     robot = ScriptedRobot(pol)
     return run_episode(world, robot, protocol, RULES, abort=abort), robot, world
 
@@ -33,15 +35,19 @@ def test_robot_lets_go_over_a_palm_up_hand_is_strategy_s1():
 
 
 def test_success_after_pull_is_strategy_s2():
-    res, robot, _ = play(Puller(), policy(approach="serve", transfer="wait",
-                                          transfer_after={"pulled_closed": "open_full"}))
+    res, robot, _ = play(
+        Puller(),
+        policy(approach="serve", transfer="wait", transfer_after={"pulled_closed": "open_full"}),
+    )
     assert res.outcome == "success" and res.strategy == "S2"
     assert res.steps[-1].state == "pulled_closed" and res.steps[-1].action == "open_full"
 
 
 def test_taking_from_a_half_open_hand_is_strategy_s3():
-    res, robot, _ = play(Taker(), policy(approach="serve", transfer="open_partial",
-                                         transfer_after={"partly_open": "wait"}))
+    res, robot, _ = play(
+        Taker(),
+        policy(approach="serve", transfer="open_partial", transfer_after={"partly_open": "wait"}),
+    )
     assert res.outcome == "success" and res.strategy == "S3"
     assert "open_full" not in [s.action for s in res.steps]
 
@@ -83,8 +89,13 @@ class Distracted(Catcher):
         if perception.task_stage != "running":
             return super().act(perception, t)
         lost = t >= 0.5
-        return Intent(hand_in_ws=True, palm_up=True, tracking=not lost, hold_button=False,
-                      reconsider_after=None if lost else 0.5 - t)
+        return Intent(
+            hand_in_ws=True,
+            palm_up=True,
+            tracking=not lost,
+            hold_button=False,
+            reconsider_after=None if lost else 0.5 - t,
+        )
 
 
 def test_losing_the_asteroid_past_the_grace_period_fails_human_liable():
@@ -135,5 +146,7 @@ def test_a_world_that_fails_at_reset_aborts_the_episode_with_its_cause():
     world = Broken(P, Catcher(), np.random.default_rng(0), np.random.default_rng(1))
     robot = ScriptedRobot(policy())
     res = run_episode(world, robot, P, RULES)
-    assert res.outcome == "aborted" and res.end_cause == "aborted: watchdog: tracking quiet for 300 ms"
+    assert (
+        res.outcome == "aborted" and res.end_cause == "aborted: watchdog: tracking quiet for 300 ms"
+    )
     assert res.steps == ()

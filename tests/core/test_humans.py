@@ -7,7 +7,7 @@ from collections import Counter
 import numpy as np
 import pytest
 
-from colearn_cli.core.humans import PROFILES, HumanModel, Intent, LearningHuman, make_profile_human
+from colearn_cli.core.humans import PROFILES, HumanModel, Intent, make_profile_human
 from colearn_cli.core.protocol import load_protocol
 from colearn_cli.store import Store
 from colearn_cli.wiring import WiringError, load_human, simulated_participant
@@ -22,8 +22,11 @@ class ToyHuman(HumanModel):
         self.rng = rng
 
     def act(self, perception, t):
-        return Intent(hand_in_ws=perception.task_stage == "running", palm_up=True,
-                      hold_button=perception.task_stage != "running")
+        return Intent(
+            hand_in_ws=perception.task_stage == "running",
+            palm_up=True,
+            hold_button=perception.task_stage != "running",
+        )
 
     def end_episode(self, score):
         pass
@@ -38,17 +41,26 @@ def test_a_user_model_loads_from_module_and_class(tmp_path):
     human = load_human("tests.core.test_humans:ToyHuman")
     assert isinstance(human, ToyHuman)
     with Store(tmp_path / "u.db") as store:
-        simulated_participant(store, load_protocol("quick"), "sim-toy", "tests.core.test_humans:ToyHuman",
-                              seed=1, index=0).run()
+        simulated_participant(
+            store,
+            load_protocol("quick"),
+            "sim-toy",
+            "tests.core.test_humans:ToyHuman",
+            seed=1,
+            index=0,
+        ).run()
         assert store.last_episode("sim-toy") > 0
 
 
-@pytest.mark.parametrize("spec, needle", [
-    ("tests.core.test_humans:Nope", "has no 'Nope'"),
-    ("no_such_module:X", "cannot import module"),
-    ("tests.core.test_humans:pytest", "not a colearn HumanModel"),
-    ("robot", "unknown human 'robot'"),
-])
+@pytest.mark.parametrize(
+    "spec, needle",
+    [
+        ("tests.core.test_humans:Nope", "has no 'Nope'"),
+        ("no_such_module:X", "cannot import module"),
+        ("tests.core.test_humans:pytest", "not a colearn HumanModel"),
+        ("robot", "unknown human 'robot'"),
+    ],
+)
 def test_bad_human_specs_are_one_clear_line(spec, needle):
     with pytest.raises(WiringError, match=needle):
         load_human(spec)
@@ -86,6 +98,7 @@ def test_the_explorer_never_settles_and_the_trainer_does():
             c[h.arms[h._arm]] += 1
             h.end_episode(20.0 if h.arms[h._arm] == h.arms[0] else 12.0)
         return max(c.values()) / 200
+
     assert shares("trainer") > 0.8
     assert shares("explorer") < 0.5
 

@@ -23,13 +23,14 @@ def test_quick_protocol_is_the_same_method_with_one_minute_sets():
     q, t = load_protocol("quick"), load_protocol("thesis")
     assert q.set_seconds == 60.0 and q.sets == 4
     assert {k: v for k, v in q.values.items() if k != "set_seconds"} == {
-        k: v for k, v in t.values.items() if k != "set_seconds"}
+        k: v for k, v in t.values.items() if k != "set_seconds"
+    }
 
 
 def test_every_value_in_the_thesis_file_carries_unit_and_source():
     data = tomllib.loads((PROTOCOL_DIR / "thesis.toml").read_text())
     seen = set()
-    for section, body in data.items():
+    for body in data.values():
         if not isinstance(body, dict):
             continue
         for key, entry in body.items():
@@ -39,7 +40,9 @@ def test_every_value_in_the_thesis_file_carries_unit_and_source():
             seen.add(key)
     assert seen == set(SCHEMA)
     # METHOD.md: alpha, gamma, lambda are not given by the thesis
-    assert {k for k in ("alpha", "gamma", "lambda") if data["learning"][k]["source"] == "default"} == {"alpha", "gamma", "lambda"}
+    assert {
+        k for k in ("alpha", "gamma", "lambda") if data["learning"][k]["source"] == "default"
+    } == {"alpha", "gamma", "lambda"}
 
 
 def write(tmp_path: Path, body: str) -> Path:
@@ -51,18 +54,27 @@ def write(tmp_path: Path, body: str) -> Path:
 @pytest.mark.parametrize(
     "body, needle",
     [
-        ('[learning]\nalpha = 1.5\n', "learning.alpha = 1.5 is out of range; allowed: a number, 0 < alpha <= 1"),
-        ('[study]\nsets = 0\n', "study.sets = 0 is out of range; allowed: an integer, 1 <= sets <= 20"),
+        (
+            "[learning]\nalpha = 1.5\n",
+            "learning.alpha = 1.5 is out of range; allowed: a number, 0 < alpha <= 1",
+        ),
+        (
+            "[study]\nsets = 0\n",
+            "study.sets = 0 is out of range; allowed: an integer, 1 <= sets <= 20",
+        ),
         ('[study]\nsets = "four"\n', "study.sets = 'four' has the wrong type"),
-        ('[study]\nsets = 2.5\n', "study.sets = 2.5 has the wrong type"),
-        ('[learning]\nalpah = 0.3\n', "unknown key learning.alpah"),
-        ('[lerning]\nalpha = 0.3\n', "unknown section [lerning]"),
+        ("[study]\nsets = 2.5\n", "study.sets = 2.5 has the wrong type"),
+        ("[learning]\nalpah = 0.3\n", "unknown key learning.alpah"),
+        ("[lerning]\nalpha = 0.3\n", "unknown section [lerning]"),
         ('[study]\nset_seconds = { value = 600, unit = "min" }\n', "has unit 'min'; allowed: 's'"),
-        ('[study]\nset_seconds = { value = 600, unit = "s", source = "guess" }\n', "has source 'guess'"),
+        (
+            '[study]\nset_seconds = { value = 600, unit = "s", source = "guess" }\n',
+            "has source 'guess'",
+        ),
         ('[exploration]\nepsilon_rule = "printed"\n', "allowed: one of text, as_printed"),
         ('[learning]\ndecomposition = "yes"\n', "allowed: true or false"),
-        ('[exploration]\nepsilon_floor = 0.6\n', "epsilon_floor = 0.6 is above epsilon_cap = 0.5"),
-        ('[study\nsets = 1\n', "not valid TOML"),
+        ("[exploration]\nepsilon_floor = 0.6\n", "epsilon_floor = 0.6 is above epsilon_cap = 0.5"),
+        ("[study\nsets = 1\n", "not valid TOML"),
     ],
 )
 def test_a_wrong_file_is_refused_with_file_key_and_allowed_range(tmp_path, body, needle):

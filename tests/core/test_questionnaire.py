@@ -22,17 +22,33 @@ answers_15 = st.lists(st.integers(1, 7), min_size=15, max_size=15)
 
 # METHOD.md section 6, item number -> (subscale numbers, reversed)
 METHOD_ITEMS = {
-    1: ({5}, False), 2: ({1}, False), 3: ({1, 5}, False), 4: ({5}, False), 5: ({1}, False),
-    6: ({3}, False), 7: ({4}, False), 8: ({3, 4}, False), 9: ({4}, False), 10: ({2}, True),
-    11: ({2}, False), 12: ({2}, True), 13: ({2}, False), 14: ({6}, True), 15: ({6}, False),
+    1: ({5}, False),
+    2: ({1}, False),
+    3: ({1, 5}, False),
+    4: ({5}, False),
+    5: ({1}, False),
+    6: ({3}, False),
+    7: ({4}, False),
+    8: ({3, 4}, False),
+    9: ({4}, False),
+    10: ({2}, True),
+    11: ({2}, False),
+    12: ({2}, True),
+    13: ({2}, False),
+    14: ({6}, True),
+    15: ({6}, False),
 }
 
 
 def test_the_file_holds_the_fifteen_items_of_method_section_6() -> None:
     assert Q.n_items == 15 and Q.version
     assert [s.name for s in Q.subscales] == [
-        "Collaboration fluency", "Relative contribution", "Trust in robot",
-        "Positive teammate traits", "Perception of improvement", "Perception of shared goal",
+        "Collaboration fluency",
+        "Relative contribution",
+        "Trust in robot",
+        "Positive teammate traits",
+        "Perception of improvement",
+        "Perception of shared goal",
     ]
     for item in Q.items:
         numbers, reversed_ = METHOD_ITEMS[item.id]
@@ -65,8 +81,12 @@ def test_all_ones_by_hand() -> None:
     s = Q.score([1] * 15)
     # reversed items score 8 - 1 = 7; relative contribution (7+1+7+1)/4 = 4, shared goal (7+1)/2 = 4
     assert s.subscales == {
-        "collaboration_fluency": 1.0, "relative_contribution": 4.0, "trust_in_robot": 1.0,
-        "positive_teammate_traits": 1.0, "perception_of_improvement": 1.0, "perception_of_shared_goal": 4.0,
+        "collaboration_fluency": 1.0,
+        "relative_contribution": 4.0,
+        "trust_in_robot": 1.0,
+        "positive_teammate_traits": 1.0,
+        "perception_of_improvement": 1.0,
+        "perception_of_shared_goal": 4.0,
     }
     assert s.overall == 2.0  # (1 + 4 + 1 + 1 + 1 + 4) / 6
 
@@ -125,7 +145,23 @@ def test_bad_answer_text_is_refused_in_one_line(text: str, fragment: str) -> Non
 
 
 def test_answer_text_allows_spaces_after_commas() -> None:
-    assert Q.parse_answers(" 7, 6,5 ,4,3,2,1,7,6,5,4,3,2,1,7 ") == (7, 6, 5, 4, 3, 2, 1, 7, 6, 5, 4, 3, 2, 1, 7)
+    assert Q.parse_answers(" 7, 6,5 ,4,3,2,1,7,6,5,4,3,2,1,7 ") == (
+        7,
+        6,
+        5,
+        4,
+        3,
+        2,
+        1,
+        7,
+        6,
+        5,
+        4,
+        3,
+        2,
+        1,
+        7,
+    )
 
 
 @pytest.mark.parametrize("bad", [True, 3.0, "4", None])
@@ -154,9 +190,15 @@ def _data() -> dict:
         (lambda d: d["scale"]["labels"].pop(), "scale.labels: must be 7"),
         (lambda d: d["items"][2].update(id=7), "items[2].id: must be 3"),
         (lambda d: d["items"][0].update(subscales=["speed"]), "unknown subscale 'speed'"),
-        (lambda d: d["items"][0].update(reversed="yes"), "items[0].reversed: must be true or false"),
+        (
+            lambda d: d["items"][0].update(reversed="yes"),
+            "items[0].reversed: must be true or false",
+        ),
         (lambda d: d["items"][4].update(weight=2), "items[4].weight: unknown key"),
-        (lambda d: d["subscales"].append({"key": "empty", "name": "Empty"}), "subscales.empty: has no items"),
+        (
+            lambda d: d["subscales"].append({"key": "empty", "name": "Empty"}),
+            "subscales.empty: has no items",
+        ),
     ],
 )
 def test_a_wrong_questionnaire_file_is_refused_in_one_line(mutate, fragment: str) -> None:
@@ -209,7 +251,9 @@ def test_a_consistent_attitude_scores_that_attitude(x: int) -> None:
 
 
 @given(answers_15, st.integers(0, 14))
-def test_agreeing_more_raises_a_positive_items_subscales_and_lowers_a_reversed_ones(raw: list[int], i: int) -> None:
+def test_agreeing_more_raises_a_positive_items_subscales_and_lowers_a_reversed_ones(
+    raw: list[int], i: int
+) -> None:
     if raw[i] == 7:
         return
     higher = list(raw)

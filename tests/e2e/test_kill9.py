@@ -33,8 +33,21 @@ LINE = re.compile(r"^committed (\d+) set (\d+) (\w+)")
 
 
 def _child(db: Path, resume: bool) -> subprocess.Popen:
-    cmd = [sys.executable, "-m", "colearn_cli.cli.main", "run", "--db", str(db), "-p", PID, "--headless",
-           "--human", "puller", "--speed", "40"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "colearn_cli.cli.main",
+        "run",
+        "--db",
+        str(db),
+        "-p",
+        PID,
+        "--headless",
+        "--human",
+        "puller",
+        "--speed",
+        "40",
+    ]
     if resume:
         cmd.append("--resume")
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
@@ -55,11 +68,15 @@ def _check_sound(db: Path, reported: dict[int, str]) -> None:
     conn = sqlite3.connect(db)
     try:
         assert conn.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
-        stored = dict(conn.execute("SELECT episode, outcome FROM episodes WHERE participant_id = ?", (PID,)))
+        stored = dict(
+            conn.execute("SELECT episode, outcome FROM episodes WHERE participant_id = ?", (PID,))
+        )
     finally:
         conn.close()
     for ep, outcome in reported.items():
-        assert stored.get(ep) == outcome, f"reported episode {ep} ({outcome}) is not stored as such: {stored.get(ep)}"
+        assert stored.get(ep) == outcome, (
+            f"reported episode {ep} ({outcome}) is not stored as such: {stored.get(ep)}"
+        )
     with Store(db) as store:
         cp = store.checkpoint(PID)
         if cp is not None:
@@ -67,17 +84,34 @@ def _check_sound(db: Path, reported: dict[int, str]) -> None:
             learned = store.qtables(PID)
             if learned:
                 assert cp["agent"]["q"] == learned[-1][1] or all(
-                    abs(a - b) < 1e-9 for a, b in zip(cp["agent"]["q"], learned[-1][1]))
-            assert cp["episode"] == store.last_episode(PID) or store.conn.execute(
-                "SELECT COUNT(*) FROM live_episodes").fetchone()[0] <= 1
+                    abs(a - b) < 1e-9 for a, b in zip(cp["agent"]["q"], learned[-1][1])
+                )
+            assert (
+                cp["episode"] == store.last_episode(PID)
+                or store.conn.execute("SELECT COUNT(*) FROM live_episodes").fetchone()[0] <= 1
+            )
 
 
 def test_kill9_at_random_moments_then_resume_completes(tmp_path: Path) -> None:
     proto = tmp_path / "tiny.toml"
     proto.write_text(TINY)
     db = tmp_path / "k.db"
-    subprocess.run([sys.executable, "-m", "colearn_cli.cli.main", "participant", "add", PID, "--protocol",
-                    str(proto), "--db", str(db)], check=True, capture_output=True)
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "colearn_cli.cli.main",
+            "participant",
+            "add",
+            PID,
+            "--protocol",
+            str(proto),
+            "--db",
+            str(db),
+        ],
+        check=True,
+        capture_output=True,
+    )
     rng = random.Random(8)
     reported: dict[int, str] = {}
     kills = 0
@@ -90,8 +124,11 @@ def test_kill9_at_random_moments_then_resume_completes(tmp_path: Path) -> None:
         reader = _reader(proc, lines)
         # a random moment: after 0..2 commits of this run, plus up to one episode's time (~0.3 s)
         wait_for, give_up = rng.randint(0, 2), time.monotonic() + 15
-        while sum(1 for l in list(lines) if LINE.match(l)) < wait_for and proc.poll() is None \
-                and time.monotonic() < give_up:
+        while (
+            sum(1 for l in list(lines) if LINE.match(l)) < wait_for
+            and proc.poll() is None
+            and time.monotonic() < give_up
+        ):
             time.sleep(0.005)
         time.sleep(rng.uniform(0.0, 0.35))
         if proc.poll() is None:
@@ -116,9 +153,27 @@ def test_kill9_at_random_moments_then_resume_completes(tmp_path: Path) -> None:
     assert resumed_in_set >= 1, "no kill landed in the middle of a set"
     # and now let it finish
     lines = []
-    done = subprocess.run([sys.executable, "-m", "colearn_cli.cli.main", "run", "--db", str(db), "-p", PID,
-                           "--headless", "--human", "puller", "--speed", "40", "--resume"],
-                          capture_output=True, text=True, timeout=60)
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "colearn_cli.cli.main",
+            "run",
+            "--db",
+            str(db),
+            "-p",
+            PID,
+            "--headless",
+            "--human",
+            "puller",
+            "--speed",
+            "40",
+            "--resume",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     if "has finished every set" not in done.stderr:
         assert done.returncode == 0, done.stderr
         lines = done.stdout.splitlines()
@@ -135,8 +190,12 @@ def test_kill9_at_random_moments_then_resume_completes(tmp_path: Path) -> None:
         assert all(s["status"] == "finished" for s in store.sets(PID)) and len(store.sets(PID)) == 2
         interrupted = [e for e in episodes if e["end_cause"].startswith("aborted: interrupted")]
         marks = store.conn.execute("SELECT COUNT(*) FROM live_episodes").fetchone()[0]
-        audit = [json.loads(d) for (d,) in store.conn.execute(
-            "SELECT detail_json FROM audit_log WHERE action = 'episode_interrupted'")]
+        audit = [
+            json.loads(d)
+            for (d,) in store.conn.execute(
+                "SELECT detail_json FROM audit_log WHERE action = 'episode_interrupted'"
+            )
+        ]
     assert marks == 0
     assert len(interrupted) == len(audit) >= 1  # kills after a commit land in the next episode
     assert all(e["outcome"] == "aborted" for e in interrupted)

@@ -11,8 +11,8 @@ from pathlib import Path
 import pytest
 
 from colearn_cli.core.protocol import load_protocol
-from colearn_cli.participants import enrol
-from colearn_cli.runner import INTERRUPTED, RunOptions, open_run
+from colearn_cli.live.participants import enrol
+from colearn_cli.live.runner import INTERRUPTED, RunOptions, open_run
 from colearn_cli.store import Store
 
 TINY = """name = "tiny"
@@ -44,8 +44,10 @@ def _opts(db: Path, **kw) -> RunOptions:
 
 def _outcomes(db: Path) -> list[tuple]:
     with Store(db) as store:
-        return [(e["set_index"], e["outcome"], e["score"], e["strategy"], e["n_steps"])
-                for e in store.episodes("P-RES7")]
+        return [
+            (e["set_index"], e["outcome"], e["score"], e["strategy"], e["n_steps"])
+            for e in store.episodes("P-RES7")
+        ]
 
 
 def test_resume_after_a_crash_continues_exactly_as_committed(tmp_path: Path) -> None:
@@ -69,12 +71,17 @@ def test_resume_after_a_crash_continues_exactly_as_committed(tmp_path: Path) -> 
     with Store(crashed) as store:
         cp = store.checkpoint("P-RES7")
         assert store.last_episode("P-RES7") == 3
-        assert store.conn.execute("SELECT episode, stage FROM live_episodes").fetchall() == [(4, "button")]
+        assert store.conn.execute("SELECT episode, stage FROM live_episodes").fetchall() == [
+            (4, "button")
+        ]
 
     run = open_run(_opts(crashed, resume=True))
     try:
         assert run.recovered == 4
-        assert (run.start_set, run.start_elapsed) == (cp["set_index"], pytest.approx(cp["set_elapsed_s"]))
+        assert (run.start_set, run.start_elapsed) == (
+            cp["set_index"],
+            pytest.approx(cp["set_elapsed_s"]),
+        )
         state = run.agent.state_dict()
         assert state["q"] == cp["agent"]["q"] and state["epsilon"] == cp["agent"]["epsilon"]
         assert state["rng"] == cp["agent"]["rng"]

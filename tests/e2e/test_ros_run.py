@@ -15,7 +15,9 @@ from tests.worlds.rosbridge_server import Lab
 
 def test_a_live_run_on_the_ros_world_stores_its_episodes(tmp_path):
     protocol = tmp_path / "short.toml"
-    protocol.write_text('name = "short"\nextends = "quick"\n[study]\nsets = 1\nset_seconds = 2.5\nepisode_seconds = 2.0\n')
+    protocol.write_text(
+        'name = "short"\nextends = "quick"\n[study]\nsets = 1\nset_seconds = 2.5\nepisode_seconds = 2.0\n'
+    )
     db = tmp_path / "study.db"
     lab = Lab(world=False)
     try:
@@ -23,10 +25,25 @@ def test_a_live_run_on_the_ros_world_stores_its_episodes(tmp_path):
         hardware = tmp_path / "lab.toml"
         hardware.write_text(lab.hw.to_toml())
         runner = CliRunner()
-        res = runner.invoke(app, ["participant", "add", "P-7K3Q", "--protocol", str(protocol), "--db", str(db)])
+        res = runner.invoke(
+            app, ["participant", "add", "P-7K3Q", "--protocol", str(protocol), "--db", str(db)]
+        )
         assert res.exit_code == 0, res.output
-        res = runner.invoke(app, ["run", "--participant", "P-7K3Q", "--world", "ros", "--hardware", str(hardware),
-                                  "--headless", "--db", str(db)])
+        res = runner.invoke(
+            app,
+            [
+                "run",
+                "--participant",
+                "P-7K3Q",
+                "--world",
+                "ros",
+                "--hardware",
+                str(hardware),
+                "--headless",
+                "--db",
+                str(db),
+            ],
+        )
         assert res.exit_code == 0, res.output
         assert "committed 1 set 1" in res.output
         assert "set_end 1" in res.output

@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 
 from colearn_cli.core.protocol import load_protocol
-from colearn_cli.participants import enrol
-from colearn_cli.runner import RunOptions, open_run, run_headless
+from colearn_cli.live.participants import enrol
+from colearn_cli.live.runner import RunOptions, open_run, run_headless
 from colearn_cli.store import Store
 from tests.worlds.rosbridge_server import Lab
 
@@ -28,7 +28,8 @@ def lab_files(tmp_path: Path):
     (tmp_path / "hw.toml").write_text(lab.hw.to_toml())
     (tmp_path / "p.toml").write_text(
         'name = "rt"\nextends = "thesis"\n[study]\nsets = 1\nset_seconds = 2.0\nepisode_seconds = 3.0\n'
-        f"reset_seconds = 0.5\n[task]\ngame_port = {_free_port()}\n")
+        f"reset_seconds = 0.5\n[task]\ngame_port = {_free_port()}\n"
+    )
     with Store(tmp_path / "r.db") as store:
         enrol(store, load_protocol(tmp_path / "p.toml"), PID)
     yield tmp_path
@@ -36,8 +37,15 @@ def lab_files(tmp_path: Path):
 
 
 def test_a_headless_run_on_the_real_robot_world_stores_its_episodes(lab_files: Path) -> None:
-    run = open_run(RunOptions(PID, db=lab_files / "r.db", world="ros", hardware=str(lab_files / "hw.toml"),
-                              autostart=True))
+    run = open_run(
+        RunOptions(
+            PID,
+            db=lab_files / "r.db",
+            world="ros",
+            hardware=str(lab_files / "hw.toml"),
+            autostart=True,
+        )
+    )
     lines: list[str] = []
     try:
         run_headless(run, out=lines.append)
@@ -51,8 +59,11 @@ def test_a_headless_run_on_the_real_robot_world_stores_its_episodes(lab_files: P
 
 
 def test_with_the_game_a_set_does_not_start_before_the_game_connects(lab_files: Path) -> None:
-    run = open_run(RunOptions(PID, db=lab_files / "r.db", world="ros", hardware=str(lab_files / "hw.toml"),
-                              game=True))
+    run = open_run(
+        RunOptions(
+            PID, db=lab_files / "r.db", world="ros", hardware=str(lab_files / "hw.toml"), game=True
+        )
+    )
     try:
         assert run.game_link is not None and not run.game_link.connected
         assert not run.start()
@@ -65,5 +76,12 @@ def test_the_keyboard_or_a_profile_is_refused_on_the_real_robot(lab_files: Path)
     from colearn_cli.errors import UsageError
 
     with pytest.raises(UsageError, match="--human is for simulated worlds"):
-        open_run(RunOptions(PID, db=lab_files / "r.db", world="ros", hardware=str(lab_files / "hw.toml"),
-                            human="puller"))
+        open_run(
+            RunOptions(
+                PID,
+                db=lab_files / "r.db",
+                world="ros",
+                hardware=str(lab_files / "hw.toml"),
+                human="puller",
+            )
+        )

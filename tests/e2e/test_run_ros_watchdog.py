@@ -16,8 +16,8 @@ import pytest
 from typer.testing import CliRunner
 
 from colearn_cli.core.protocol import load_protocol
-from colearn_cli.participants import enrol
-from colearn_cli.runner import PAUSED, RUNNING, WATCHDOG, RunOptions, open_run
+from colearn_cli.live.participants import enrol
+from colearn_cli.live.runner import PAUSED, RUNNING, WATCHDOG, RunOptions, open_run
 from colearn_cli.store import Store
 from colearn_cli.worlds.base import WorldError
 from tests.worlds.rosbridge_server import Lab
@@ -56,7 +56,8 @@ def lab(tmp_path: Path):
 def _enrol(tmp_path: Path, set_seconds: float) -> Path:
     (tmp_path / "p.toml").write_text(
         f'name = "wd"\nextends = "thesis"\n[study]\nsets = 1\nset_seconds = {set_seconds}\nepisode_seconds = 2.0\n'
-        f"reset_seconds = 0.5\n[task]\ngame_port = {_free_port()}\n")
+        f"reset_seconds = 0.5\n[task]\ngame_port = {_free_port()}\n"
+    )
     db = tmp_path / "r.db"
     with Store(db) as store:
         enrol(store, load_protocol(tmp_path / "p.toml"), PID)
@@ -78,14 +79,21 @@ def silence_when_the_episode_starts(run, lab) -> None:
 
 
 def _audit(run, action: str) -> list[dict]:
-    rows = run.ops.db.query("SELECT detail_json FROM audit_log WHERE participant_id = ? AND action = ? ORDER BY id",
-                            [PID, action])
+    rows = run.ops.db.query(
+        "SELECT detail_json FROM audit_log WHERE participant_id = ? AND action = ? ORDER BY id",
+        [PID, action],
+    )
     return [json.loads(r["detail_json"]) for r in rows]
 
 
 def _episodes(run) -> list[dict]:
-    return list(run.ops.db.query("SELECT episode, outcome, end_cause FROM episodes WHERE participant_id = ?"
-                                 " ORDER BY episode", [PID]))
+    return list(
+        run.ops.db.query(
+            "SELECT episode, outcome, end_cause FROM episodes WHERE participant_id = ?"
+            " ORDER BY episode",
+            [PID],
+        )
+    )
 
 
 def test_a_watchdog_stop_pauses_the_set_until_the_experimenter_resumes(lab) -> None:
@@ -110,13 +118,17 @@ def test_a_watchdog_stop_pauses_the_set_until_the_experimenter_resumes(lab) -> N
         stored = _episodes(run)
         assert stored[-1]["episode"] == episode and stored[-1]["outcome"] == "aborted"
         assert stored[-1]["end_cause"].startswith("aborted: watchdog: tracking")
-        assert run.watchdog_cause is not None and run.watchdog_cause.startswith("watchdog: tracking")
+        assert run.watchdog_cause is not None and run.watchdog_cause.startswith(
+            "watchdog: tracking"
+        )
         pauses = list(run.ops.db.query("SELECT * FROM pauses WHERE participant_id = ?", [PID]))
         assert [p["reason"] for p in pauses] == ["watchdog"]
         assert pauses[0]["started_mono"] is not None and pauses[0]["started_wall"] is not None
         assert pauses[0]["ended_mono"] is None
         stops = _audit(run, "watchdog_stop")
-        assert len(stops) == 1 and stops[0]["episode"] == episode and "tracking" in stops[0]["cause"]
+        assert (
+            len(stops) == 1 and stops[0]["episode"] == episode and "tracking" in stops[0]["cause"]
+        )
         assert stops[0]["stop_commanded_mono"] >= stops[0]["detected_mono"]
         assert run.world.awaiting_experimenter is not None
 
@@ -137,7 +149,9 @@ def test_a_watchdog_stop_pauses_the_set_until_the_experimenter_resumes(lab) -> N
         assert after["outcome"] in ("success", "failure")  # the study went on
         pauses = list(run.ops.db.query("SELECT * FROM pauses WHERE participant_id = ?", [PID]))
         assert pauses[0]["ended_mono"] >= pauses[0]["started_mono"]
-        assert [a["cause"] for a in _audit(run, "watchdog_acknowledged")] == [run_cause for run_cause in acks]
+        assert [a["cause"] for a in _audit(run, "watchdog_acknowledged")] == [
+            run_cause for run_cause in acks
+        ]
     finally:
         run.close()
     assert not thread.is_alive()
@@ -155,7 +169,9 @@ def test_a_stop_while_paused_is_acknowledged_by_the_resume_and_costs_no_episode(
         assert run.pause()
         _until(lambda: run.state == PAUSED)
         n = len(_episodes(run))
-        lab.robot.glove_mode = "silent"  # the participant leaves the capture volume during the pause
+        lab.robot.glove_mode = (
+            "silent"  # the participant leaves the capture volume during the pause
+        )
         _until(lambda: run.pending_watchdog() is not None)
         lab.robot.glove_mode = "ok"
         assert run.start()
@@ -166,7 +182,9 @@ def test_a_stop_while_paused_is_acknowledged_by_the_resume_and_costs_no_episode(
     finally:
         run.close()
     with Store(db) as store:  # the stop outside an episode is in the audit log too
-        rows = list(store.db.query("SELECT detail_json FROM audit_log WHERE action = 'watchdog_stop'"))
+        rows = list(
+            store.db.query("SELECT detail_json FROM audit_log WHERE action = 'watchdog_stop'")
+        )
     assert len(rows) == 1 and "tracking" in json.loads(rows[0]["detail_json"])["cause"]
 
 
@@ -200,8 +218,18 @@ def test_headless_a_watchdog_stop_ends_the_run_with_exit_3_and_resume_goes_on(la
 
     tripper = threading.Thread(target=trip_once_the_robot_acts, daemon=True)
     tripper.start()
-    args = ["run", "--participant", PID, "--world", "ros", "--hardware", str(lab.tmp / "hw.toml"), "--headless",
-            "--db", str(db)]
+    args = [
+        "run",
+        "--participant",
+        PID,
+        "--world",
+        "ros",
+        "--hardware",
+        str(lab.tmp / "hw.toml"),
+        "--headless",
+        "--db",
+        str(db),
+    ]
     res = CliRunner().invoke(app, args)
     tripper.join(5)
     assert res.exit_code == 3, res.output
@@ -211,7 +239,9 @@ def test_headless_a_watchdog_stop_ends_the_run_with_exit_3_and_resume_goes_on(la
         assert store.participant(PID)["status"] != "finished"
         eps = list(store.db.query("SELECT end_cause FROM episodes"))
         pauses = list(store.db.query("SELECT reason, ended_mono FROM pauses"))
-        stops = list(store.db.query("SELECT detail_json FROM audit_log WHERE action = 'watchdog_stop'"))
+        stops = list(
+            store.db.query("SELECT detail_json FROM audit_log WHERE action = 'watchdog_stop'")
+        )
     assert eps[-1]["end_cause"].startswith("aborted: watchdog: tracking")
     assert [p["reason"] for p in pauses] == ["watchdog"] and pauses[0]["ended_mono"] is not None
     assert len(stops) == 1

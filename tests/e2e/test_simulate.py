@@ -5,7 +5,6 @@ from __future__ import annotations
 import csv
 import sqlite3
 
-import numpy as np
 import pytest
 from typer.testing import CliRunner
 
@@ -25,7 +24,11 @@ def dump(db) -> dict:
     conn = sqlite3.connect(db)
     out = {}
     for t in STUDY_TABLES:
-        cols = [r[1] for r in conn.execute(f"PRAGMA table_info({t})") if r[1] not in VOLATILE | {"updated_wall"}]
+        cols = [
+            r[1]
+            for r in conn.execute(f"PRAGMA table_info({t})")
+            if r[1] not in VOLATILE | {"updated_wall"}
+        ]
         out[t] = conn.execute(f"SELECT {', '.join(cols)} FROM {t} ORDER BY 1, 2").fetchall()
     return out
 
@@ -54,7 +57,7 @@ def test_default_simulation_is_six_participants_one_per_profile_with_a_table(tmp
     res = runner.invoke(app, ["simulate", "--db", str(tmp_path / "d.db"), "--protocol", "quick"])
     assert res.exit_code == 0, res.output
     for profile in ("trainer", "puller", "taker", "overloaded", "switcher", "explorer"):
-        assert f"sim-1-" in res.output and profile in res.output
+        assert "sim-1-" in res.output and profile in res.output
     assert "P_palm_up" in res.output
 
 
@@ -64,14 +67,17 @@ def test_list_profiles_describes_each_in_a_line():
     assert len(lines) == 6 and lines[0].startswith("trainer")
 
 
-@pytest.mark.parametrize("args, needle", [
-    (["--profile", "pusher"], "unknown human 'pusher'"),
-    (["--participants", "0"], "--participants 0 is not allowed"),
-    (["--protocol", "nope"], "no such protocol file"),
-    (["--world", "mars"], "unknown world 'mars'"),
-    (["--set", "alpha=3"], "alpha = 3.0 is out of range"),
-    (["--set", "alpha"], "is not KEY=VALUE"),
-])
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["--profile", "pusher"], "unknown human 'pusher'"),
+        (["--participants", "0"], "--participants 0 is not allowed"),
+        (["--protocol", "nope"], "no such protocol file"),
+        (["--world", "mars"], "unknown world 'mars'"),
+        (["--set", "alpha=3"], "alpha = 3.0 is out of range"),
+        (["--set", "alpha"], "is not KEY=VALUE"),
+    ],
+)
 def test_bad_options_give_one_line_and_exit_2_with_nothing_written(tmp_path, args, needle):
     db = tmp_path / "bad.db"
     res = runner.invoke(app, ["simulate", "--db", str(db), "--quiet", *args])
@@ -111,7 +117,9 @@ def test_export_names_and_numbers_follow_the_method(tmp_path):
 
 
 def test_export_of_a_missing_database_is_refused(tmp_path):
-    res = runner.invoke(app, ["export", "--db", str(tmp_path / "none.db"), "--out", str(tmp_path / "o")])
+    res = runner.invoke(
+        app, ["export", "--db", str(tmp_path / "none.db"), "--out", str(tmp_path / "o")]
+    )
     assert res.exit_code == 2 and "no such database file" in res.output
 
 
@@ -120,22 +128,37 @@ def test_resume_after_a_lost_set_continues_bit_for_bit(tmp_path):
     same sets 3-4 as the uninterrupted run."""
     proto = load_protocol("quick")
     with Store(tmp_path / "full.db") as full:
-        simulated_participant(full, proto, "sim-r", "switcher", seed=9, index=0, commit=PER_SET).run()
-        want = [(e["episode"], e["outcome"], e["score"], e["strategy"]) for e in full.episodes("sim-r")]
+        simulated_participant(
+            full, proto, "sim-r", "switcher", seed=9, index=0, commit=PER_SET
+        ).run()
+        want = [
+            (e["episode"], e["outcome"], e["score"], e["strategy"]) for e in full.episodes("sim-r")
+        ]
     with Store(tmp_path / "part.db") as part:
-        study = simulated_participant(part, proto, "sim-r", "switcher", seed=9, index=0, commit=PER_SET)
+        study = simulated_participant(
+            part, proto, "sim-r", "switcher", seed=9, index=0, commit=PER_SET
+        )
         study.run(last_set=2)
     with Store(tmp_path / "part.db") as part:
-        from colearn_cli.wiring import load_human, make_world, streams
         from colearn_cli.core.agent import make_agent
         from colearn_cli.study import Study, WorldClock
+        from colearn_cli.wiring import load_human, make_world, streams
 
         rngs = streams(12345, 7)  # deliberately other streams: the checkpoint must overwrite them
         world = make_world("events", proto, load_human("switcher"), rngs)
-        study = Study(protocol=proto, participant_id="sim-r", world=world,
-                      agent=make_agent(proto, rngs.agent), store=part, clock=WorldClock(world), commit=PER_SET)
+        study = Study(
+            protocol=proto,
+            participant_id="sim-r",
+            world=world,
+            agent=make_agent(proto, rngs.agent),
+            store=part,
+            clock=WorldClock(world),
+            commit=PER_SET,
+        )
         start, elapsed = study.restore()
         assert (start, elapsed) == (3, 0.0)
         study.run(start_set=start)
-        got = [(e["episode"], e["outcome"], e["score"], e["strategy"]) for e in part.episodes("sim-r")]
+        got = [
+            (e["episode"], e["outcome"], e["score"], e["strategy"]) for e in part.episodes("sim-r")
+        ]
     assert got == want

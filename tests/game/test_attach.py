@@ -14,7 +14,7 @@ from colearn_cli.cli.main import app
 from colearn_cli.game.attach import attach_game_view
 from colearn_cli.game.link import GameClient
 from colearn_cli.game.protocol import VIEW, Message
-from colearn_cli.runner import RunOptions, open_run, run_headless
+from colearn_cli.live.runner import RunOptions, open_run, run_headless
 from colearn_cli.store import Store
 from colearn_cli.store.game_events import game_events
 
@@ -32,7 +32,9 @@ def db(tmp_path: Path) -> Path:
     proto = tmp_path / "tiny.toml"
     proto.write_text(TINY)
     path = tmp_path / "s.db"
-    res = CliRunner().invoke(app, ["participant", "add", "P-GAME", "--protocol", str(proto), "--db", str(path)])
+    res = CliRunner().invoke(
+        app, ["participant", "add", "P-GAME", "--protocol", str(proto), "--db", str(path)]
+    )
     assert res.exit_code == 0, res.output
     return path
 
@@ -43,8 +45,12 @@ class ViewingGame:
     def __init__(self, port: int) -> None:
         self.got: list[Message] = []
         self.loop = asyncio.new_event_loop()
-        self.client = GameClient("127.0.0.1", port, on_message=self.got.append, mode=VIEW, retry_s=0.02)
-        self.thread = threading.Thread(target=self.loop.run_until_complete, args=(self.client.run(),), daemon=True)
+        self.client = GameClient(
+            "127.0.0.1", port, on_message=self.got.append, mode=VIEW, retry_s=0.02
+        )
+        self.thread = threading.Thread(
+            target=self.loop.run_until_complete, args=(self.client.run(),), daemon=True
+        )
         self.thread.start()
 
     def types(self) -> list[str]:
@@ -57,7 +63,9 @@ class ViewingGame:
 
 
 def test_a_simulated_participant_plays_on_a_view_mode_game_and_its_events_are_stored(db: Path):
-    run = open_run(RunOptions(participant="P-GAME", db=db, human="puller", speed=None, autostart=True))
+    run = open_run(
+        RunOptions(participant="P-GAME", db=db, human="puller", speed=None, autostart=True)
+    )
     link = attach_game_view(run, port=0)
     game = ViewingGame(link.port)
     try:
@@ -92,7 +100,9 @@ def test_game_view_port_in_use_is_one_clear_error(db: Path):
         busy.bind(("127.0.0.1", 0))
         busy.listen()
         port = busy.getsockname()[1]
-        run = open_run(RunOptions(participant="P-GAME", db=db, human="puller", speed=None, autostart=True))
+        run = open_run(
+            RunOptions(participant="P-GAME", db=db, human="puller", speed=None, autostart=True)
+        )
         try:
             with pytest.raises(UsageError, match=f"cannot listen on 127.0.0.1:{port}"):
                 attach_game_view(run, port=port)

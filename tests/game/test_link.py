@@ -93,7 +93,12 @@ async def test_a_whole_episode_goes_through_the_link(link):
     await until(lambda: link.connected)
     link.begin_episode(1, seed=42, set_number=1)
     start = await game.read()
-    assert (start.type, start["episode"], start["seed"], start["set"]) == ("episode_start", 1, 42, 1)
+    assert (start.type, start["episode"], start["seed"], start["set"]) == (
+        "episode_start",
+        1,
+        42,
+        1,
+    )
     assert link.status().stage == BUTTON
 
     game.send("tracking_regained", episode=1, lost_for_s=0.3)
@@ -115,8 +120,15 @@ async def test_a_whole_episode_goes_through_the_link(link):
     assert link.status().stage == DONE
 
     events = link.events_for(1)
-    assert types(events) == ["episode_start", "tracking_regained", "button_held", "button_released",
-                             "tracking_lost", "task_failed", "episode_result"]
+    assert types(events) == [
+        "episode_start",
+        "tracking_regained",
+        "button_held",
+        "button_released",
+        "tracking_lost",
+        "task_failed",
+        "episode_result",
+    ]
     for i, event in enumerate(events):
         assert tuple(event) == EVENT_COLUMNS
         assert event["participant"] == "P-TEST" and event["episode"] == 1
@@ -212,8 +224,13 @@ async def test_a_second_game_is_turned_away(link):
 async def test_the_game_client_talks_to_the_link_and_reconnects(link):
     got: list[Message] = []
     states: list[str] = []
-    client = GameClient("127.0.0.1", link.port, on_message=got.append,
-                        on_link=lambda state, detail: states.append(state), retry_s=0.01)
+    client = GameClient(
+        "127.0.0.1",
+        link.port,
+        on_message=got.append,
+        on_link=lambda state, detail: states.append(state),
+        retry_s=0.01,
+    )
     task = asyncio.create_task(client.run())
     await until(lambda: link.connected and client.connected)
     assert client.settings["hold_seconds"] == 2.0
@@ -246,8 +263,15 @@ async def test_the_study_listener_begins_and_ends_the_games_episodes(link):
     result = SimpleNamespace(outcome="success", score=22.0, seconds_left=12.0, end_cause="taken")
     link.study_listener("episode_end", {"result": result})
     end = await game.read()
-    assert (end["episode"], end["outcome"], end["score"], end["seconds_left"]) == (7, "success", 22.0, 12.0)
-    aborted = SimpleNamespace(outcome="aborted", score=None, seconds_left=3.0, end_cause="aborted: operator")
+    assert (end["episode"], end["outcome"], end["score"], end["seconds_left"]) == (
+        7,
+        "success",
+        22.0,
+        12.0,
+    )
+    aborted = SimpleNamespace(
+        outcome="aborted", score=None, seconds_left=3.0, end_cause="aborted: operator"
+    )
     link.study_listener("episode_begin", {"episode": 8, "set": 2})
     link.study_listener("episode_end", {"result": aborted})
     await game.read()
@@ -298,7 +322,11 @@ def test_view_mode_games_get_the_simulated_status():
 
 @pytest.mark.parametrize(
     ("text", "address"),
-    [("127.0.0.1:8765", ("127.0.0.1", 8765)), ("8765", ("127.0.0.1", 8765)), ("[::1]:9000", ("::1", 9000))],
+    [
+        ("127.0.0.1:8765", ("127.0.0.1", 8765)),
+        ("8765", ("127.0.0.1", 8765)),
+        ("[::1]:9000", ("::1", 9000)),
+    ],
 )
 def test_addresses(text, address):
     assert parse_address(text) == address

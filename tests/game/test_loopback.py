@@ -33,7 +33,9 @@ def wait_for(predicate, timeout: float = 20.0) -> None:
 
 
 def test_a_real_game_process_plays_an_episode_over_loopback():
-    settings = TaskSettings(hold_seconds=0.5, track_grace_seconds=0.6, asteroid_speed=0.05, track_radius=0.15)
+    settings = TaskSettings(
+        hold_seconds=0.5, track_grace_seconds=0.6, asteroid_speed=0.05, track_radius=0.15
+    )
     link = GameLink(settings, port=0, participant="P-LOOP")
     port = link.start_in_thread()
     term = Terminal([colearn_exe(), "game", "--connect", f"127.0.0.1:{port}", "--sound", "off"])
@@ -64,14 +66,23 @@ def test_a_real_game_process_plays_an_episode_over_loopback():
         assert '"complete":true' in released[-1]["payload"]
 
         # look away: tracking is lost, and past the grace the task fails
-        term.mouse_to(0, FIELD_TOP) if path.position(time.monotonic() - began)[0] > 0.5 else term.mouse_to(COLS - 1, FIELD_TOP)
+        term.mouse_to(0, FIELD_TOP) if path.position(time.monotonic() - began)[
+            0
+        ] > 0.5 else term.mouse_to(COLS - 1, FIELD_TOP)
         wait_for(lambda: link.status().failed, timeout=5.0)
         link.end_episode(1, "failure", -10.0, seconds_left=18.0, reason="secondary_task")
         wait_for(lambda: b"Episode failed" in term.output, timeout=5.0)
 
         kinds = [e["type"] for e in link.events_for(1)]
-        for expected in ("episode_start", "tracking_regained", "button_held", "button_released",
-                         "tracking_lost", "task_failed", "episode_result"):
+        for expected in (
+            "episode_start",
+            "tracking_regained",
+            "button_held",
+            "button_released",
+            "tracking_lost",
+            "task_failed",
+            "episode_result",
+        ):
             assert expected in kinds, kinds
         assert "invalid" not in kinds and "out_of_order" not in kinds
         failed = [e for e in link.events_for(1) if e["type"] == "task_failed"][0]

@@ -53,9 +53,17 @@ def test_every_type_has_an_example_that_parses():
         "tracking_lost": {"episode": 1},
         "tracking_regained": {"episode": 1, "lost_for_s": 0.4},
         "task_failed": {"episode": 1, "lost_for_s": 1.1},
-        "task_status": {"episode": 1, "stage": "running", "tracking": True, "lost_for_s": 0.0, "failed": False},
+        "task_status": {
+            "episode": 1,
+            "stage": "running",
+            "tracking": True,
+            "lost_for_s": 0.0,
+            "failed": False,
+        },
         "episode_result": {"episode": 1, "outcome": "success", "score": 22.0},
-        "pause": {}, "resume": {}, "bye": {"reason": "quit"},
+        "pause": {},
+        "resume": {},
+        "bye": {"reason": "quit"},
     }
     assert set(examples) == set(TYPES)
     for type_, body in examples.items():
@@ -118,24 +126,65 @@ def test_fuzz_random_bytes(raw):
 @settings(max_examples=300, deadline=None)
 @given(st.sampled_from(TYPES), st.integers(0, 200))
 def test_fuzz_truncated_json(type_, cut):
-    full = line(type=type_, episode=1, seed=1, role="game", complete=True, held_s=1.0,
-                lost_for_s=0.1, outcome="failure", score=-10, stage="done", tracking=False, failed=True)
+    full = line(
+        type=type_,
+        episode=1,
+        seed=1,
+        role="game",
+        complete=True,
+        held_s=1.0,
+        lost_for_s=0.1,
+        outcome="failure",
+        score=-10,
+        stage="done",
+        tracking=False,
+        failed=True,
+    )
     result = _never_raises(full[: min(cut, len(full) - 2)])
     assert isinstance(result, Violation)
 
 
 json_values = st.recursive(
-    st.none() | st.booleans() | st.integers() | st.floats(allow_nan=False, allow_infinity=False) | st.text(max_size=10),
-    lambda inner: st.lists(inner, max_size=3) | st.dictionaries(st.text(max_size=8), inner, max_size=3),
+    st.none()
+    | st.booleans()
+    | st.integers()
+    | st.floats(allow_nan=False, allow_infinity=False)
+    | st.text(max_size=10),
+    lambda inner: (
+        st.lists(inner, max_size=3) | st.dictionaries(st.text(max_size=8), inner, max_size=3)
+    ),
     max_leaves=10,
 )
 
 
 @settings(max_examples=400, deadline=None)
-@given(st.one_of(json_values, st.integers(), st.text(max_size=5)), st.sampled_from(TYPES),
-       st.dictionaries(st.sampled_from(["episode", "seed", "role", "complete", "held_s", "score",
-                                        "outcome", "stage", "tracking", "lost_for_s", "failed", "t_mono",
-                                        "t_wall", "settings", "mode"]), json_values, max_size=8))
+@given(
+    st.one_of(json_values, st.integers(), st.text(max_size=5)),
+    st.sampled_from(TYPES),
+    st.dictionaries(
+        st.sampled_from(
+            [
+                "episode",
+                "seed",
+                "role",
+                "complete",
+                "held_s",
+                "score",
+                "outcome",
+                "stage",
+                "tracking",
+                "lost_for_s",
+                "failed",
+                "t_mono",
+                "t_wall",
+                "settings",
+                "mode",
+            ]
+        ),
+        json_values,
+        max_size=8,
+    ),
+)
 def test_fuzz_wrong_versions_and_fields(version, type_, fields):
     data = {**T, **fields, "v": version, "type": type_}
     result = _never_raises(json.dumps(data))

@@ -24,8 +24,13 @@ from tests.worlds.scripted import ScriptedRobot, policy
 
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="needs a POSIX pseudo-terminal")
 
-TASK = {"hold_seconds": 0.5, "track_grace_seconds": 0.5, "track_radius": 0.1, "asteroid_speed": 0.05,
-        "episode_seconds": 8.0}
+TASK = {
+    "hold_seconds": 0.5,
+    "track_grace_seconds": 0.5,
+    "track_radius": 0.1,
+    "asteroid_speed": 0.05,
+    "episode_seconds": 8.0,
+}
 
 
 def wait_for(predicate, timeout: float = 20.0) -> None:
@@ -112,7 +117,11 @@ def test_a_game_gone_before_the_button_is_pressed_is_waited_for(lab_with_game):
     again: list[Terminal] = []
 
     def participant() -> None:
-        again.append(Terminal([colearn_exe(), "game", "--connect", f"127.0.0.1:{link.port}", "--sound", "off"]))
+        again.append(
+            Terminal(
+                [colearn_exe(), "game", "--connect", f"127.0.0.1:{link.port}", "--sound", "off"]
+            )
+        )
         wait_for(lambda: link.connected, timeout=30)
         wait_for(lambda: [e["type"] for e in link.events].count("episode_start") == 2)  # sent again
         hold_space(again[0], 0.8)
@@ -123,7 +132,9 @@ def test_a_game_gone_before_the_button_is_pressed_is_waited_for(lab_with_game):
     person = threading.Thread(target=participant)
     person.start()
     try:
-        res = run_episode(lab.world, ScriptedRobot(policy(start="wait")), lab.protocol, lab.world.rules)
+        res = run_episode(
+            lab.world, ScriptedRobot(policy(start="wait")), lab.protocol, lab.world.rules
+        )
         person.join(30)
         assert res.outcome == "failure" and res.end_cause == "secondary_task"
     finally:

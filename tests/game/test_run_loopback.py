@@ -40,7 +40,9 @@ def run_has_game_options() -> bool:
     exe = Path(sys.executable).with_name("colearn")
     if not exe.exists():
         return False
-    out = subprocess.run([str(exe), "run", "--help"], capture_output=True, text=True, timeout=60).stdout
+    out = subprocess.run(
+        [str(exe), "run", "--help"], capture_output=True, text=True, timeout=60
+    ).stdout
     return "--game-view" in out
 
 
@@ -56,15 +58,33 @@ def test_colearn_run_and_colearn_game_exchange_episodes(tmp_path: Path):
     proto = tmp_path / "tiny.toml"
     proto.write_text(TINY.format(port=port))
     db = tmp_path / "s.db"
-    subprocess.run([exe, "participant", "add", "P-LOOP", "--protocol", str(proto), "--db", str(db)],
-                   check=True, capture_output=True, timeout=60)
+    subprocess.run(
+        [exe, "participant", "add", "P-LOOP", "--protocol", str(proto), "--db", str(db)],
+        check=True,
+        capture_output=True,
+        timeout=60,
+    )
     term = Terminal([exe, "game", "--connect", f"127.0.0.1:{port}", "--view", "--sound", "off"])
     try:
         time.sleep(0.5)
         run = subprocess.run(
-            [exe, "run", "-p", "P-LOOP", "--db", str(db), "--headless", "--human", "puller", "--speed", "4",
-             "--game-view"],
-            capture_output=True, text=True, timeout=120,
+            [
+                exe,
+                "run",
+                "-p",
+                "P-LOOP",
+                "--db",
+                str(db),
+                "--headless",
+                "--human",
+                "puller",
+                "--speed",
+                "4",
+                "--game-view",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=120,
         )
         assert run.returncode == 0, run.stderr
     finally:

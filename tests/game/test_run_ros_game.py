@@ -50,13 +50,34 @@ def test_colearn_run_on_ros_with_a_real_game_process(tmp_path: Path):
     proto = tmp_path / "ros-game.toml"
     proto.write_text(PROTOCOL.format(port=port))
     db = tmp_path / "s.db"
-    subprocess.run([exe, "participant", "add", "P-ROSG", "--protocol", str(proto), "--db", str(db)],
-                   check=True, capture_output=True, timeout=60)
+    subprocess.run(
+        [exe, "participant", "add", "P-ROSG", "--protocol", str(proto), "--db", str(db)],
+        check=True,
+        capture_output=True,
+        timeout=60,
+    )
     lab = Lab(world=False)
     hw = tmp_path / "lab.toml"
     hw.write_text(lab.hw.to_toml())
-    run = subprocess.Popen([exe, "run", "-p", "P-ROSG", "--db", str(db), "--world", "ros", "--hardware", str(hw),
-                            "--game", "--headless"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    run = subprocess.Popen(
+        [
+            exe,
+            "run",
+            "-p",
+            "P-ROSG",
+            "--db",
+            str(db),
+            "--world",
+            "ros",
+            "--hardware",
+            str(hw),
+            "--game",
+            "--headless",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     term = Terminal([exe, "game", "--connect", f"127.0.0.1:{port}", "--sound", "off"])
     stop = threading.Event()
 
@@ -88,5 +109,10 @@ def test_colearn_run_on_ros_with_a_real_game_process(tmp_path: Path):
     done = [e for e in episodes if e["outcome"] != "aborted"]
     assert done, episodes
     for e in done:
-        assert (e["outcome"], e["end_cause"], e["liability"], e["score"]) == ("failure", "secondary_task", "human", -10)
+        assert (e["outcome"], e["end_cause"], e["liability"], e["score"]) == (
+            "failure",
+            "secondary_task",
+            "human",
+            -10,
+        )
     assert b"Episode failed" in term.output

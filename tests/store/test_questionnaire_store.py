@@ -21,13 +21,19 @@ def store() -> Store:
     s = Store(memory=True)
     s.add_participant(PID, protocol_name="thesis", protocol_values={"sets": 4}, layout="phase27")
     for n in (1, 2):
-        s.upsert_set(PID, n, session_id=None, status="finished", set_seconds=600, elapsed_s=600, episodes=0)
+        s.upsert_set(
+            PID, n, session_id=None, status="finished", set_seconds=600, elapsed_s=600, episodes=0
+        )
     return s
 
 
 def _audit(store: Store, action: str) -> list[dict]:
-    return [json.loads(r["detail_json"]) for r in store.db.query(
-        "SELECT detail_json FROM audit_log WHERE action = ? ORDER BY id", [action])]
+    return [
+        json.loads(r["detail_json"])
+        for r in store.db.query(
+            "SELECT detail_json FROM audit_log WHERE action = ? ORDER BY id", [action]
+        )
+    ]
 
 
 def test_answers_are_stored_raw_and_scored_with_the_version(store: Store) -> None:
@@ -46,7 +52,9 @@ def test_answers_are_stored_raw_and_scored_with_the_version(store: Store) -> Non
     assert qs.answered_sets(store, PID) == [1]
 
 
-def test_answering_a_set_twice_needs_replace_and_keeps_the_old_answers_in_the_audit_log(store: Store) -> None:
+def test_answering_a_set_twice_needs_replace_and_keeps_the_old_answers_in_the_audit_log(
+    store: Store,
+) -> None:
     qs.record_questionnaire(store, PID, 1, Q, [4] * 15)
     with pytest.raises(StoreError, match="already answered.*--replace"):
         qs.record_questionnaire(store, PID, 1, Q, [5] * 15)
@@ -65,18 +73,25 @@ def test_bad_answers_store_nothing(store: Store) -> None:
     assert qs.questionnaire_answers(store) == [] and qs.questionnaire_scores(store) == {}
 
 
-@pytest.mark.parametrize(("pid", "set_index", "fragment"), [
-    ("P-NONE", 1, "unknown participant P-NONE"),
-    (PID, 5, "set 5 is out of range"),
-    (PID, 3, "has not started set 3"),
-])
-def test_an_unknown_participant_or_set_is_refused(store: Store, pid: str, set_index: int, fragment: str) -> None:
+@pytest.mark.parametrize(
+    ("pid", "set_index", "fragment"),
+    [
+        ("P-NONE", 1, "unknown participant P-NONE"),
+        (PID, 5, "set 5 is out of range"),
+        (PID, 3, "has not started set 3"),
+    ],
+)
+def test_an_unknown_participant_or_set_is_refused(
+    store: Store, pid: str, set_index: int, fragment: str
+) -> None:
     with pytest.raises(StoreError, match=fragment):
         qs.record_questionnaire(store, pid, set_index, Q, [4] * 15)
     assert qs.questionnaire_answers(store) == []
 
 
-def test_a_failure_midway_leaves_no_partial_answers(store: Store, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_a_failure_midway_leaves_no_partial_answers(
+    store: Store, monkeypatch: pytest.MonkeyPatch
+) -> None:
     def broken_audit(*args: object, **kw: object) -> None:
         raise RuntimeError("disk full")
 
@@ -112,6 +127,10 @@ def test_an_unknown_interview_question_is_refused(store: Store) -> None:
 
 def test_importing_notes_audits_what_it_overwrites(store: Store) -> None:
     qs.save_interview_note(store, PID, I, Note("Q2", "pulled"))
-    qs.import_interview_notes(store, PID, I, {"Q1": Note("Q1", "a"), "Q2": Note("Q2", "took", "later pulled")})
+    qs.import_interview_notes(
+        store, PID, I, {"Q1": Note("Q1", "a"), "Q2": Note("Q2", "took", "later pulled")}
+    )
     assert qs.interview_notes(store, PID)["Q2"] == Note("Q2", "took", "later pulled")
-    assert _audit(store, "interview_note_replaced") == [{"question": "Q2", "text": "pulled", "followup": ""}]
+    assert _audit(store, "interview_note_replaced") == [
+        {"question": "Q2", "text": "pulled", "followup": ""}
+    ]

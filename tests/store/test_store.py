@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import sqlite3
 
-import numpy as np
 import pytest
 
 from colearn_cli.core.protocol import load_protocol
@@ -26,7 +25,9 @@ class Boom(RuntimeError):
 def test_an_exception_mid_episode_leaves_no_partial_rows(tmp_path):
     db = tmp_path / "s.db"
     with Store(db) as store:
-        study = simulated_participant(store, QUICK, "sim-a", "puller", seed=1, index=0, commit=PER_EPISODE)
+        study = simulated_participant(
+            store, QUICK, "sim-a", "puller", seed=1, index=0, commit=PER_EPISODE
+        )
         original = store.write_episodes
         calls = {"n": 0}
 
@@ -59,7 +60,15 @@ def test_withdraw_deletes_every_row_but_keeps_an_audit_entry(tmp_path):
         simulated_participant(store, QUICK, "sim-w", "taker", seed=2, index=0).run()
         assert count(store, "steps") > 0
         store.withdraw("sim-w")
-        for table in ("participants", "sessions", "sets", "episodes", "steps", "qtables", "checkpoints"):
+        for table in (
+            "participants",
+            "sessions",
+            "sets",
+            "episodes",
+            "steps",
+            "qtables",
+            "checkpoints",
+        ):
             assert count(store, table) == 0, table
         actions = [r[0] for r in store.conn.execute("SELECT action FROM audit_log")]
         assert actions == ["participant_withdrawn"]
@@ -91,8 +100,12 @@ def test_liability_override_keeps_both_labels(tmp_path):
         simulated_participant(store, QUICK, "sim-o", "overloaded", seed=3, index=0).run()
         failure = next(e for e in store.episodes("sim-o") if e["outcome"] == "failure")
         flipped = "human" if failure["liability"] == "robot" else "robot"
-        store.override_liability("sim-o", failure["episode"], flipped, "video shows the hand slipped")
-        row = next(e for e in store.episodes_with_overrides("sim-o") if e["episode"] == failure["episode"])
+        store.override_liability(
+            "sim-o", failure["episode"], flipped, "video shows the hand slipped"
+        )
+        row = next(
+            e for e in store.episodes_with_overrides("sim-o") if e["episode"] == failure["episode"]
+        )
         assert row["liability"] == failure["liability"] and row["liability_override"] == flipped
         success = next(e for e in store.episodes("sim-o") if e["outcome"] == "success")
         with pytest.raises(StoreError, match="only failures have a liability"):
@@ -104,7 +117,9 @@ def test_a_crash_inside_an_episode_stores_nothing_of_it(tmp_path):
     episodes 1-3 are stored whole, nothing of episode 4 is."""
     db = tmp_path / "c.db"
     with Store(db) as store:
-        study = simulated_participant(store, QUICK, "sim-c", "taker", seed=5, index=0, commit=PER_EPISODE)
+        study = simulated_participant(
+            store, QUICK, "sim-c", "taker", seed=5, index=0, commit=PER_EPISODE
+        )
         world = study.world
         real_start = world.start
 

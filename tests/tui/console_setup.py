@@ -7,8 +7,8 @@ from collections.abc import Callable
 from pathlib import Path
 
 from colearn_cli.core.protocol import load_protocol
-from colearn_cli.participants import enrol
-from colearn_cli.runner import LiveRun, RunOptions, open_run
+from colearn_cli.live.participants import enrol
+from colearn_cli.live.runner import LiveRun, RunOptions, open_run
 from colearn_cli.store import Store
 
 TINY = """name = "tiny"
@@ -21,7 +21,9 @@ reset_seconds = 1.0
 PID = "P-TE57"
 
 
-def live_run(tmp_path: Path, *, human: str = "puller", speed: float | None = None, seed: int = 7) -> LiveRun:
+def live_run(
+    tmp_path: Path, *, human: str = "puller", speed: float | None = None, seed: int = 7
+) -> LiveRun:
     proto = tmp_path / "tiny.toml"
     proto.write_text(TINY)
     db = tmp_path / "console.db"

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 from textual.widgets import DataTable
 
-from colearn_cli.runner import PAUSED, PAUSING, RUNNING, STOPPED, WAITING
+from colearn_cli.live.runner import PAUSED, PAUSING, RUNNING, STOPPED, WAITING
 from colearn_cli.tui.console import ConfirmQuit, NoteScreen, OverrideScreen, make_console
 from colearn_cli.tui.questionnaire import QuestionnaireScreen
 from tests.tui.console_setup import PID, live_run, until
@@ -40,7 +40,9 @@ async def test_space_starts_the_set_and_the_console_fills_live(tmp_path: Path, c
         await pilot.pause(0.2)
 
 
-async def test_the_set_boundary_moves_to_the_questionnaire_and_its_answers_are_stored(tmp_path: Path, closing) -> None:
+async def test_the_set_boundary_moves_to_the_questionnaire_and_its_answers_are_stored(
+    tmp_path: Path, closing
+) -> None:
     run = live_run(tmp_path)
     closing(run)
     app = make_console(run)
@@ -55,31 +57,49 @@ async def test_the_set_boundary_moves_to_the_questionnaire_and_its_answers_are_s
         await until(pilot, lambda: not isinstance(app.screen, QuestionnaireScreen))
         await until(pilot, lambda: run.state == WAITING and app.set_index == 2)
         assert not run.questionnaire_due(1)
-        rows = list(run.ops.db.query("SELECT COUNT(*) AS n FROM questionnaire_answers WHERE participant_id = ?", [PID]))
+        rows = list(
+            run.ops.db.query(
+                "SELECT COUNT(*) AS n FROM questionnaire_answers WHERE participant_id = ?", [PID]
+            )
+        )
         assert rows[0]["n"] > 0
 
 
-async def test_abort_keeps_the_episode_as_aborted_and_learns_nothing(tmp_path: Path, closing) -> None:
-    run = live_run(tmp_path, speed=8)  # the 30 s set lasts ~4 s: keys land before it ends, even under load
+async def test_abort_keeps_the_episode_as_aborted_and_learns_nothing(
+    tmp_path: Path, closing
+) -> None:
+    run = live_run(
+        tmp_path, speed=8
+    )  # the 30 s set lasts ~4 s: keys land before it ends, even under load
     closing(run)
     app = make_console(run)
     async with app.run_test(size=SIZE) as pilot:
         await until(pilot, lambda: run.state == WAITING)
         await pilot.press("space")
-        await until(pilot, lambda: run.in_episode and run.stage == "running" and app.last_action is not None)
+        await until(
+            pilot, lambda: run.in_episode and run.stage == "running" and app.last_action is not None
+        )
         episode = run.episode
         await pilot.press("a")
         await until(pilot, lambda: any(r["episode"] == episode for r in app.rows))
         row = next(r for r in app.rows if r["episode"] == episode)
         assert row["outcome"] == "aborted"
-        stored = list(run.ops.db.query("SELECT outcome, end_cause FROM episodes WHERE participant_id = ? AND episode = ?",
-                                       [PID, episode]))
+        stored = list(
+            run.ops.db.query(
+                "SELECT outcome, end_cause FROM episodes WHERE participant_id = ? AND episode = ?",
+                [PID, episode],
+            )
+        )
         assert stored[0]["outcome"] == "aborted" and stored[0]["end_cause"] == "aborted: operator"
         assert episode not in [ep for ep, _ in run.ops.qtables(PID)]  # nothing learned from it
 
 
-async def test_pause_waits_for_the_episode_then_stops_the_set_clock_and_is_logged(tmp_path: Path, closing) -> None:
-    run = live_run(tmp_path, speed=8)  # the 30 s set lasts ~4 s: keys land before it ends, even under load
+async def test_pause_waits_for_the_episode_then_stops_the_set_clock_and_is_logged(
+    tmp_path: Path, closing
+) -> None:
+    run = live_run(
+        tmp_path, speed=8
+    )  # the 30 s set lasts ~4 s: keys land before it ends, even under load
     closing(run)
     app = make_console(run)
     async with app.run_test(size=SIZE) as pilot:
@@ -93,15 +113,26 @@ async def test_pause_waits_for_the_episode_then_stops_the_set_clock_and_is_logge
         await pilot.pause(0.3)
         assert run.set_left() == left  # the set clock stands still while paused
         pauses = list(run.ops.db.query("SELECT * FROM pauses WHERE participant_id = ?", [PID]))
-        assert len(pauses) == 1 and pauses[0]["reason"] == "operator" and pauses[0]["ended_mono"] is None
+        assert (
+            len(pauses) == 1
+            and pauses[0]["reason"] == "operator"
+            and pauses[0]["ended_mono"] is None
+        )
         await pilot.press("space")
         assert run.state == RUNNING
         pauses = list(run.ops.db.query("SELECT * FROM pauses WHERE participant_id = ?", [PID]))
-        assert pauses[0]["ended_mono"] > pauses[0]["started_mono"] and pauses[0]["ended_wall"] > pauses[0]["started_wall"]
+        assert (
+            pauses[0]["ended_mono"] > pauses[0]["started_mono"]
+            and pauses[0]["ended_wall"] > pauses[0]["started_wall"]
+        )
 
 
-async def test_emergency_stop_aborts_the_episode_and_pauses_the_set(tmp_path: Path, closing) -> None:
-    run = live_run(tmp_path, speed=8)  # the 30 s set lasts ~4 s: keys land before it ends, even under load
+async def test_emergency_stop_aborts_the_episode_and_pauses_the_set(
+    tmp_path: Path, closing
+) -> None:
+    run = live_run(
+        tmp_path, speed=8
+    )  # the 30 s set lasts ~4 s: keys land before it ends, even under load
     closing(run)
     app = make_console(run)
     async with app.run_test(size=SIZE) as pilot:
@@ -111,16 +142,24 @@ async def test_emergency_stop_aborts_the_episode_and_pauses_the_set(tmp_path: Pa
         episode = run.episode
         await pilot.press("e")
         await until(pilot, lambda: run.state == STOPPED)
-        stored = list(run.ops.db.query("SELECT outcome, end_cause FROM episodes WHERE participant_id = ? AND episode = ?",
-                                       [PID, episode]))
+        stored = list(
+            run.ops.db.query(
+                "SELECT outcome, end_cause FROM episodes WHERE participant_id = ? AND episode = ?",
+                [PID, episode],
+            )
+        )
         assert stored[0]["outcome"] == "aborted" and "emergency stop" in stored[0]["end_cause"]
         pauses = list(run.ops.db.query("SELECT reason FROM pauses WHERE participant_id = ?", [PID]))
         assert pauses[-1]["reason"] == "emergency_stop"
         assert "EMERGENCY STOP" in str(app.query_one("#status").render())
 
 
-async def test_quit_is_refused_during_an_episode_and_asks_after_a_stop(tmp_path: Path, closing) -> None:
-    run = live_run(tmp_path, speed=8)  # the 30 s set lasts ~4 s: keys land before it ends, even under load
+async def test_quit_is_refused_during_an_episode_and_asks_after_a_stop(
+    tmp_path: Path, closing
+) -> None:
+    run = live_run(
+        tmp_path, speed=8
+    )  # the 30 s set lasts ~4 s: keys land before it ends, even under load
     closing(run)
     app = make_console(run)
     async with app.run_test(size=SIZE) as pilot:
@@ -154,21 +193,32 @@ async def test_a_note_and_an_override_are_stored_with_their_time(tmp_path: Path,
         await pilot.press(*"hand slipped")
         await pilot.press("enter")
         notes = list(run.ops.db.query("SELECT * FROM notes WHERE participant_id = ?", [PID]))
-        assert notes[0]["text"] == "hand slipped" and notes[0]["at_mono"] is not None and notes[0]["set_index"] == 2
+        assert (
+            notes[0]["text"] == "hand slipped"
+            and notes[0]["at_mono"] is not None
+            and notes[0]["set_index"] == 2
+        )
         failure = run.last_failure()
         assert failure is not None, "the overloaded profile failed no episode in set 1"
         await pilot.press("o")
         await until(pilot, lambda: isinstance(app.screen, OverrideScreen))
         await pilot.press("enter")
         await until(pilot, lambda: not isinstance(app.screen, OverrideScreen))
-        over = list(run.ops.db.query("SELECT * FROM liability_overrides WHERE participant_id = ?", [PID]))
-        assert over[0]["episode"] == failure["episode"] and over[0]["automatic"] == failure["liability"]
+        over = list(
+            run.ops.db.query("SELECT * FROM liability_overrides WHERE participant_id = ?", [PID])
+        )
+        assert (
+            over[0]["episode"] == failure["episode"]
+            and over[0]["automatic"] == failure["liability"]
+        )
         assert over[0]["override"] != failure["liability"]
         row = next(r for r in app.rows if r["episode"] == failure["episode"])
         assert row["liability_override"] == over[0]["override"]
 
 
-async def test_the_keyboard_moves_the_simulated_hand_into_the_workspace(tmp_path: Path, closing) -> None:
+async def test_the_keyboard_moves_the_simulated_hand_into_the_workspace(
+    tmp_path: Path, closing
+) -> None:
     run = live_run(tmp_path, human="keyboard", speed=10)
     closing(run)
     app = make_console(run)
@@ -193,14 +243,19 @@ async def test_f_shows_the_participants_figures_and_escape_returns(tmp_path: Pat
         await pilot.press("space")
         await until(pilot, lambda: isinstance(app.screen_stack[-1], QuestionnaireScreen))
         await pilot.press("escape")
-        await until(pilot, lambda: run.state == WAITING and app.set_index == 2 and len(app.screen_stack) == 1)
+        await until(
+            pilot,
+            lambda: run.state == WAITING and app.set_index == 2 and len(app.screen_stack) == 1,
+        )
         await pilot.press("f")
         await until(pilot, lambda: isinstance(app.screen, PlotsScreen))
         await pilot.press("escape")
         await until(pilot, lambda: len(app.screen_stack) == 1)
 
 
-async def test_after_the_last_set_the_interview_follows_and_the_participant_is_finished(tmp_path: Path, closing) -> None:
+async def test_after_the_last_set_the_interview_follows_and_the_participant_is_finished(
+    tmp_path: Path, closing
+) -> None:
     from colearn_cli.store import questionnaire as qs
     from colearn_cli.tui.interview import InterviewScreen
 
@@ -227,7 +282,7 @@ async def test_after_the_last_set_the_interview_follows_and_the_participant_is_f
 
 
 async def test_a_resumed_run_shows_the_episodes_stored_before(tmp_path: Path, closing) -> None:
-    from colearn_cli.runner import RunOptions, open_run
+    from colearn_cli.live.runner import RunOptions, open_run
 
     run = live_run(tmp_path)
     app = make_console(run)
@@ -238,18 +293,26 @@ async def test_a_resumed_run_shows_the_episodes_stored_before(tmp_path: Path, cl
         await pilot.pause(0.2)  # let the form mount before the app closes under it
         before = len(app.rows)
     run.close()
-    again = open_run(RunOptions(PID, db=tmp_path / "console.db", human="puller", speed=None, resume=True))
+    again = open_run(
+        RunOptions(PID, db=tmp_path / "console.db", human="puller", speed=None, resume=True)
+    )
     closing(again)
     app = make_console(again)
     async with app.run_test(size=SIZE) as pilot:
-        await until(pilot, lambda: len(app.rows) >= before and isinstance(app.screen, QuestionnaireScreen))
+        await until(
+            pilot, lambda: len(app.rows) >= before and isinstance(app.screen, QuestionnaireScreen)
+        )
         assert [r["episode"] for r in app.rows[:before]] == list(range(1, before + 1))
         assert "set 1:" in str(app.query_one("#perf").render())
         await pilot.pause(0.2)
 
 
-async def test_the_emergency_stop_works_while_a_note_is_being_typed(tmp_path: Path, closing) -> None:
-    run = live_run(tmp_path, speed=8)  # the 30 s set lasts ~4 s: keys land before it ends, even under load
+async def test_the_emergency_stop_works_while_a_note_is_being_typed(
+    tmp_path: Path, closing
+) -> None:
+    run = live_run(
+        tmp_path, speed=8
+    )  # the 30 s set lasts ~4 s: keys land before it ends, even under load
     closing(run)
     app = make_console(run)
     async with app.run_test(size=SIZE) as pilot:

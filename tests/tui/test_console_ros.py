@@ -11,8 +11,8 @@ from pathlib import Path
 import pytest
 
 from colearn_cli.core.protocol import load_protocol
-from colearn_cli.participants import enrol
-from colearn_cli.runner import RUNNING, WAITING, WATCHDOG, RunOptions, open_run
+from colearn_cli.live.participants import enrol
+from colearn_cli.live.runner import RUNNING, WAITING, WATCHDOG, RunOptions, open_run
 from colearn_cli.store import Store
 from colearn_cli.tui.console import make_console
 from tests.tui.console_setup import live_run
@@ -37,8 +37,10 @@ async def until(pilot, cond, timeout: float = 20.0) -> None:  # noqa: ANN001
     except AssertionError:
         run = pilot.app.live
         rows = list(run.ops.db.query("SELECT episode, outcome, end_cause FROM episodes"))
-        raise AssertionError(f"timed out: state {run.state}, episode {run.episode}, stage {run.stage}, "
-                             f"stored {rows}, stops {getattr(run.world, 'stop_log', None)}") from None
+        raise AssertionError(
+            f"timed out: state {run.state}, episode {run.episode}, stage {run.stage}, "
+            f"stored {rows}, stops {getattr(run.world, 'stop_log', None)}"
+        ) from None
 
 
 def silence_when_the_episode_starts(run, lab) -> None:
@@ -62,16 +64,21 @@ def ros_run(tmp_path: Path, request):
     (tmp_path / "hw.toml").write_text(lab.hw.to_toml())
     (tmp_path / "p.toml").write_text(
         f'name = "rc"\nextends = "thesis"\n[study]\nsets = 1\nset_seconds = 60.0\nepisode_seconds = {episode_seconds}\n'
-        f"reset_seconds = 0.5\n[task]\ngame_port = {_free_port()}\n")
+        f"reset_seconds = 0.5\n[task]\ngame_port = {_free_port()}\n"
+    )
     with Store(tmp_path / "r.db") as store:
         enrol(store, load_protocol(tmp_path / "p.toml"), PID)
-    run = open_run(RunOptions(PID, db=tmp_path / "r.db", world="ros", hardware=str(tmp_path / "hw.toml")))
+    run = open_run(
+        RunOptions(PID, db=tmp_path / "r.db", world="ros", hardware=str(tmp_path / "hw.toml"))
+    )
     yield lab, run
     run.close()
     lab.close()
 
 
-@pytest.mark.parametrize("ros_run", [15.0], indirect=True)  # long episodes: each one ends at its mark
+@pytest.mark.parametrize(
+    "ros_run", [15.0], indirect=True
+)  # long episodes: each one ends at its mark
 async def test_the_mark_keys_reach_the_worlds_operator_mark(ros_run) -> None:
     lab, run = ros_run
     marks: list[str] = []
@@ -87,15 +94,23 @@ async def test_the_mark_keys_reach_the_worlds_operator_mark(ros_run) -> None:
         await pilot.press("s")
         assert marks == ["success"]
         await until(pilot, lambda: any(r["episode"] == first for r in app.rows))
-        assert next(r for r in app.rows if r["episode"] == first)["outcome"] == "success"  # the mark decided
-        await until(pilot, lambda: run.in_episode and run.stage == "running" and run.episode != first)
+        assert (
+            next(r for r in app.rows if r["episode"] == first)["outcome"] == "success"
+        )  # the mark decided
+        await until(
+            pilot, lambda: run.in_episode and run.stage == "running" and run.episode != first
+        )
         second = run.episode
         await pilot.press("x")
         assert marks == ["success", "drop"]
         await until(pilot, lambda: any(r["episode"] == second for r in app.rows))
         assert next(r for r in app.rows if r["episode"] == second)["outcome"] == "failure"
-        audit = [json.loads(r["detail_json"]) for r in run.ops.db.query(
-            "SELECT detail_json FROM audit_log WHERE action = 'operator_mark' ORDER BY id")]
+        audit = [
+            json.loads(r["detail_json"])
+            for r in run.ops.db.query(
+                "SELECT detail_json FROM audit_log WHERE action = 'operator_mark' ORDER BY id"
+            )
+        ]
         assert audit == [{"episode": first, "mark": "success"}, {"episode": second, "mark": "drop"}]
         assert "robot: " in str(app.query_one("#robot").render())
 

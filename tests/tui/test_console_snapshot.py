@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from colearn_cli.runner import WAITING
+from colearn_cli.live.runner import WAITING
 from colearn_cli.tui.console import make_console
 from colearn_cli.tui.questionnaire import QuestionnaireScreen
 from tests.tui.console_setup import live_run, until
@@ -20,7 +20,10 @@ def test_console_after_the_first_set(snap_compare, tmp_path: Path) -> None:
         await until(pilot, lambda: isinstance(app.screen, QuestionnaireScreen))
         await pilot.press(*"556565655454645")
         await pilot.press("enter")
-        await until(pilot, lambda: run.state == WAITING and app.set_index == 2 and len(app.screen_stack) == 1)
+        await until(
+            pilot,
+            lambda: run.state == WAITING and app.set_index == 2 and len(app.screen_stack) == 1,
+        )
         await pilot.pause(0.2)
 
     try:

@@ -45,8 +45,12 @@ class RecordingClient:
 def game(clock: FakeClock, **settings: Any) -> tuple[GameApp, RecordingClient]:
     client = RecordingClient()
     # the frame timer is off (tick_s): the tests call step() after moving the fake clock
-    app = GameApp(TaskSettings(**settings), clock=clock, client_factory=lambda app: client,  # type: ignore[arg-type,return-value]
-                  tick_s=3600)
+    app = GameApp(
+        TaskSettings(**settings),
+        clock=clock,
+        client_factory=lambda app: client,  # type: ignore[arg-type,return-value]
+        tick_s=3600,
+    )
     app.sound.spec = "off"
     return app, client
 

@@ -46,9 +46,13 @@ async def test_the_wired_screen_autosaves_into_the_study_file() -> None:
     from colearn_cli.tui.interview import interview_screen
 
     store = Store(memory=True)
-    store.add_participant("P-INT", protocol_name="thesis", protocol_values={"sets": 4}, layout="phase27")
+    store.add_participant(
+        "P-INT", protocol_name="thesis", protocol_values={"sets": 4}, layout="phase27"
+    )
     app = InterviewApp(screen=interview_screen(store, "P-INT", autosave_s=0.05))
     async with app.run_test(size=(110, 40)) as pilot:
         await pilot.press(*"score")
         await pilot.pause(0.2)
-        assert qs.interview_notes(store, "P-INT")["Q1"].text == "score"  # saved while the screen is open
+        assert (
+            qs.interview_notes(store, "P-INT")["Q1"].text == "score"
+        )  # saved while the screen is open

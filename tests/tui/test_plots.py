@@ -6,10 +6,10 @@ from pathlib import Path
 
 import pytest
 
+from colearn_cli.analysis.report import ParticipantData, load_participant
 from colearn_cli.core.protocol import load_protocol
-from colearn_cli.report import ParticipantData, load_participant
-from colearn_cli.simulate import simulate
 from colearn_cli.store import Store
+from colearn_cli.sweeps.simulate import simulate
 from colearn_cli.tui.plots import FigurePlot, ParticipantPlots, PlotsApp, strip_text
 
 
@@ -55,7 +55,9 @@ def _plain(plot: FigurePlot) -> str:
 async def test_a_participant_with_no_episodes_yet_shows_a_message_in_every_plot() -> None:
     # plotext raised an IndexError building a legend whose series had no finite point
     store = Store(memory=True)
-    store.add_participant("P-EMPTY", protocol_name="quick", protocol_values={"sets": 3}, layout="phase27")
+    store.add_participant(
+        "P-EMPTY", protocol_name="quick", protocol_values={"sets": 3}, layout="phase27"
+    )
     empty = load_participant(store, "P-EMPTY")
     assert empty.episodes == []
     app = PlotsApp(lambda: empty)

@@ -8,7 +8,12 @@ from textual.app import App
 from colearn_cli.core.questionnaire import load_questionnaire
 from colearn_cli.store import Store, StoreError
 from colearn_cli.store import questionnaire as qs
-from colearn_cli.tui.questionnaire import PAGE, QuestionnaireApp, QuestionnaireScreen, questionnaire_screen
+from colearn_cli.tui.questionnaire import (
+    PAGE,
+    QuestionnaireApp,
+    QuestionnaireScreen,
+    questionnaire_screen,
+)
 
 Q = load_questionnaire()
 SIZE = (110, 40)
@@ -118,13 +123,21 @@ async def test_a_refused_save_keeps_the_form_open_with_the_answers() -> None:
 @pytest.fixture
 def store() -> Store:
     s = Store(memory=True)
-    s.add_participant("P-FORM", protocol_name="thesis", protocol_values={"sets": 4, "questionnaire": "fluency-15"},
-                      layout="phase27")
-    s.upsert_set("P-FORM", 1, session_id=None, status="finished", set_seconds=600, elapsed_s=600, episodes=0)
+    s.add_participant(
+        "P-FORM",
+        protocol_name="thesis",
+        protocol_values={"sets": 4, "questionnaire": "fluency-15"},
+        layout="phase27",
+    )
+    s.upsert_set(
+        "P-FORM", 1, session_id=None, status="finished", set_seconds=600, elapsed_s=600, episodes=0
+    )
     return s
 
 
-async def test_the_form_stores_the_answers_in_the_study_file_only_on_confirmation(store: Store) -> None:
+async def test_the_form_stores_the_answers_in_the_study_file_only_on_confirmation(
+    store: Store,
+) -> None:
     app = QuestionnaireApp(screen=questionnaire_screen(store, "P-FORM", 1))
     async with app.run_test(size=SIZE) as pilot:
         for key in "76543217654321":
@@ -177,15 +190,25 @@ class _Host(App[None]):
             self.exit()
 
 
-@pytest.mark.parametrize("where", ["in the handler that pushes it", "from outside, right after the push"])
-async def test_the_app_exiting_while_the_form_mounts_raises_nothing_and_saves_nothing(where: str) -> None:
+@pytest.mark.parametrize(
+    "where", ["in the handler that pushes it", "from outside, right after the push"]
+)
+async def test_the_app_exiting_while_the_form_mounts_raises_nothing_and_saves_nothing(
+    where: str,
+) -> None:
     saved: list[tuple[int, ...]] = []
-    form = QuestionnaireScreen(Q, participant="P-TEST", set_no=1, save=saved.append, initial=[4] * 15)
+    form = QuestionnaireScreen(
+        Q, participant="P-TEST", set_no=1, save=saved.append, initial=[4] * 15
+    )
     at_once = where.startswith("in the handler")
     app = _Host(form, exit_at_once=at_once)
-    async with app.run_test(size=SIZE) as pilot:  # re-raises what a handler raised (NoMatches before)
+    async with app.run_test(
+        size=SIZE
+    ) as pilot:  # re-raises what a handler raised (NoMatches before)
         if not at_once:
-            app.push_screen(QuestionnaireScreen(Q, participant="P-TEST", set_no=2, save=saved.append))
+            app.push_screen(
+                QuestionnaireScreen(Q, participant="P-TEST", set_no=2, save=saved.append)
+            )
             app.exit()
         await pilot.pause()
     assert not app.is_running

@@ -28,7 +28,9 @@ from colearn_cli.worlds.hardware import HardwareProfile
 from tests.worlds.rosbridge_server import RosbridgeServer
 
 
-def _quat_for_normal(axis: np.ndarray, normal: tuple[float, float, float]) -> tuple[float, float, float, float]:
+def _quat_for_normal(
+    axis: np.ndarray, normal: tuple[float, float, float]
+) -> tuple[float, float, float, float]:
     """A glove orientation whose palm axis points along `normal`."""
     a = axis / np.linalg.norm(axis)
     n = np.asarray(normal, float) / np.linalg.norm(normal)
@@ -45,11 +47,15 @@ def _quat_for_normal(axis: np.ndarray, normal: tuple[float, float, float]) -> tu
 
 
 class PyBulletLab:
-    def __init__(self, server: RosbridgeServer, hw: HardwareProfile, protocol: Any, human: Any, seed: int = 0) -> None:
+    def __init__(
+        self, server: RosbridgeServer, hw: HardwareProfile, protocol: Any, human: Any, seed: int = 0
+    ) -> None:
         from colearn_cli.worlds.pybullet import CONTROL_DT, make_pybullet_world
 
         self.server, self.hw = server, hw
-        self.pb = make_pybullet_world(protocol, human, np.random.default_rng(seed), human_rng=np.random.default_rng(seed + 1))
+        self.pb = make_pybullet_world(
+            protocol, human, np.random.default_rng(seed), human_rng=np.random.default_rng(seed + 1)
+        )
         self.dt = CONTROL_DT
         self.setpoint = np.array(hw["poses.home_position"], float)
         self.setpoint_q = tuple(hw["poses.home_orientation"])
@@ -118,17 +124,35 @@ class PyBulletLab:
         with self.lock:
             p = self.setpoint + np.array([sig.ee_displacement_m, 0.0, 0.0])
             q = self.setpoint_q
-        self.server.publish(hw["arm.state_topic"], rosmsg.pose_command(hw["arm.state_type"], p, q, hw["arm.frame_id"], now), hw["arm.state_type"])
-        self.server.publish(hw["hand.state_topic"], {
-            "header": rosmsg.header("", now, False), "name": [hw["hand.joint_name"]], "position": [sig.closure],
-            "velocity": [], "effort": [],
-        }, hw["hand.state_type"])
+        self.server.publish(
+            hw["arm.state_topic"],
+            rosmsg.pose_command(hw["arm.state_type"], p, q, hw["arm.frame_id"], now),
+            hw["arm.state_type"],
+        )
+        self.server.publish(
+            hw["hand.state_topic"],
+            {
+                "header": rosmsg.header("", now, False),
+                "name": [hw["hand.joint_name"]],
+                "position": [sig.closure],
+                "velocity": [],
+                "effort": [],
+            },
+            hw["hand.state_type"],
+        )
         if sig.hand_position is not None and sig.palm_normal is not None:
             quat = _quat_for_normal(np.array(hw["calibration.palm_axis"], float), sig.palm_normal)
-            self.server.publish(hw["glove.pose_topic"], {
-                "header": rosmsg.header("tracker", now, False),
-                "pose": {"position": dict(zip("xyz", sig.hand_position)), "orientation": dict(zip("xyzw", quat))},
-            }, hw["glove.pose_type"])
+            self.server.publish(
+                hw["glove.pose_topic"],
+                {
+                    "header": rosmsg.header("tracker", now, False),
+                    "pose": {
+                        "position": dict(zip("xyz", sig.hand_position)),
+                        "orientation": dict(zip("xyzw", quat)),
+                    },
+                },
+                hw["glove.pose_type"],
+            )
 
     def close(self) -> None:
         self._stop.set()

@@ -26,18 +26,26 @@ import numpy as np
 import websockets
 
 from colearn_cli.worlds import rosmsg
-from colearn_cli.worlds.hardware import JOINT_STATE_TYPES, HardwareProfile, joint_command, normalise_type
+from colearn_cli.worlds.hardware import (
+    JOINT_STATE_TYPES,
+    HardwareProfile,
+    joint_command,
+    normalise_type,
+)
 
 
 class RosbridgeServer:
     def __init__(self, host: str = "127.0.0.1") -> None:
         self.host = host
         self.port = 0
-        self.received: list[tuple[float, str, dict]] = []  # (monotonic, topic, msg) published by clients
+        self.received: list[
+            tuple[float, str, dict]
+        ] = []  # (monotonic, topic, msg) published by clients
         self.advertised: dict[str, str] = {}
         self.handlers: dict[str, list[Callable[[dict], None]]] = defaultdict(list)
         self.services: dict[str, Callable[[dict], dict]] = {
-            "/rosapi/topics": self._rosapi_topics, "/rosapi/subscribers": self._rosapi_subscribers,
+            "/rosapi/topics": self._rosapi_topics,
+            "/rosapi/subscribers": self._rosapi_subscribers,
         }
         self.drivers: dict[str, str] = {}  # topic -> the node that subscribes it server-side
         self.refuse = False
@@ -131,7 +139,13 @@ class RosbridgeServer:
             self.advertised.setdefault(topic, msg_type)
         asyncio.run_coroutine_threadsafe(self._send(topic, msg), self._loop)
 
-    def on(self, topic: str, handler: Callable[[dict], None], msg_type: str = "", node: str = "/test_driver") -> None:
+    def on(
+        self,
+        topic: str,
+        handler: Callable[[dict], None],
+        msg_type: str = "",
+        node: str = "/test_driver",
+    ) -> None:
         """A server-side subscriber (the robot driver): rosapi lists its topic and the node."""
         self.handlers[topic].append(handler)
         self.advertised.setdefault(topic, msg_type)
@@ -175,7 +189,9 @@ class KinematicLab:
     again), "nan" (a NaN coordinate), "jump" (every other frame 1 m away).
     """
 
-    def __init__(self, server: RosbridgeServer, hw: HardwareProfile, rate_hz: float = 100.0) -> None:
+    def __init__(
+        self, server: RosbridgeServer, hw: HardwareProfile, rate_hz: float = 100.0
+    ) -> None:
         self.server = server
         self.hw = hw
         self.rate_hz = rate_hz
@@ -230,7 +246,10 @@ class KinematicLab:
     def _on_hand_command(self, msg: dict) -> None:
         point = msg["points"][-1]
         d = point["time_from_start"]
-        seconds = float(d.get("secs", d.get("sec", 0))) + float(d.get("nsecs", d.get("nanosec", 0))) * 1e-9
+        seconds = (
+            float(d.get("secs", d.get("sec", 0)))
+            + float(d.get("nsecs", d.get("nanosec", 0))) * 1e-9
+        )
         with self.lock:
             target = float(point["positions"][0])
             self.closure_rate = max(abs(target - self.closure) / max(seconds, 1e-3), 1e-3)
@@ -238,7 +257,12 @@ class KinematicLab:
 
     # ---------------------------------------------------------- what the test sees
     def set_glove_base(
-        self, position: tuple[float, float, float], palm_up: bool = True, *, jump: bool = False, wait: bool = True
+        self,
+        position: tuple[float, float, float],
+        palm_up: bool = True,
+        *,
+        jump: bool = False,
+        wait: bool = True,
     ) -> None:
         """Send the glove to a base-frame position (inverting the calibration), palm up or down.
 
@@ -253,7 +277,13 @@ class KinematicLab:
         v = np.cross(axis, want)
         c = float(axis @ want)
         if np.linalg.norm(v) < 1e-9:
-            rot = np.eye(3) if c > 0 else rosmsg.quat_to_matrix((1.0, 0.0, 0.0, 0.0)) if abs(axis[0]) < 0.9 else rosmsg.quat_to_matrix((0.0, 1.0, 0.0, 0.0))
+            rot = (
+                np.eye(3)
+                if c > 0
+                else rosmsg.quat_to_matrix((1.0, 0.0, 0.0, 0.0))
+                if abs(axis[0]) < 0.9
+                else rosmsg.quat_to_matrix((0.0, 1.0, 0.0, 0.0))
+            )
         else:
             vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
             rot = np.eye(3) + vx + vx @ vx * (1 / (1 + c))
@@ -275,10 +305,14 @@ class KinematicLab:
             time.sleep(0.005)
         time.sleep(3.0 / self.rate_hz)  # and the world has heard it
 
-    def glove_at_robot_hand(self, offset: float = 0.0, palm_up: bool = True, wait: bool = True) -> None:
+    def glove_at_robot_hand(
+        self, offset: float = 0.0, palm_up: bool = True, wait: bool = True
+    ) -> None:
         with self.lock:
             ee = self.ee + self.pull
-        self.set_glove_base((float(ee[0]) + offset, float(ee[1]), float(ee[2])), palm_up=palm_up, wait=wait)
+        self.set_glove_base(
+            (float(ee[0]) + offset, float(ee[1]), float(ee[2])), palm_up=palm_up, wait=wait
+        )
 
     def actual_ee(self) -> np.ndarray:
         with self.lock:
@@ -307,7 +341,11 @@ class KinematicLab:
             gp, goal = np.array(self.glove_position), np.array(self.glove_goal)
             gap = float(np.linalg.norm(goal - gp))
             reach = self.glove_speed * dt
-            self.glove_position = self.glove_goal if gap <= reach else tuple(float(x) for x in gp + (goal - gp) * (reach / gap))
+            self.glove_position = (
+                self.glove_goal
+                if gap <= reach
+                else tuple(float(x) for x in gp + (goal - gp) * (reach / gap))
+            )
             gap = self.pull_goal - self.pull
             reach = self.pull_speed * dt
             dist = float(np.linalg.norm(gap))
@@ -324,35 +362,64 @@ class KinematicLab:
                 q = (math.nan,) * 7
             if st == "lbr_fri_idl/LBRState":
                 sec = int(now)
-                msg = {"measured_joint_position": list(q), "commanded_joint_position": list(q),
-                       "time_stamp_sec": sec, "time_stamp_nano_sec": int((now - sec) * 1e9)}
+                msg = {
+                    "measured_joint_position": list(q),
+                    "commanded_joint_position": list(q),
+                    "time_stamp_sec": sec,
+                    "time_stamp_nano_sec": int((now - sec) * 1e9),
+                }
             elif st == "sensor_msgs/JointState":
-                msg = {"header": rosmsg.header("", now, ros2), "name": list(hw["arm.joint_names"]), "position": list(q)}
+                msg = {
+                    "header": rosmsg.header("", now, ros2),
+                    "name": list(hw["arm.joint_names"]),
+                    "position": list(q),
+                }
             elif st == "iiwa_msgs/JointPosition":
                 msg = rosmsg.joint_command("iiwa_msgs/JointPosition", q, "", now)
             else:
                 msg = rosmsg.pose_command(hw["arm.state_type"], ee, ee_q, hw["arm.frame_id"], now)
             self.server.publish(hw["arm.state_topic"], msg, hw["arm.state_type"])
             if hw["arm.wrench_topic"]:
-                self.server.publish(hw["arm.wrench_topic"], {
-                    "header": rosmsg.header("", now, ros2),
-                    "wrench": {"force": {"x": self.force_n, "y": 0.0, "z": 0.0}, "torque": {"x": 0.0, "y": 0.0, "z": 0.0}},
-                }, hw["arm.wrench_type"])
+                self.server.publish(
+                    hw["arm.wrench_topic"],
+                    {
+                        "header": rosmsg.header("", now, ros2),
+                        "wrench": {
+                            "force": {"x": self.force_n, "y": 0.0, "z": 0.0},
+                            "torque": {"x": 0.0, "y": 0.0, "z": 0.0},
+                        },
+                    },
+                    hw["arm.wrench_type"],
+                )
         if hw["hand.state_topic"] and not hand_silent:
-            self.server.publish(hw["hand.state_topic"], {
-                "header": rosmsg.header("", now, ros2), "name": [hw["hand.joint_name"]], "position": [closure],
-                "velocity": [], "effort": [],
-            }, hw["hand.state_type"])
+            self.server.publish(
+                hw["hand.state_topic"],
+                {
+                    "header": rosmsg.header("", now, ros2),
+                    "name": [hw["hand.joint_name"]],
+                    "position": [closure],
+                    "velocity": [],
+                    "effort": [],
+                },
+                hw["hand.state_type"],
+            )
         if hw["glove.source"] == "ros" and mode != "silent":
             stamp_t = 1000.0 if mode == "frozen" else now
             if mode == "nan":
                 glove_p = (math.nan, glove_p[1], glove_p[2])
             if mode == "jump":
                 glove_p = (glove_p[0] + (1.0 if seq % 2 else 0.0), glove_p[1], glove_p[2])
-            self.server.publish(hw["glove.pose_topic"], {
-                "header": rosmsg.header("tracker", stamp_t, ros2),
-                "pose": {"position": dict(zip("xyz", glove_p)), "orientation": dict(zip("xyzw", glove_q))},
-            }, hw["glove.pose_type"])
+            self.server.publish(
+                hw["glove.pose_topic"],
+                {
+                    "header": rosmsg.header("tracker", stamp_t, ros2),
+                    "pose": {
+                        "position": dict(zip("xyz", glove_p)),
+                        "orientation": dict(zip("xyzw", glove_q)),
+                    },
+                },
+                hw["glove.pose_type"],
+            )
 
     def close(self) -> None:
         self._stop.set()
@@ -388,7 +455,14 @@ class Lab:
 
         self.server = RosbridgeServer()
         base = profile if profile is not None else default_profile()
-        self.hw = base.with_values({**QUICK, **(updates or {}), "bridge.host": "127.0.0.1", "bridge.port": self.server.port})
+        self.hw = base.with_values(
+            {
+                **QUICK,
+                **(updates or {}),
+                "bridge.host": "127.0.0.1",
+                "bridge.port": self.server.port,
+            }
+        )
         self.robot = KinematicLab(self.server, self.hw)
         # the hand starts out of the workspace, palm down, beside the participant
         self.robot.set_glove_base((0.2, 0.6, 0.3), palm_up=False, jump=True, wait=False)
@@ -424,7 +498,9 @@ class LabPerson:
     CARRY_M = 0.2  # the object taken out of a partly open hand leaves this far with the hand
     CATCH_BELOW_M = 0.06
 
-    def __init__(self, lab: KinematicLab, human: Any, episode_seconds: float, tick_s: float = 0.05) -> None:
+    def __init__(
+        self, lab: KinematicLab, human: Any, episode_seconds: float, tick_s: float = 0.05
+    ) -> None:
         self.lab = lab
         self.human = human
         self.episode_seconds = episode_seconds
@@ -463,16 +539,22 @@ class LabPerson:
         else:
             where = MOVING
         return Perception(
-            t=t, time_left=max(0.0, self.episode_seconds - t), robot_location=where,
-            robot_orientation=orientation, closure=closure,
-            object_state="held_by_robot" if closure > 0.2 else "in_air", object_falling=False,
-            hand_in_ws=own.hand_in_ws, palm_up=own.palm_up, grasping=own.grasp, pulling=own.pull, task_stage=stage,
+            t=t,
+            time_left=max(0.0, self.episode_seconds - t),
+            robot_location=where,
+            robot_orientation=orientation,
+            closure=closure,
+            object_state="held_by_robot" if closure > 0.2 else "in_air",
+            object_falling=False,
+            hand_in_ws=own.hand_in_ws,
+            palm_up=own.palm_up,
+            grasping=own.grasp,
+            pulling=own.pull,
+            task_stage=stage,
         )
 
     def _run(self) -> None:
-        from colearn_cli.core.humans import AT_HUMAN
-
-        from colearn_cli.core.humans import Intent
+        from colearn_cli.core.humans import AT_HUMAN, Intent
 
         carrying = reaching = False
         own = Intent()  # what the person knows of their own hand: what they last meant to do
@@ -499,7 +581,9 @@ class LabPerson:
                     self.lab.pull_goal = np.zeros(3)
                     goal = (ee[0] + self.CARRY_M, ee[1], ee[2])
                 else:
-                    self.lab.pull_goal = np.array([self.PULL_M if intent.pull and at_object else 0.0, 0.0, 0.0])
+                    self.lab.pull_goal = np.array(
+                        [self.PULL_M if intent.pull and at_object else 0.0, 0.0, 0.0]
+                    )
                     pulled = ee + self.lab.pull
                     goal = (pulled[0], pulled[1], pulled[2])
                     reaching = True
@@ -507,7 +591,9 @@ class LabPerson:
                 goal = (ee[0], ee[1], ee[2] - self.CATCH_BELOW_M)
             else:
                 goal = self.WAIT
-            self.lab.set_glove_base(tuple(float(x) for x in goal), palm_up=intent.palm_up, wait=False)
+            self.lab.set_glove_base(
+                tuple(float(x) for x in goal), palm_up=intent.palm_up, wait=False
+            )
 
     def close(self) -> None:
         self._stop.set()

@@ -100,8 +100,12 @@ class LateEntry(ScriptedHuman):
         if not self.running(perception):
             return super().act(perception, t)
         inside = t >= self.delay
-        return Intent(hand_in_ws=inside, palm_up=True, hold_button=False,
-                      reconsider_after=None if inside else self.delay - t)
+        return Intent(
+            hand_in_ws=inside,
+            palm_up=True,
+            hold_button=False,
+            reconsider_after=None if inside else self.delay - t,
+        )
 
 
 Policy = Callable[[str, str], str]
@@ -121,9 +125,14 @@ class ScriptedRobot(PhaseQLearner):
         return Choice(action, False, self.epsilon)
 
 
-def policy(start: str = "go_to_human", approach: str = "drop", transfer: str = "open_full",
-           transfer_after: dict[str, str] | None = None) -> Policy:
+def policy(
+    start: str = "go_to_human",
+    approach: str = "drop",
+    transfer: str = "open_full",
+    transfer_after: dict[str, str] | None = None,
+) -> Policy:
     """go_to_human, then an orientation, then `transfer` (or per-state actions in phase 3)."""
+
     def choose(phase: str, state: str) -> str:
         if phase == "start":
             return start
@@ -132,4 +141,5 @@ def policy(start: str = "go_to_human", approach: str = "drop", transfer: str = "
         if transfer_after and state in transfer_after:
             return transfer_after[state]
         return transfer
+
     return choose

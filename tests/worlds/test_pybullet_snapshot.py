@@ -23,10 +23,16 @@ def test_snapshot_writes_one_png_grid_of_the_handover(tmp_path):
     assert img[..., :3].std() > 0.05  # a picture, not a blank canvas
 
 
-@pytest.mark.parametrize("args, says", [
-    (["--world", "events", "--out", "x.png"], "--world events: no picture of this world; allowed: pybullet"),
-    (["--out", "x.jpg"], "--out x.jpg: not a .png file name"),
-])
+@pytest.mark.parametrize(
+    "args, says",
+    [
+        (
+            ["--world", "events", "--out", "x.png"],
+            "--world events: no picture of this world; allowed: pybullet",
+        ),
+        (["--out", "x.jpg"], "--out x.jpg: not a .png file name"),
+    ],
+)
 def test_snapshot_refuses_bad_input_in_one_line(tmp_path, args, says):
     res = CliRunner().invoke(app, ["snapshot", *args])
     assert res.exit_code == 2

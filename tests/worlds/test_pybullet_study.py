@@ -15,9 +15,29 @@ runner = CliRunner()
 
 
 def simulate(db, seed: int = 2):
-    res = runner.invoke(app, ["simulate", "--db", str(db), "--quiet", "--world", "pybullet",
-                              "--protocol", "quick", "--participants", "1", "--profile", "taker",
-                              "--set", "sets=1", "--set", "set_seconds=30", "--seed", str(seed)])
+    res = runner.invoke(
+        app,
+        [
+            "simulate",
+            "--db",
+            str(db),
+            "--quiet",
+            "--world",
+            "pybullet",
+            "--protocol",
+            "quick",
+            "--participants",
+            "1",
+            "--profile",
+            "taker",
+            "--set",
+            "sets=1",
+            "--set",
+            "set_seconds=30",
+            "--seed",
+            str(seed),
+        ],
+    )
     assert res.exit_code == 0, res.output
 
 

@@ -50,8 +50,13 @@ class Holder(HumanModel):
 
     def act(self, p: Perception, t: float) -> Intent:
         there = p.task_stage == RUNNING and p.robot_location == AT_HUMAN
-        return Intent(hand_in_ws=p.task_stage == RUNNING, palm_up=self.palm_up, grasp=there,
-                      pull=there and self.pull, hold_button=False)
+        return Intent(
+            hand_in_ws=p.task_stage == RUNNING,
+            palm_up=self.palm_up,
+            grasp=there,
+            pull=there and self.pull,
+            hold_button=False,
+        )
 
     def end_episode(self, score: float) -> None:
         return None
@@ -62,8 +67,12 @@ class Lapse(Catcher):
 
     def act(self, p: Perception, t: float) -> Intent:
         base = super().act(p, t)
-        return Intent(hand_in_ws=base.hand_in_ws, palm_up=True, tracking=p.task_stage != RUNNING,
-                      hold_button=False)
+        return Intent(
+            hand_in_ws=base.hand_in_ws,
+            palm_up=True,
+            tracking=p.task_stage != RUNNING,
+            hold_button=False,
+        )
 
 
 @pytest.fixture(scope="module")
@@ -96,7 +105,8 @@ def state(world, sig=None):
 def test_ik_reaches_every_handover_pose_within_millimetres(world):
     lo, hi = pw.TCP_REACH_LO, pw.TCP_REACH_HI
     targets = [pw.HOME_TCP, pw.HANDOVER_TCP] + [
-        (x, y, z) for x in (lo[0], hi[0]) for y in (lo[1], 0.0, hi[1]) for z in (lo[2], hi[2])]
+        (x, y, z) for x in (lo[0], hi[0]) for y in (lo[1], 0.0, hi[1]) for z in (lo[2], hi[2])
+    ]
     for tcp in targets:
         for orientation in (None, "drop", "serve"):
             r = world.reach(tcp, orientation)
@@ -229,9 +239,13 @@ def _run(seed: int) -> list[tuple]:
             for a in ("go_to_human", "serve", "open_partial"):
                 w.start(a)
                 s = w.advance(lambda s: s.motion_done, 6.0)
-                out.append((s.t, s.hand_position, s.palm_normal, s.ee_displacement_m, s.object_contacts))
+                out.append(
+                    (s.t, s.hand_position, s.palm_normal, s.ee_displacement_m, s.object_contacts)
+                )
             s = w.advance(lambda s: False, 2.0)
-            out.append((s.t, s.hand_position, s.palm_normal, s.ee_displacement_m, s.object_contacts))
+            out.append(
+                (s.t, s.hand_position, s.palm_normal, s.ee_displacement_m, s.object_contacts)
+            )
             w.end_episode(-10.0)
         return out
     finally:
@@ -254,8 +268,10 @@ def test_importing_the_world_module_does_not_import_pybullet():
     import subprocess
     import sys
 
-    code = ("import sys, colearn_cli.worlds.pybullet, colearn_cli.worlds.snapshot, colearn_cli.cli.snapshot; "
-            "sys.exit(1 if 'pybullet' in sys.modules else 0)")
+    code = (
+        "import sys, colearn_cli.worlds.pybullet, colearn_cli.worlds.snapshot, colearn_cli.cli.snapshot; "
+        "sys.exit(1 if 'pybullet' in sys.modules else 0)"
+    )
     assert subprocess.run([sys.executable, "-c", code]).returncode == 0
 
 

@@ -33,13 +33,19 @@ def test_catcher_under_a_released_object_succeeds_with_s1():
 
 
 def test_puller_succeeds_with_s2_when_the_robot_lets_go_of_the_pull():
-    res = play(Puller(), policy(approach="serve", transfer="wait", transfer_after={"pulled_closed": "open_full"}))
+    res = play(
+        Puller(),
+        policy(approach="serve", transfer="wait", transfer_after={"pulled_closed": "open_full"}),
+    )
     assert res.outcome == "success" and res.strategy == "S2", res.end_cause
     assert res.steps[-1].state == "pulled_closed" and res.steps[-1].action == "open_full"
 
 
 def test_taker_succeeds_with_s3_from_a_half_open_hand():
-    res = play(Taker(), policy(approach="serve", transfer="open_partial", transfer_after={"partly_open": "wait"}))
+    res = play(
+        Taker(),
+        policy(approach="serve", transfer="open_partial", transfer_after={"partly_open": "wait"}),
+    )
     assert res.outcome == "success" and res.strategy == "S3", res.end_cause
     assert "open_full" not in [s.action for s in res.steps]
 

@@ -43,14 +43,18 @@ def build_frame(
         rbs += struct.pack("<i", rb_id) + struct.pack("<fff", *pos) + struct.pack("<ffff", *rot)
         if major < 3:
             markers = [(0.0, 0.0, 0.0)] * 3
-            rbs += struct.pack("<i", len(markers)) + b"".join(struct.pack("<fff", *m) for m in markers)
+            rbs += struct.pack("<i", len(markers)) + b"".join(
+                struct.pack("<fff", *m) for m in markers
+            )
             rbs += struct.pack("<3i", 1, 2, 3) + struct.pack("<3f", 0.01, 0.01, 0.01)
         rbs += struct.pack("<f", 0.0004)
         if (major, minor) >= (2, 6):
             rbs += struct.pack("<h", 0x01 if valid else 0x00)
     out += _section(len(bodies), rbs, sized)
     out += _section(0, b"", sized)  # skeletons
-    out += struct.pack("<ii", 0, 0) + struct.pack("<d", frame / 120.0) + struct.pack("<h", 0)  # suffix (short form)
+    out += (
+        struct.pack("<ii", 0, 0) + struct.pack("<d", frame / 120.0) + struct.pack("<h", 0)
+    )  # suffix (short form)
     return struct.pack("<HH", natnet.NAT_FRAMEOFDATA, len(out)) + out
 
 
@@ -70,17 +74,23 @@ def test_the_glove_rigid_body_is_read_from_every_supported_version(version):
 
 
 def test_an_untracked_rigid_body_is_kept_as_invalid():
-    frame = parse_packet(build_frame(1, [(7, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0), False)]), (3, 1))
+    frame = parse_packet(
+        build_frame(1, [(7, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0), False)]), (3, 1)
+    )
     assert frame.body(7).valid is False
 
 
 def test_nan_coordinates_are_passed_on_for_the_watchdog_to_see():
-    frame = parse_packet(build_frame(1, [(7, (math.nan, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0), True)]), (3, 1))
+    frame = parse_packet(
+        build_frame(1, [(7, (math.nan, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0), True)]), (3, 1)
+    )
     assert math.isnan(frame.body(7).position[0])  # not mistaken for an occlusion
 
 
 def test_marker_sets_and_unlabeled_markers_are_skipped():
-    pkt = build_frame(5, [GLOVE], (3, 1), marker_sets={"a": [(1, 2, 3)] * 5, "bb": []}, unlabeled=[(0, 0, 0)] * 4)
+    pkt = build_frame(
+        5, [GLOVE], (3, 1), marker_sets={"a": [(1, 2, 3)] * 5, "bb": []}, unlabeled=[(0, 0, 0)] * 4
+    )
     assert parse_packet(pkt, (3, 1)).body(7).position == pytest.approx(GLOVE[1], abs=1e-6)
 
 
@@ -114,8 +124,16 @@ def test_frames_arrive_over_loopback_udp_and_unicast_asks_to_connect():
         if len(samples) >= 3:
             got.set()
 
-    rx = NatNetReceiver(7, (3, 1), on_sample, local="127.0.0.1", data_port=0, multicast="",
-                        server="127.0.0.1", command_port=server.getsockname()[1])
+    rx = NatNetReceiver(
+        7,
+        (3, 1),
+        on_sample,
+        local="127.0.0.1",
+        data_port=0,
+        multicast="",
+        server="127.0.0.1",
+        command_port=server.getsockname()[1],
+    )
     try:
         hello, client = server.recvfrom(64)
         assert struct.unpack("<HH", hello[:4])[0] == natnet.NAT_CONNECT
@@ -148,9 +166,17 @@ def test_the_ros_world_reads_the_glove_from_natnet():
     stop = threading.Event()
     state = {"valid": True, "frame": 0, "rot": (0.0, 0.0, 0.0, 1.0)}
     try:
-        hw = lab.hw.with_values({"glove.source": "natnet", "glove.natnet_multicast": "", "glove.natnet_local": "127.0.0.1",
-                                 "glove.natnet_data_port": 0, "glove.natnet_server": "127.0.0.1",
-                                 "glove.natnet_command_port": 9, "glove.rigid_body_id": 7})
+        hw = lab.hw.with_values(
+            {
+                "glove.source": "natnet",
+                "glove.natnet_multicast": "",
+                "glove.natnet_local": "127.0.0.1",
+                "glove.natnet_data_port": 0,
+                "glove.natnet_server": "127.0.0.1",
+                "glove.natnet_command_port": 9,
+                "glove.rigid_body_id": 7,
+            }
+        )
         lab.world = RosWorld(lab.protocol, hw)
         address = lab.world._natnet.address
 
@@ -168,7 +194,9 @@ def test_the_ros_world_reads_the_glove_from_natnet():
         # the palm axis (0, 0, -1) in the glove's frame, unrotated: the palm faces down
         assert det.hand_in_ws and not det.palm_up
         state["rot"] = (1.0, 0.0, 0.0, 0.0)  # turned over about x: the palm faces up
-        sig = lab.world.advance(lambda s: s.palm_normal is not None and s.palm_normal[2] > 0.9, timeout=5)
+        sig = lab.world.advance(
+            lambda s: s.palm_normal is not None and s.palm_normal[2] > 0.9, timeout=5
+        )
         assert detect(sig, lab.world.rules).palm_up
         state["valid"] = False
         with pytest.raises(WorldError, match="tracking invalid"):

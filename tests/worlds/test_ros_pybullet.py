@@ -18,7 +18,14 @@ pytest.importorskip("pybullet")
 
 from colearn_cli.core.episode import run_episode
 from colearn_cli.core.protocol import load_protocol
-from colearn_cli.core.signals import ON_FLOOR, HELD_BY_HUMAN, DetectRules, detect, is_dropped, is_success
+from colearn_cli.core.signals import (
+    HELD_BY_HUMAN,
+    ON_FLOOR,
+    DetectRules,
+    detect,
+    is_dropped,
+    is_success,
+)
 from colearn_cli.worlds.hardware import default_profile
 from colearn_cli.worlds.ros import RosWorld
 from tests.worlds.rosbridge_server import QUICK, RosbridgeServer
@@ -34,10 +41,15 @@ def play(human, pol, monkeypatch):
 
     monkeypatch.setattr(pbm, "JOINT_SPEED", pbm.JOINT_SPEED * FASTER)
     server = RosbridgeServer()
-    hw = default_profile().with_values({
-        **QUICK, "bridge.host": "127.0.0.1", "bridge.port": server.port,
-        "limits.max_speed_m_s": 0.1 * FASTER, "limits.max_angular_speed_rad_s": 0.8 * FASTER,
-    })
+    hw = default_profile().with_values(
+        {
+            **QUICK,
+            "bridge.host": "127.0.0.1",
+            "bridge.port": server.port,
+            "limits.max_speed_m_s": 0.1 * FASTER,
+            "limits.max_angular_speed_rad_s": 0.8 * FASTER,
+        }
+    )
     protocol = load_protocol("thesis").with_overrides({"hold_seconds": 0.2})
     lab = PyBulletLab(server, hw, protocol, human)
     world = RosWorld(protocol, hw, task_source=lab)
@@ -58,21 +70,31 @@ def play(human, pol, monkeypatch):
 
 
 def test_catcher_under_a_released_object_succeeds_with_s1(monkeypatch):
-    res, physics, actions = play(Catcher(), policy(approach="drop", transfer="open_full"), monkeypatch)
+    res, physics, actions = play(
+        Catcher(), policy(approach="drop", transfer="open_full"), monkeypatch
+    )
     assert res.outcome == "success" and res.strategy == "S1", res.end_cause
     assert physics == HELD_BY_HUMAN
     assert actions == ["go_to_human", "drop", "open_full"]
 
 
 def test_puller_succeeds_with_s2_when_the_robot_lets_go_of_the_pull(monkeypatch):
-    res, physics, _ = play(Puller(), policy(approach="serve", transfer="wait", transfer_after={"pulled_closed": "open_full"}), monkeypatch)
+    res, physics, _ = play(
+        Puller(),
+        policy(approach="serve", transfer="wait", transfer_after={"pulled_closed": "open_full"}),
+        monkeypatch,
+    )
     assert res.outcome == "success" and res.strategy == "S2", res.end_cause
     assert res.steps[-1].state == "pulled_closed"
     assert physics == HELD_BY_HUMAN
 
 
 def test_taker_succeeds_with_s3_from_a_half_open_hand(monkeypatch):
-    res, physics, _ = play(Taker(), policy(approach="serve", transfer="open_partial", transfer_after={"partly_open": "wait"}), monkeypatch)
+    res, physics, _ = play(
+        Taker(),
+        policy(approach="serve", transfer="open_partial", transfer_after={"partly_open": "wait"}),
+        monkeypatch,
+    )
     assert res.outcome == "success" and res.strategy == "S3", res.end_cause
     assert physics == HELD_BY_HUMAN
 

@@ -104,7 +104,9 @@ def _expect_abort(lab: Lab, match: str) -> WorldError:
 def _assert_stopped_in_time(lab: Lab) -> None:
     trip = lab.world.stop_log[-1]
     assert trip.stop_commanded_at is not None
-    if trip.last_fresh_at is not None and any(w in trip.cause for w in ("quiet", "stale", "invalid")):
+    if trip.last_fresh_at is not None and any(
+        w in trip.cause for w in ("quiet", "stale", "invalid")
+    ):
         assert trip.stop_commanded_at - trip.last_fresh_at <= LIMIT + STOP_WITHIN
     assert trip.stop_commanded_at - trip.detected_at <= STOP_WITHIN
     kinds = [kind for _, kind, _ in list(lab.world.commands)]
@@ -228,7 +230,9 @@ def test_reset_says_which_stream_never_spoke():
         from colearn_cli.worlds.ros import RosWorld
 
         lab.world = RosWorld(lab.protocol, lab.hw, wait_first_s=0.3)
-        with pytest.raises(WorldError, match=r"no valid messages .* tracking \(/mocap_node/glove/pose\)"):
+        with pytest.raises(
+            WorldError, match=r"no valid messages .* tracking \(/mocap_node/glove/pose\)"
+        ):
             lab.world.reset()
     finally:
         lab.close()

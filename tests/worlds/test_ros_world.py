@@ -6,13 +6,13 @@ import math
 
 import numpy as np
 import pytest
-from tests.worlds.rosbridge_server import Lab
 
 from colearn_cli.core import signals as sg
 from colearn_cli.core.signals import detect
 from colearn_cli.worlds import rosmsg
 from colearn_cli.worlds.hardware import load_hardware
 from colearn_cli.worlds.ros import DROP, SUCCESS, protocol_overrides
+from tests.worlds.rosbridge_server import Lab
 
 
 @pytest.fixture
@@ -44,9 +44,17 @@ def test_go_to_human_sets_off_towards_the_handover_point_within_the_speed_limit(
     lab.world.start("go_to_human")
     sig = lab.world.advance(done, timeout=10)
     assert sig.motion_done
-    home, there = np.array(lab.hw["poses.home_position"]), np.array(lab.hw["poses.handover_position"])
-    assert np.allclose(lab.robot.actual_ee(), home + lab.hw["poses.en_route"] * (there - home), atol=0.01)
-    points = [np.array([m["pose"]["position"][k] for k in "xyz"]) for _, m in lab.server.messages(lab.hw["arm.command_topic"])]
+    home, there = (
+        np.array(lab.hw["poses.home_position"]),
+        np.array(lab.hw["poses.handover_position"]),
+    )
+    assert np.allclose(
+        lab.robot.actual_ee(), home + lab.hw["poses.en_route"] * (there - home), atol=0.01
+    )
+    points = [
+        np.array([m["pose"]["position"][k] for k in "xyz"])
+        for _, m in lab.server.messages(lab.hw["arm.command_topic"])
+    ]
     assert len(points) >= 2
     max_step = lab.hw["limits.max_speed_m_s"] / lab.hw["arm.command_rate_hz"]
     steps = [float(np.linalg.norm(b - a)) for a, b in zip(points, points[1:])]
@@ -193,9 +201,15 @@ def test_ros2_joint_position_driver_reaches_the_same_poses():
         w.start("go_to_human")
         w.advance(done, timeout=10)
         w.advance(lambda s: s.ee_displacement_m < 1e-6, timeout=5)
-        home, there = np.array(lab.hw["poses.home_joints"]), np.array(lab.hw["poses.handover_joints"])
+        home, there = (
+            np.array(lab.hw["poses.home_joints"]),
+            np.array(lab.hw["poses.handover_joints"]),
+        )
         assert np.allclose(lab.robot.q, home + lab.hw["poses.en_route"] * (there - home), atol=1e-9)
-        cmds = [np.array(m["joint_position"]) for _, m in lab.server.messages(lab.hw["arm.command_topic"])]
+        cmds = [
+            np.array(m["joint_position"])
+            for _, m in lab.server.messages(lab.hw["arm.command_topic"])
+        ]
         max_step = lab.hw["limits.max_joint_speed_rad_s"] / lab.hw["arm.command_rate_hz"]
         assert max(float(np.max(np.abs(b - a))) for a, b in zip(cmds, cmds[1:])) <= max_step + 1e-9
         w.start("serve")
@@ -253,7 +267,12 @@ def test_the_world_takes_the_studys_clock():
 
 
 def test_newer_iiwa_stack_cartesian_pose_messages_work_the_same():
-    lab = Lab(updates={"arm.command_type": "iiwa_msgs/CartesianPose", "arm.state_type": "iiwa_msgs/CartesianPose"})
+    lab = Lab(
+        updates={
+            "arm.command_type": "iiwa_msgs/CartesianPose",
+            "arm.state_type": "iiwa_msgs/CartesianPose",
+        }
+    )
     try:
         w = lab.world
         w.reset()
@@ -284,12 +303,19 @@ def test_closing_in_the_middle_of_a_motion_holds_the_arm():
 
 def test_iiwa_stack_joint_position_commands_work_too():
     joints = load_hardware("lbr_fri_ros2")
-    lab = Lab(updates={
-        "arm.command_topic": "/iiwa/command/JointPosition", "arm.command_type": "iiwa_msgs/JointPosition",
-        "arm.state_topic": "/iiwa/state/JointPosition", "arm.state_type": "iiwa_msgs/JointPosition",
-        "poses.follow_hand": False,
-        **{f"poses.{n}_joints": joints[f"poses.{n}_joints"] for n in ("home", "handover", "drop", "serve")},
-    })
+    lab = Lab(
+        updates={
+            "arm.command_topic": "/iiwa/command/JointPosition",
+            "arm.command_type": "iiwa_msgs/JointPosition",
+            "arm.state_topic": "/iiwa/state/JointPosition",
+            "arm.state_type": "iiwa_msgs/JointPosition",
+            "poses.follow_hand": False,
+            **{
+                f"poses.{n}_joints": joints[f"poses.{n}_joints"]
+                for n in ("home", "handover", "drop", "serve")
+            },
+        }
+    )
     try:
         w = lab.world
         w.reset()

@@ -26,14 +26,38 @@ CRITERION: Final = 0.8
 
 #: name -> (unit, requirement, one line); the order of every table and figure
 MEASURES: Final[dict[str, tuple[str, str, str]]] = {
-    "learning_pace": ("episodes", "R2", "episodes until the 10-episode success rate first reaches 80 %"),
-    "readaptation": ("episodes", "R4", "episodes after the human's strategy switch until the rate recovers"),
-    "switch_uptake": ("episodes", "R4", "episodes after the switch until S2 (pulled) is most of a window's successes"),
+    "learning_pace": (
+        "episodes",
+        "R2",
+        "episodes until the 10-episode success rate first reaches 80 %",
+    ),
+    "readaptation": (
+        "episodes",
+        "R4",
+        "episodes after the human's strategy switch until the rate recovers",
+    ),
+    "switch_uptake": (
+        "episodes",
+        "R4",
+        "episodes after the switch until S2 (pulled) is most of a window's successes",
+    ),
     "final_performance": ("%", "-", "successes / episodes in the last set"),
-    "dominant_strategy_share": ("share", "R1", "share of the most used strategy among the last set's successes"),
-    "strategy_entropy": ("bits", "R1", "entropy of S1/S2/S3 among the last set's successes (0 = one strategy)"),
+    "dominant_strategy_share": (
+        "share",
+        "R1",
+        "share of the most used strategy among the last set's successes",
+    ),
+    "strategy_entropy": (
+        "bits",
+        "R1",
+        "entropy of S1/S2/S3 among the last set's successes (0 = one strategy)",
+    ),
     "robot_liability_share": ("share", "R2", "robot-liable failures / failures, whole run"),
-    "liability_trend": ("share/set", "R2", "slope of the robot-liable share of failures over the sets (0 = balanced pace)"),
+    "liability_trend": (
+        "share/set",
+        "R2",
+        "slope of the robot-liable share of failures over the sets (0 = balanced pace)",
+    ),
     "ps_sign_changes": ("count", "R4", "sign changes of P_palm_up plus P_palm_down over the run"),
     "episodes": ("episodes", "-", "episodes in the run (not aborted)"),
 }
@@ -47,8 +71,12 @@ def switch_episode(profile: str) -> int | None:
     return p.switch_after + 1
 
 
-def readaptation(outcomes: Sequence[str], switch_at: int | None, window: int = WINDOW,
-                 criterion: float = CRITERION) -> float | None:
+def readaptation(
+    outcomes: Sequence[str],
+    switch_at: int | None,
+    window: int = WINDOW,
+    criterion: float = CRITERION,
+) -> float | None:
     """Episodes after the switch until a window made only of post-switch episodes reaches the
     pre-switch rate (capped at the criterion); None if the run never switches or never recovers."""
     done = [o for o in outcomes if o != "aborted"]
@@ -56,7 +84,7 @@ def readaptation(outcomes: Sequence[str], switch_at: int | None, window: int = W
         return None
     before = moving_success_rate(done[: switch_at - 1], window)
     target = min(criterion, before[-1]) if before else criterion
-    n = episodes_to_criterion(done[switch_at - 1:], window, target)
+    n = episodes_to_criterion(done[switch_at - 1 :], window, target)
     return None if n is None else float(n)
 
 
@@ -64,16 +92,20 @@ def readaptation(outcomes: Sequence[str], switch_at: int | None, window: int = W
 SWITCH_TARGET: Final = "S2"
 
 
-def switch_uptake(rows: Sequence[Mapping[str, Any]], switch_at: int | None, window: int = WINDOW,
-                  target: str = SWITCH_TARGET) -> float | None:
+def switch_uptake(
+    rows: Sequence[Mapping[str, Any]],
+    switch_at: int | None,
+    window: int = WINDOW,
+    target: str = SWITCH_TARGET,
+) -> float | None:
     """Episodes after the switch until, in a full window of post-switch episodes, more than
     half of the successes are the strategy the human now trains (the robot has taken it up)."""
     done = [r for r in rows if r["outcome"] != "aborted"]
     if switch_at is None or switch_at > len(done):
         return None
-    after = done[switch_at - 1:]
+    after = done[switch_at - 1 :]
     for k in range(window, len(after) + 1):
-        succ = [r for r in after[k - window:k] if r["outcome"] == "success"]
+        succ = [r for r in after[k - window : k] if r["outcome"] == "success"]
         if succ and sum(r.get("strategy") == target for r in succ) > len(succ) / 2:
             return float(k)
     return None
@@ -111,15 +143,19 @@ def run_measures(rows: Sequence[Mapping[str, Any]], profile: str) -> dict[str, f
     last_set = max(r["set_index"] for r in done)
     last = [r for r in done if r["set_index"] == last_set]
     out["final_performance"] = 100.0 * sum(r["outcome"] == "success" for r in last) / len(last)
-    counts = [sum(1 for r in last if r["outcome"] == "success" and r.get("strategy") == s)
-              for s in STRATEGY_NAMES]
+    counts = [
+        sum(1 for r in last if r["outcome"] == "success" and r.get("strategy") == s)
+        for s in STRATEGY_NAMES
+    ]
     if sum(counts):
         out["dominant_strategy_share"] = max(counts) / sum(counts)
         out["strategy_entropy"] = _entropy(counts)
 
     failures = [r for r in done if r["outcome"] == "failure"]
     if failures:
-        out["robot_liability_share"] = sum(effective_liability(r) == "robot" for r in failures) / len(failures)
+        out["robot_liability_share"] = sum(
+            effective_liability(r) == "robot" for r in failures
+        ) / len(failures)
     xs, ys = [], []
     for s in sorted({r["set_index"] for r in failures}):
         in_set = [r for r in failures if r["set_index"] == s]

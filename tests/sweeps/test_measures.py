@@ -6,16 +6,31 @@ import math
 
 import pytest
 
-from colearn_cli.sweep_measures import WINDOW, readaptation, run_measures, switch_episode, switch_uptake
-from colearn_cli.sweep_report import hedges_g, mean_ci, t_quantile
+from colearn_cli.sweeps.measures import (
+    WINDOW,
+    readaptation,
+    run_measures,
+    switch_episode,
+    switch_uptake,
+)
+from colearn_cli.sweeps.report import hedges_g, mean_ci, t_quantile
 
 
 def rows(outcomes: str, sets: int = 2, strategy: str = "S1", liability: str = "robot"):
     """One row per character: s = success, f = failure; split evenly into sets."""
     per = math.ceil(len(outcomes) / sets)
-    return [{"episode": i + 1, "set_index": i // per + 1, "outcome": "success" if c == "s" else "failure",
-             "strategy": strategy if c == "s" else None, "liability": None if c == "s" else liability,
-             "p_palm_up": 1.0, "p_palm_down": -1.0} for i, c in enumerate(outcomes)]
+    return [
+        {
+            "episode": i + 1,
+            "set_index": i // per + 1,
+            "outcome": "success" if c == "s" else "failure",
+            "strategy": strategy if c == "s" else None,
+            "liability": None if c == "s" else liability,
+            "p_palm_up": 1.0,
+            "p_palm_down": -1.0,
+        }
+        for i, c in enumerate(outcomes)
+    ]
 
 
 def test_learning_pace_is_the_episode_the_window_first_reaches_the_criterion():
@@ -74,7 +89,7 @@ def test_mean_ci_and_hedges_g():
 
 def test_switch_uptake_counts_post_switch_episodes_until_s2_is_the_majority():
     r = rows("s" * 60, sets=4)
-    for x in r[30 + 12:]:
+    for x in r[30 + 12 :]:
         x["strategy"] = "S2"  # from post-switch episode 13 on the handovers are pulled
     # the window of post-switch episodes 8..17 holds 5 x S1 and 5 x S2: not yet a majority; 9..18 is
     assert switch_uptake(r, 31) == 18

@@ -15,16 +15,16 @@ import json
 import threading
 import time
 import zlib
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 from colearn_cli.core.humans import PROFILES
-from colearn_cli.core.protocol import SCHEMA, Protocol, ProtocolError
+from colearn_cli.core.protocol import SCHEMA, Protocol
 from colearn_cli.errors import UsageError
 from colearn_cli.store import Store
 from colearn_cli.study import PER_SET
-from colearn_cli.sweep_measures import MEASURES, run_measures
+from colearn_cli.sweeps.measures import MEASURES, run_measures
 from colearn_cli.wiring import WORLDS, load_human, simulated_participant
 
 LOCAL = "local"
@@ -88,9 +88,13 @@ def parse_vary(specs: Sequence[str], base: Protocol) -> tuple[dict[str, list[Any
             values.append(value)
         assert key is not None
         if key in factors:
-            raise UsageError(f"--vary {key} is given twice; put all its values in one --vary {key}=...")
+            raise UsageError(
+                f"--vary {key} is given twice; put all its values in one --vary {key}=..."
+            )
         factors[key] = values
-    variants = [Variant(tuple(zip(factors, combo))) for combo in itertools.product(*factors.values())]
+    variants = [
+        Variant(tuple(zip(factors, combo))) for combo in itertools.product(*factors.values())
+    ]
     for v in variants:  # relations between keys (epsilon_floor <= epsilon_cap, ...)
         base.with_overrides(v.as_dict(), origin=f"--vary variant {v.label}")
     return factors, variants
@@ -99,7 +103,9 @@ def parse_vary(specs: Sequence[str], base: Protocol) -> tuple[dict[str, list[Any
 def parse_profiles(text: str) -> list[str]:
     profiles = [p.strip() for p in text.split(",") if p.strip()]
     if not profiles:
-        raise UsageError("--profiles names no profile; allowed: " + ", ".join(PROFILES) + ", or module:Class")
+        raise UsageError(
+            "--profiles names no profile; allowed: " + ", ".join(PROFILES) + ", or module:Class"
+        )
     if len(set(profiles)) != len(profiles):
         raise UsageError(f"--profiles {text!r} names a profile twice")
     for p in profiles:
@@ -167,11 +173,22 @@ def thesis_reference(variants: Sequence[Variant]) -> Variant | None:
     return None
 
 
-def plan_sweep(name: str, base: Protocol, vary: Sequence[str], profiles: Sequence[str], seeds: int,
-               *, first_seed: int = 1, world: str = "events", command: str | None = None) -> SweepPlan:
+def plan_sweep(
+    name: str,
+    base: Protocol,
+    vary: Sequence[str],
+    profiles: Sequence[str],
+    seeds: int,
+    *,
+    first_seed: int = 1,
+    world: str = "events",
+    command: str | None = None,
+) -> SweepPlan:
     """The runs of a sweep, variant-major, then profile, then seed."""
     if not name or any(c.isspace() for c in name):
-        raise UsageError(f"--name {name!r} is not allowed; allowed: a non-empty name without spaces")
+        raise UsageError(
+            f"--name {name!r} is not allowed; allowed: a non-empty name without spaces"
+        )
     if seeds < 1:
         raise UsageError(f"--seeds {seeds} is not allowed; allowed: 1 or more")
     if world not in WORLDS or world == "ros":
@@ -184,10 +201,31 @@ def plan_sweep(name: str, base: Protocol, vary: Sequence[str], profiles: Sequenc
         key = variant_key(proto, world)
         for profile in profiles:
             for seed in seed_list:
-                runs.append(RunSpec(sweep_participant_id(key, profile, seed), proto, v, key, profile,
-                                    seed, profile_index(profile), world, command, len(runs)))
-    return SweepPlan(name, base, factors, variants, list(profiles), seed_list, world, runs,
-                     thesis_reference(variants))
+                runs.append(
+                    RunSpec(
+                        sweep_participant_id(key, profile, seed),
+                        proto,
+                        v,
+                        key,
+                        profile,
+                        seed,
+                        profile_index(profile),
+                        world,
+                        command,
+                        len(runs),
+                    )
+                )
+    return SweepPlan(
+        name,
+        base,
+        factors,
+        variants,
+        list(profiles),
+        seed_list,
+        world,
+        runs,
+        thesis_reference(variants),
+    )
 
 
 # -- one run in a worker ------------------------------------------------------------------
@@ -220,8 +258,16 @@ def compute_run(spec: RunSpec) -> RunResult:
     pid = spec.participant_id
     try:
         study = simulated_participant(
-            store, spec.protocol, pid, spec.profile, seed=spec.seed, index=spec.index, world=spec.world,
-            variant=spec.variant.as_dict() or None, commit=PER_SET, command=spec.command,
+            store,
+            spec.protocol,
+            pid,
+            spec.profile,
+            seed=spec.seed,
+            index=spec.index,
+            world=spec.world,
+            variant=spec.variant.as_dict() or None,
+            commit=PER_SET,
+            command=spec.command,
         )
         try:
             study.run()
@@ -258,12 +304,20 @@ def write_run(store: Store, result: RunResult) -> None:
     old = store.participant(pid)
     if old is not None:
         if old["kind"] != "simulated":
-            raise UsageError(f"participant {pid} in {store.where} is a live participant; not replacing it")
+            raise UsageError(
+                f"participant {pid} in {store.where} is a live participant; not replacing it"
+            )
         # withdraw deletes every row naming the participant, the sweeps' plan rows too: keep those
-        plan_rows = store.conn.execute("SELECT * FROM sweep_runs WHERE participant_id = ?", (pid,)).fetchall()
-        store.withdraw(pid, reason="replaced by a sweep run with the same variant, profile and seed")
+        plan_rows = store.conn.execute(
+            "SELECT * FROM sweep_runs WHERE participant_id = ?", (pid,)
+        ).fetchall()
+        store.withdraw(
+            pid, reason="replaced by a sweep run with the same variant, profile and seed"
+        )
         with store.atomic():
-            store.conn.executemany(f"INSERT INTO sweep_runs VALUES ({', '.join('?' * 8)})", plan_rows)
+            store.conn.executemany(
+                f"INSERT INTO sweep_runs VALUES ({', '.join('?' * 8)})", plan_rows
+            )
     conn = store.conn
     tables = sorted(result.tables.items(), key=lambda kv: _WRITE_ORDER.get(kv[0], 5))
     with store.atomic():
@@ -280,7 +334,10 @@ def write_run(store: Store, result: RunResult) -> None:
                     sessions[row[cols.index("id")]] = int(cur.lastrowid)
                 continue
             if sid is not None and sessions:
-                rows = [tuple(sessions.get(v, v) if i == sid else v for i, v in enumerate(r)) for r in rows]
+                rows = [
+                    tuple(sessions.get(v, v) if i == sid else v for i, v in enumerate(r))
+                    for r in rows
+                ]
             conn.executemany(sql, [[r[i] for i in keep] for r in rows] if renumbered else rows)
         write_measures(store, pid, result.measures)
 
@@ -305,26 +362,57 @@ def record_plan(store: Store, plan: SweepPlan, command: str | None) -> None:
             " profiles_json = excluded.profiles_json, seeds_json = excluded.seeds_json, world = excluded.world,"
             " reference_json = excluded.reference_json, command = excluded.command,"
             " updated_wall = excluded.updated_wall",
-            (plan.name, plan.base.name, json.dumps(plan.base.as_dict(), sort_keys=True),
-             json.dumps(plan.factors), json.dumps(plan.profiles), json.dumps(plan.seeds), plan.world,
-             None if plan.reference is None else json.dumps(plan.reference.as_dict()), command, now, now),
+            (
+                plan.name,
+                plan.base.name,
+                json.dumps(plan.base.as_dict(), sort_keys=True),
+                json.dumps(plan.factors),
+                json.dumps(plan.profiles),
+                json.dumps(plan.seeds),
+                plan.world,
+                None if plan.reference is None else json.dumps(plan.reference.as_dict()),
+                command,
+                now,
+                now,
+            ),
         )
         store.conn.execute("DELETE FROM sweep_runs WHERE sweep = ?", (plan.name,))
         store.conn.executemany(
             "INSERT INTO sweep_runs (sweep, participant_id, variant_key, variant_label, variant_json, profile,"
             " seed, position) VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
-            [(plan.name, r.participant_id, r.variant_key, r.variant.label, json.dumps(r.variant.as_dict()),
-              r.profile, r.seed, r.position) for r in plan.runs],
+            [
+                (
+                    plan.name,
+                    r.participant_id,
+                    r.variant_key,
+                    r.variant.label,
+                    json.dumps(r.variant.as_dict()),
+                    r.profile,
+                    r.seed,
+                    r.position,
+                )
+                for r in plan.runs
+            ],
         )
 
 
 def finished_runs(store: Store, plan: SweepPlan) -> set[str]:
     """Planned participants already finished in the database (their measures filled in if missing)."""
     wanted = {r.participant_id: r for r in plan.runs}
-    done = {row[0] for row in store.conn.execute(
-        "SELECT id FROM participants WHERE status = 'finished' AND kind = 'simulated'") if row[0] in wanted}
-    with_measures = {row[0] for row in store.conn.execute(
-        "SELECT participant_id FROM run_measures GROUP BY participant_id HAVING COUNT(*) >= ?", (len(MEASURES),))}
+    done = {
+        row[0]
+        for row in store.conn.execute(
+            "SELECT id FROM participants WHERE status = 'finished' AND kind = 'simulated'"
+        )
+        if row[0] in wanted
+    }
+    with_measures = {
+        row[0]
+        for row in store.conn.execute(
+            "SELECT participant_id FROM run_measures GROUP BY participant_id HAVING COUNT(*) >= ?",
+            (len(MEASURES),),
+        )
+    }
     for pid in done - with_measures:
         with store.atomic():
             write_measures(store, pid, run_measures(store.episodes(pid), wanted[pid].profile))
@@ -348,10 +436,17 @@ class SweepOutcome:
 Progress = Callable[[int], None]
 
 
-def run_sweep(store: Store, plan: SweepPlan, *, workers: int = 1, executor: str = LOCAL,
-              scheduler: str | None = None, command: str | None = None,
-              on_start: Callable[[int, int], None] | None = None,
-              on_run: Progress | None = None) -> SweepOutcome:
+def run_sweep(
+    store: Store,
+    plan: SweepPlan,
+    *,
+    workers: int = 1,
+    executor: str = LOCAL,
+    scheduler: str | None = None,
+    command: str | None = None,
+    on_start: Callable[[int, int], None] | None = None,
+    on_run: Progress | None = None,
+) -> SweepOutcome:
     """Record the plan, skip finished runs, compute the rest and write each as it arrives."""
     if executor not in EXECUTORS:
         raise UsageError(f"--executor {executor!r} is not allowed; allowed: {', '.join(EXECUTORS)}")
@@ -411,17 +506,23 @@ def _dask_results(todo: Sequence[RunSpec], scheduler: str, workers: int) -> Iter
     try:
         from distributed import Client, as_completed
     except ImportError as exc:  # an optional dependency
-        raise UsageError(f"--executor dask needs dask.distributed ({exc}); pip install 'dask[distributed]'") from None
+        raise UsageError(
+            f"--executor dask needs dask.distributed ({exc}); pip install 'dask[distributed]'"
+        ) from None
     try:
         client = Client(scheduler, timeout="10s", set_as_default=False)
     except (OSError, TimeoutError) as exc:
-        raise UsageError(f"--scheduler {scheduler}: cannot reach the Dask scheduler ({exc})") from None
+        raise UsageError(
+            f"--scheduler {scheduler}: cannot reach the Dask scheduler ({exc})"
+        ) from None
     window = _Ordered(todo)
     try:
         n_workers = max(1, len(client.scheduler_info().get("workers", {})))
         limit = 4 * max(workers, n_workers)
         queue = iter(todo)
-        futures = [client.submit(compute_run, spec, pure=False) for spec in itertools.islice(queue, limit)]
+        futures = [
+            client.submit(compute_run, spec, pure=False) for spec in itertools.islice(queue, limit)
+        ]
         pending = as_completed(futures, loop=client.loop)
         for fut in pending:
             res = fut.result()

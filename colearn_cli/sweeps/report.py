@@ -15,7 +15,7 @@ from typing import Any
 
 from colearn_cli.errors import UsageError
 from colearn_cli.store import Store
-from colearn_cli.sweep_measures import MEASURES
+from colearn_cli.sweeps.measures import MEASURES
 
 LEVEL = 0.95
 
@@ -99,7 +99,9 @@ class Summary:
     ci_hi: float | None
 
 
-def mean_ci(values: Sequence[float], level: float = LEVEL) -> tuple[float | None, float | None, float | None, float | None]:
+def mean_ci(
+    values: Sequence[float], level: float = LEVEL
+) -> tuple[float | None, float | None, float | None, float | None]:
     """(mean, sd, lo, hi): the t-based confidence interval of the mean; None where undefined."""
     n = len(values)
     if n == 0:
@@ -167,7 +169,9 @@ class Effect:
     g_hi: float | None
 
 
-def hedges_g(a: Sequence[float], b: Sequence[float]) -> tuple[float | None, float | None, float | None, float | None]:
+def hedges_g(
+    a: Sequence[float], b: Sequence[float]
+) -> tuple[float | None, float | None, float | None, float | None]:
     """(d, g, lo, hi) of b against a: Cohen's d with the pooled SD, Hedges' small-sample
     correction J = 1 - 3 / (4 (n_a + n_b) - 9), and an approximate 95 % interval."""
     na, nb = len(a), len(b)
@@ -198,7 +202,9 @@ class SweepRuns:
 
 
 def sweep_names(store: Store) -> list[str]:
-    return [r[0] for r in store.conn.execute("SELECT name FROM sweeps ORDER BY updated_wall DESC, name")]
+    return [
+        r[0] for r in store.conn.execute("SELECT name FROM sweeps ORDER BY updated_wall DESC, name")
+    ]
 
 
 def load_sweep(store: Store, name: str | None = None, reference: str | None = None) -> SweepRuns:
@@ -208,9 +214,15 @@ def load_sweep(store: Store, name: str | None = None, reference: str | None = No
     if name is None:
         name = names[0]
     elif name not in names:
-        raise UsageError(f"--name {name!r}: no such sweep in {store.where}; sweeps there: {', '.join(names)}")
-    sweep = store.conn.execute("SELECT reference_json FROM sweeps WHERE name = ?", (name,)).fetchone()
-    plan = list(store.db.query("SELECT * FROM sweep_runs WHERE sweep = ? ORDER BY position", [name]))
+        raise UsageError(
+            f"--name {name!r}: no such sweep in {store.where}; sweeps there: {', '.join(names)}"
+        )
+    sweep = store.conn.execute(
+        "SELECT reference_json FROM sweeps WHERE name = ?", (name,)
+    ).fetchone()
+    plan = list(
+        store.db.query("SELECT * FROM sweep_runs WHERE sweep = ? ORDER BY position", [name])
+    )
     variants = list(dict.fromkeys(r["variant_label"] for r in plan))
     profiles = list(dict.fromkeys(r["profile"] for r in plan))
     ref_label = None
@@ -218,7 +230,9 @@ def load_sweep(store: Store, name: str | None = None, reference: str | None = No
         wanted = _canon(reference)
         matches = [v for v in variants if _canon(v) == wanted]
         if not matches:
-            raise UsageError(f"--reference {reference!r} is not a variant of sweep {name}; variants: {'; '.join(variants)}")
+            raise UsageError(
+                f"--reference {reference!r} is not a variant of sweep {name}; variants: {'; '.join(variants)}"
+            )
         ref_label = matches[0]
     elif sweep[0] is not None:
         ref = json.loads(sweep[0])
@@ -230,12 +244,21 @@ def load_sweep(store: Store, name: str | None = None, reference: str | None = No
     for pid, measure, value in store.conn.execute(
         "SELECT m.participant_id, m.measure, m.value FROM run_measures m JOIN sweep_runs r"
         " ON r.participant_id = m.participant_id AND r.sweep = ? JOIN participants p ON p.id = m.participant_id"
-        " AND p.status = 'finished'", (name,)
+        " AND p.status = 'finished'",
+        (name,),
     ):
         measures.setdefault(pid, {})[measure] = value
-    runs = [{"participant_id": r["participant_id"], "variant": r["variant_label"], "profile": r["profile"],
-             "seed": r["seed"], "measures": measures[r["participant_id"]]}
-            for r in plan if r["participant_id"] in measures]
+    runs = [
+        {
+            "participant_id": r["participant_id"],
+            "variant": r["variant_label"],
+            "profile": r["profile"],
+            "seed": r["seed"],
+            "measures": measures[r["participant_id"]],
+        }
+        for r in plan
+        if r["participant_id"] in measures
+    ]
     return SweepRuns(name, variants, profiles, ref_label, len(plan), runs)
 
 
@@ -269,8 +292,21 @@ def effects(sweep: SweepRuns) -> list[Effect]:
                 a = [r["measures"][m] for r in ref if r["measures"].get(m) is not None]
                 b = [r["measures"][m] for r in cell if r["measures"].get(m) is not None]
                 d, g, lo, hi = hedges_g(a, b)
-                out.append(Effect(v, p, m, len(a), len(b), sum(a) / len(a) if a else None,
-                                  sum(b) / len(b) if b else None, d, g, lo, hi))
+                out.append(
+                    Effect(
+                        v,
+                        p,
+                        m,
+                        len(a),
+                        len(b),
+                        sum(a) / len(a) if a else None,
+                        sum(b) / len(b) if b else None,
+                        d,
+                        g,
+                        lo,
+                        hi,
+                    )
+                )
     return out
 
 
@@ -287,8 +323,16 @@ def write_csv(path: Path, rows: Sequence[Any], header: Sequence[str] | None = No
 
 
 def run_table(sweep: SweepRuns) -> list[dict[str, Any]]:
-    return [{"participant_id": r["participant_id"], "variant": r["variant"], "profile": r["profile"],
-             "seed": r["seed"], **{m: r["measures"].get(m) for m in MEASURES}} for r in sweep.runs]
+    return [
+        {
+            "participant_id": r["participant_id"],
+            "variant": r["variant"],
+            "profile": r["profile"],
+            "seed": r["seed"],
+            **{m: r["measures"].get(m) for m in MEASURES},
+        }
+        for r in sweep.runs
+    ]
 
 
 def figure(sweep: SweepRuns, summary: Sequence[Summary], measure: str, path: Path) -> Path:
@@ -302,25 +346,54 @@ def figure(sweep: SweepRuns, summary: Sequence[Summary], measure: str, path: Pat
     unit, req, doc = MEASURES[measure]
     nv, npf = len(sweep.variants), len(sweep.profiles)
     width = 0.8 / max(nv, 1)
-    fig, ax = plt.subplots(figsize=(max(6.5, 1.5 + 0.55 * npf * max(1, nv)), 4.4 + 0.22 * ((nv + 1) // 2)), dpi=110)
+    fig, ax = plt.subplots(
+        figsize=(max(6.5, 1.5 + 0.55 * npf * max(1, nv)), 4.4 + 0.22 * ((nv + 1) // 2)), dpi=110
+    )
     cmap = plt.get_cmap("tab10")
     cells = {(s.variant, s.profile): s for s in summary if s.measure == measure}
     clipped = no_ci = 0
-    ends: dict[str, list[tuple[float, float]]] = {"_": [], "^": [], "v": []}  # the whiskers' ends by marker
+    ends: dict[str, list[tuple[float, float]]] = {
+        "_": [],
+        "^": [],
+        "v": [],
+    }  # the whiskers' ends by marker
     for i, v in enumerate(sweep.variants):
         xs, means, whiskers = [], [], []
         for j, p in enumerate(sweep.profiles):
             x = j + (i - (nv - 1) / 2) * width
             s = cells.get((v, p))
-            vals = [r["measures"][measure] for r in sweep.runs
-                    if r["variant"] == v and r["profile"] == p and r["measures"].get(measure) is not None]
+            vals = [
+                r["measures"][measure]
+                for r in sweep.runs
+                if r["variant"] == v
+                and r["profile"] == p
+                and r["measures"].get(measure) is not None
+            ]
             if vals:
-                jitter = [x + width * 0.3 * (((k * 7919) % 11) / 10 - 0.5) for k in range(len(vals))]
-                ax.scatter(jitter, vals, s=10, color=cmap(i % 10), edgecolors="black", linewidths=0.4,
-                           alpha=0.8, zorder=2)
+                jitter = [
+                    x + width * 0.3 * (((k * 7919) % 11) / 10 - 0.5) for k in range(len(vals))
+                ]
+                ax.scatter(
+                    jitter,
+                    vals,
+                    s=10,
+                    color=cmap(i % 10),
+                    edgecolors="black",
+                    linewidths=0.4,
+                    alpha=0.8,
+                    zorder=2,
+                )
             if s is not None and 0 < s.n < s.runs:  # the measure is defined in some runs only
-                ax.text(x + width * 0.3, 0.01, f"n={s.n}/{s.runs}", ha="center", va="bottom", fontsize=6, rotation=90,
-                        transform=ax.get_xaxis_transform())
+                ax.text(
+                    x + width * 0.3,
+                    0.01,
+                    f"n={s.n}/{s.runs}",
+                    ha="center",
+                    va="bottom",
+                    fontsize=6,
+                    rotation=90,
+                    transform=ax.get_xaxis_transform(),
+                )
             if s is not None and s.mean is not None:
                 xs.append(x)
                 means.append(s.mean)
@@ -337,16 +410,40 @@ def figure(sweep: SweepRuns, summary: Sequence[Summary], measure: str, path: Pat
         label = v + ("  (thesis)" if v == sweep.reference else "")
         ax.bar(xs, means, width=width * 0.9, color=cmap(i % 10), alpha=0.55, label=label, zorder=1)
         if whiskers:
-            ax.vlines([w[0] for w in whiskers], [w[1] for w in whiskers], [w[2] for w in whiskers],
-                      colors="black", lw=1, zorder=3)
+            ax.vlines(
+                [w[0] for w in whiskers],
+                [w[1] for w in whiskers],
+                [w[2] for w in whiskers],
+                colors="black",
+                lw=1,
+                zorder=3,
+            )
     for marker, points in ends.items():
         if points:
-            ax.plot([p[0] for p in points], [p[1] for p in points], linestyle="none", marker=marker,
-                    color="black", ms=6 if marker == "_" else 4, mew=1, zorder=3, label="_nolegend_", clip_on=False)
+            ax.plot(
+                [p[0] for p in points],
+                [p[1] for p in points],
+                linestyle="none",
+                marker=marker,
+                color="black",
+                ms=6 if marker == "_" else 4,
+                mew=1,
+                zorder=3,
+                label="_nolegend_",
+                clip_on=False,
+            )
     for j, p in enumerate(sweep.profiles):
         if not any(r["measures"].get(measure) is not None for r in sweep.runs if r["profile"] == p):
-            ax.text(j, 0.5, "not defined\nfor this profile", ha="center", va="center", fontsize=8,
-                    color="grey", transform=ax.get_xaxis_transform())
+            ax.text(
+                j,
+                0.5,
+                "not defined\nfor this profile",
+                ha="center",
+                va="center",
+                fontsize=8,
+                color="grey",
+                transform=ax.get_xaxis_transform(),
+            )
     ax.set_xlim(-0.5, npf - 0.5)
     ax.set_xticks(range(npf))
     ax.set_xticklabels(sweep.profiles)
@@ -355,10 +452,21 @@ def figure(sweep: SweepRuns, summary: Sequence[Summary], measure: str, path: Pat
     title = f"{measure}{'' if req == '-' else f' ({req})'}: {doc}"
     ax.set_title("\n".join(textwrap.wrap(title, 95)), fontsize=9)
     ax.grid(axis="y", alpha=0.3)
-    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2, frameon=False,
-              title="variant: bar = mean, whisker = 95 % CI (t), dots = runs", title_fontsize=7)
+    ax.legend(
+        fontsize=7,
+        loc="upper center",
+        bbox_to_anchor=(0.5, -0.14),
+        ncol=2,
+        frameon=False,
+        title="variant: bar = mean, whisker = 95 % CI (t), dots = runs",
+        title_fontsize=7,
+    )
     chars = int(fig.get_figwidth() * 21)  # what fits a line at 6.5 pt
-    notes = [line for note in figure_notes(measure, unit, clipped, no_ci) for line in textwrap.wrap(note, chars)]
+    notes = [
+        line
+        for note in figure_notes(measure, unit, clipped, no_ci)
+        for line in textwrap.wrap(note, chars)
+    ]
     if notes:
         fig.text(0.01, 0.01, "\n".join(notes), fontsize=6.5, color="0.25", ha="left", va="bottom")
     fig.tight_layout(rect=(0, 0.03 * len(notes), 1, 1))
@@ -371,11 +479,15 @@ def figure_notes(measure: str, unit: str, clipped: int, no_ci: int) -> list[str]
     """The footnote lines of a measure's figure."""
     notes = []
     if clipped:
-        notes.append(f"\u25b2/\u25bc at a whisker's end: {clipped} whisker{'s' if clipped != 1 else ''} clipped to "
-                     f"the measure's range {_range_text(measure, unit)} (with few runs the t interval reaches "
-                     "past it); summary.csv keeps the interval unclipped.")
+        notes.append(
+            f"\u25b2/\u25bc at a whisker's end: {clipped} whisker{'s' if clipped != 1 else ''} clipped to "
+            f"the measure's range {_range_text(measure, unit)} (with few runs the t interval reaches "
+            "past it); summary.csv keeps the interval unclipped."
+        )
     if no_ci:
-        notes.append(f"{no_ci} bar{'s' if no_ci != 1 else ''} without a whisker: one run, no interval.")
+        notes.append(
+            f"{no_ci} bar{'s' if no_ci != 1 else ''} without a whisker: one run, no interval."
+        )
     return notes
 
 
@@ -387,14 +499,19 @@ class ReportFiles:
     figures: list[Path]
 
 
-def write_report(sweep: SweepRuns, out_dir: Path, figures: bool = True) -> tuple[list[Summary], list[Effect], ReportFiles]:
+def write_report(
+    sweep: SweepRuns, out_dir: Path, figures: bool = True
+) -> tuple[list[Summary], list[Effect], ReportFiles]:
     if out_dir.exists() and not out_dir.is_dir():
         raise UsageError(f"--out {out_dir} is a file; allowed: a folder (created if missing)")
     out_dir.mkdir(parents=True, exist_ok=True)
     summary = summarize(sweep)
     eff = effects(sweep)
-    runs_csv = write_csv(out_dir / "runs.csv", run_table(sweep),
-                         ["participant_id", "variant", "profile", "seed", *MEASURES])
+    runs_csv = write_csv(
+        out_dir / "runs.csv",
+        run_table(sweep),
+        ["participant_id", "variant", "profile", "seed", *MEASURES],
+    )
     summary_csv = write_csv(out_dir / "summary.csv", summary, list(Summary.__dataclass_fields__))
     effects_csv = write_csv(out_dir / "effects.csv", eff, list(Effect.__dataclass_fields__))
     paths = []

@@ -70,9 +70,18 @@ class KeyboardHuman(HumanModel):
     def act(self, perception: Perception, t: float) -> Intent:
         k = self.keys
         if perception.task_stage != "running":
-            return Intent(hand_in_ws=False, palm_up=k.palm_up, hold_button=True, reconsider_after=self.tick_s)
-        return Intent(hand_in_ws=k.hand, palm_up=k.palm_up, grasp=k.grasp, pull=k.pull,
-                      tracking=k.tracking, hold_button=False, reconsider_after=self.tick_s)
+            return Intent(
+                hand_in_ws=False, palm_up=k.palm_up, hold_button=True, reconsider_after=self.tick_s
+            )
+        return Intent(
+            hand_in_ws=k.hand,
+            palm_up=k.palm_up,
+            grasp=k.grasp,
+            pull=k.pull,
+            tracking=k.tracking,
+            hold_button=False,
+            reconsider_after=self.tick_s,
+        )
 
     def end_episode(self, score: float) -> None:
         self.episodes += 1

@@ -14,15 +14,27 @@ import matplotlib.figure
 import pytest
 from matplotlib.collections import LineCollection
 
-from colearn_cli.sweep_measures import MEASURES
-from colearn_cli.sweep_report import SweepRuns, summarize, write_report
+from colearn_cli.sweeps.measures import MEASURES
+from colearn_cli.sweeps.report import SweepRuns, summarize, write_report
 
 # three runs a cell: few runs, so the t interval of a high mean passes 100 % (and of a low share 0)
 VALUES = {
-    ("a", "puller"): {"final_performance": [75.0, 100.0, 100.0], "robot_liability_share": [0.1, 0.0, 0.6]},
-    ("a", "switcher"): {"final_performance": [50.0, 60.0, 70.0], "robot_liability_share": [0.4, 0.5, 0.6]},
-    ("b", "puller"): {"final_performance": [100.0], "robot_liability_share": [1.0]},  # one run: no CI
-    ("b", "switcher"): {"final_performance": [80.0, 90.0, 100.0], "robot_liability_share": [0.9, 1.0, 1.0]},
+    ("a", "puller"): {
+        "final_performance": [75.0, 100.0, 100.0],
+        "robot_liability_share": [0.1, 0.0, 0.6],
+    },
+    ("a", "switcher"): {
+        "final_performance": [50.0, 60.0, 70.0],
+        "robot_liability_share": [0.4, 0.5, 0.6],
+    },
+    ("b", "puller"): {
+        "final_performance": [100.0],
+        "robot_liability_share": [1.0],
+    },  # one run: no CI
+    ("b", "switcher"): {
+        "final_performance": [80.0, 90.0, 100.0],
+        "robot_liability_share": [0.9, 1.0, 1.0],
+    },
 }
 
 
@@ -32,8 +44,15 @@ def _sweep() -> SweepRuns:
         for k in range(len(measures["final_performance"])):
             values: dict[str, float | None] = dict.fromkeys(MEASURES)
             values.update({m: v[k] for m, v in measures.items()})
-            runs.append({"participant_id": f"{variant}-{profile}-{k}", "variant": variant, "profile": profile,
-                         "seed": k, "measures": values})
+            runs.append(
+                {
+                    "participant_id": f"{variant}-{profile}-{k}",
+                    "variant": variant,
+                    "profile": profile,
+                    "seed": k,
+                    "measures": values,
+                }
+            )
     return SweepRuns("test", ["a", "b"], ["puller", "switcher"], "b", len(runs), runs)
 
 
@@ -54,9 +73,19 @@ def drawn(monkeypatch: pytest.MonkeyPatch) -> dict[str, matplotlib.figure.Figure
 def _whisker_ys(fig: matplotlib.figure.Figure) -> list[float]:
     """The y of every drawn whisker (line collections) and whisker end (markers without a line)."""
     ax = fig.axes[0]
-    ys = [y for c in ax.collections if isinstance(c, LineCollection) for seg in c.get_segments() for _, y in seg]
-    ys += [float(y) for line in ax.get_lines() if line.get_linestyle() in ("None", "none", "")
-           for y in line.get_ydata()]
+    ys = [
+        y
+        for c in ax.collections
+        if isinstance(c, LineCollection)
+        for seg in c.get_segments()
+        for _, y in seg
+    ]
+    ys += [
+        float(y)
+        for line in ax.get_lines()
+        if line.get_linestyle() in ("None", "none", "")
+        for y in line.get_ydata()
+    ]
     return ys
 
 
@@ -75,7 +104,10 @@ def test_percentage_and_share_whiskers_stop_at_their_range(tmp_path: Path, drawn
     assert share and min(share) == pytest.approx(0.0) and max(share) <= 1.0
     for name in ("final_performance", "robot_liability_share"):
         note = _footnote(drawn[name])
-        assert "clipped to the measure's range" in note and "summary.csv keeps the interval unclipped" in note
+        assert (
+            "clipped to the measure's range" in note
+            and "summary.csv keeps the interval unclipped" in note
+        )
         assert "one run, no interval" in note  # variant b, puller: a bar without a whisker
     assert "[0, 100] %" in _footnote(drawn["final_performance"])
     assert "[0, 1]" in _footnote(drawn["robot_liability_share"])
@@ -83,7 +115,10 @@ def test_percentage_and_share_whiskers_stop_at_their_range(tmp_path: Path, drawn
 
 def test_the_stored_interval_is_not_clipped(tmp_path: Path, drawn) -> None:
     _, _, files = write_report(_sweep(), tmp_path)
-    rows = {(r["variant"], r["profile"], r["measure"]): r for r in csv.DictReader(files.summary_csv.open())}
+    rows = {
+        (r["variant"], r["profile"], r["measure"]): r
+        for r in csv.DictReader(files.summary_csv.open())
+    }
     assert float(rows[("a", "puller", "final_performance")]["ci_hi"]) > 100
     assert float(rows[("a", "puller", "robot_liability_share")]["ci_lo"]) < 0
     assert rows[("b", "puller", "final_performance")]["ci_lo"] == ""  # one run: no interval
@@ -91,8 +126,14 @@ def test_the_stored_interval_is_not_clipped(tmp_path: Path, drawn) -> None:
 
 def test_a_figure_without_clipping_has_no_footnote(tmp_path: Path, drawn) -> None:
     sweep = _sweep()
-    inside = SweepRuns(sweep.name, ["a"], ["switcher"], None, 3,
-                       [r for r in sweep.runs if (r["variant"], r["profile"]) == ("a", "switcher")])
+    inside = SweepRuns(
+        sweep.name,
+        ["a"],
+        ["switcher"],
+        None,
+        3,
+        [r for r in sweep.runs if (r["variant"], r["profile"]) == ("a", "switcher")],
+    )
     write_report(inside, tmp_path)
     assert _footnote(drawn["final_performance"]) == ""
     ys = _whisker_ys(drawn["final_performance"])

@@ -13,14 +13,46 @@ from colearn_cli.errors import UsageError
 from colearn_cli.store import Store
 
 EPISODE_COLUMNS = (
-    "participant", "set", "episode", "outcome", "score", "seconds_left", "strategy", "liability",
-    "liability_override", "epsilon_before", "epsilon_after", "end_cause", "duration_s", "n_steps",
-    "explored_steps", "p_palm_up", "p_palm_down", "human_strategy", "wall_start", "wall_end",
-    "mono_start", "mono_end",
+    "participant",
+    "set",
+    "episode",
+    "outcome",
+    "score",
+    "seconds_left",
+    "strategy",
+    "liability",
+    "liability_override",
+    "epsilon_before",
+    "epsilon_after",
+    "end_cause",
+    "duration_s",
+    "n_steps",
+    "explored_steps",
+    "p_palm_up",
+    "p_palm_down",
+    "human_strategy",
+    "wall_start",
+    "wall_end",
+    "mono_start",
+    "mono_end",
 )
 STEP_COLUMNS = (
-    "participant", "set", "episode", "step", "phase", "state", "action", "reward", "next_phase",
-    "next_state", "done", "explored", "epsilon", "delta", "t_start", "t_end",
+    "participant",
+    "set",
+    "episode",
+    "step",
+    "phase",
+    "state",
+    "action",
+    "reward",
+    "next_phase",
+    "next_state",
+    "done",
+    "explored",
+    "epsilon",
+    "delta",
+    "t_start",
+    "t_end",
 )
 QVALUE_COLUMNS = ("participant", "episode", "phase", "state", "action", "q")
 
@@ -49,11 +81,28 @@ def episode_rows(store: Store, pids: list[str]) -> Iterator[tuple]:
     for pid in pids:
         for e in store.episodes_with_overrides(pid):
             yield (
-                pid, e["set_index"], e["episode"], e["outcome"], e["score"], e["seconds_left"],
-                e["strategy"], e["liability"], e["liability_override"], e["epsilon_before"],
-                e["epsilon_after"], e["end_cause"], e["duration_s"], e["n_steps"],
-                e["explored_steps"], e["p_palm_up"], e["p_palm_down"], e["human_strategy"],
-                e["wall_start"], e["wall_end"], e["mono_start"], e["mono_end"],
+                pid,
+                e["set_index"],
+                e["episode"],
+                e["outcome"],
+                e["score"],
+                e["seconds_left"],
+                e["strategy"],
+                e["liability"],
+                e["liability_override"],
+                e["epsilon_before"],
+                e["epsilon_after"],
+                e["end_cause"],
+                e["duration_s"],
+                e["n_steps"],
+                e["explored_steps"],
+                e["p_palm_up"],
+                e["p_palm_down"],
+                e["human_strategy"],
+                e["wall_start"],
+                e["wall_end"],
+                e["mono_start"],
+                e["mono_end"],
             )
 
 
@@ -87,7 +136,9 @@ def write_csv(path: Path, header: Iterable[str], rows: Iterable[tuple]) -> int:
     return n
 
 
-def export(store: Store, out: Path, participant: str | None = None, *, include_free_text: bool = False) -> dict[str, int]:
+def export(
+    store: Store, out: Path, participant: str | None = None, *, include_free_text: bool = False
+) -> dict[str, int]:
     """Write the tidy CSV files into `out`, and codebook.csv describing them; returns rows written per file."""
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out {out}: exists and is not a folder")
@@ -100,8 +151,8 @@ def export(store: Store, out: Path, participant: str | None = None, *, include_f
         "qvalues.csv": write_csv(out / "qvalues.csv", QVALUE_COLUMNS, qvalue_rows(store, parts)),
     }
     # issue 5: every other table, then the codebook of everything written
-    from colearn_cli.codebook import write_codebook
-    from colearn_cli.export_tables import headers_of, write_tables
+    from colearn_cli.analysis.codebook import write_codebook
+    from colearn_cli.analysis.export_tables import headers_of, write_tables
 
     counts.update(write_tables(store, out, parts, include_free_text=include_free_text))
     counts["codebook.csv"] = write_codebook(out, headers_of(out, list(counts)))

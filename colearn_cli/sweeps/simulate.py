@@ -60,16 +60,29 @@ def simulate(
         existing = store.participant(pid)
         if existing is not None:
             if existing["kind"] != "simulated":
-                raise UsageError(f"participant {pid} in {store.where} is a live participant; not replacing it")
+                raise UsageError(
+                    f"participant {pid} in {store.where} is a live participant; not replacing it"
+                )
             store.withdraw(pid, reason="replaced by a new simulation with the same seed")
         emit = None
         if on_episode is not None:
+
             def emit(kind: str, payload: dict, _cb=on_episode) -> None:
                 if kind == "episode_done" or kind == "committed":
                     _cb(1)
+
         study = simulated_participant(
-            store, protocol, pid, profile, seed=seed, index=index, world=world, emit=emit,
-            commit=PER_SET, variant=variant, command=command_line(),
+            store,
+            protocol,
+            pid,
+            profile,
+            seed=seed,
+            index=index,
+            world=world,
+            emit=emit,
+            commit=PER_SET,
+            variant=variant,
+            command=command_line(),
         )
         try:
             study.run()

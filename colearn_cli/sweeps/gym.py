@@ -3,7 +3,7 @@
 Importing this module registers the environment::
 
     import gymnasium as gym
-    import colearn_cli.gym  # registers colearn/Handover-v0
+    import colearn_cli.sweeps.gym  # registers colearn/Handover-v0
     env = gym.make("colearn/Handover-v0", profile="switcher")
 
 One Gymnasium episode is one handover, driven by core/episode.py's EpisodeStepper (the same
@@ -52,9 +52,14 @@ class HandoverEnv(gymnasium.Env):
 
     metadata = {"render_modes": ["ansi"], "render_fps": 4}
 
-    def __init__(self, profile: str = "trainer", protocol: str | Protocol = "thesis",
-                 world: str = "events", overrides: dict[str, Any] | None = None,
-                 render_mode: str | None = None) -> None:
+    def __init__(
+        self,
+        profile: str = "trainer",
+        protocol: str | Protocol = "thesis",
+        world: str = "events",
+        overrides: dict[str, Any] | None = None,
+        render_mode: str | None = None,
+    ) -> None:
         proto = protocol if isinstance(protocol, Protocol) else load_protocol(protocol)
         if overrides:
             proto = proto.with_overrides(overrides, origin="HandoverEnv(overrides=...)")
@@ -85,26 +90,50 @@ class HandoverEnv(gymnasium.Env):
     def _observe(self) -> np.ndarray:
         assert self._stepper is not None
         phase, _, obs = self._stepper.decision()
-        return np.array([PHASES.index(phase), obs.hand_in_ws, obs.palm_up, obs.displaced,
-                         obs.partly_open, obs.initial], dtype=np.int64)
+        return np.array(
+            [
+                PHASES.index(phase),
+                obs.hand_in_ws,
+                obs.palm_up,
+                obs.displaced,
+                obs.partly_open,
+                obs.initial,
+            ],
+            dtype=np.int64,
+        )
 
     def _info(self, **extra: Any) -> dict[str, Any]:
         assert self._stepper is not None
         phase = self._stepper.phase
         mask = np.zeros(MAX_ACTIONS, dtype=np.int8)
         mask[: len(PHASE_ACTIONS[phase])] = 1
-        return {"phase": phase, "actions": PHASE_ACTIONS[phase], "action_mask": mask,
-                "episode": self._episodes, **extra}
+        return {
+            "phase": phase,
+            "actions": PHASE_ACTIONS[phase],
+            "action_mask": mask,
+            "episode": self._episodes,
+            **extra,
+        }
 
     # -- the Gymnasium API --------------------------------------------------------------------
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict]:
         super().reset(seed=seed)
         if seed is not None or self._world is None or (options or {}).get("new_participant"):
-            self._new_participant(seed if seed is not None else int(self.np_random.integers(2**31 - 1)))
+            self._new_participant(
+                seed if seed is not None else int(self.np_random.integers(2**31 - 1))
+            )
         assert self._world is not None
         while True:  # a world error or abort in the button stage: try the next episode
-            stepper = EpisodeStepper(self._world, self.protocol, self.rules, first_phase=START,
-                                     next_phase=_next_phase, initial_rows=self.protocol.initial_rows)
+            stepper = EpisodeStepper(
+                self._world,
+                self.protocol,
+                self.rules,
+                first_phase=START,
+                next_phase=_next_phase,
+                initial_rows=self.protocol.initial_rows,
+            )
             stepper.reset()
             if stepper.wait_for_button():
                 break
@@ -126,14 +155,24 @@ class HandoverEnv(gymnasium.Env):
         tr = self._stepper.act(name)
         if tr is None:  # the world gave up (only real or bridged worlds do): truncated, no reward
             self._last = {"aborted": self._stepper.aborted}
-            return self._obs.copy(), 0.0, False, True, {**self._info(), "action": name,
-                                                         "invalid_action": invalid, **self._last}
+            return (
+                self._obs.copy(),
+                0.0,
+                False,
+                True,
+                {**self._info(), "action": name, "invalid_action": invalid, **self._last},
+            )
         extra: dict[str, Any] = {"action": name, "invalid_action": invalid, "t": tr.t_end}
         if tr.done:
             end = self._stepper.end()
-            extra.update(outcome="success" if end.success else "failure", score=end.score,
-                         strategy=end.strategy, liability=end.liability, end_cause=end.end_cause,
-                         seconds_left=end.seconds_left)
+            extra.update(
+                outcome="success" if end.success else "failure",
+                score=end.score,
+                strategy=end.strategy,
+                liability=end.liability,
+                end_cause=end.end_cause,
+                seconds_left=end.seconds_left,
+            )
             self._last = extra
         else:
             self._obs = self._observe()
@@ -154,4 +193,4 @@ class HandoverEnv(gymnasium.Env):
 
 
 if ENV_ID not in gymnasium.registry:
-    gymnasium.register(id=ENV_ID, entry_point="colearn_cli.gym:HandoverEnv")
+    gymnasium.register(id=ENV_ID, entry_point="colearn_cli.sweeps.gym:HandoverEnv")

@@ -26,7 +26,9 @@ COMMON: dict[str, Column] = {
     "set": Column("index", "set number, 1..sets of the protocol"),
     "episode": Column("index", "episode number, from 1 per participant across sets"),
     "session": Column("id", "session number (one `colearn run` or simulated run); sessions.csv"),
-    "questionnaire_version": Column("code", "version of the questionnaire items the answers were given to"),
+    "questionnaire_version": Column(
+        "code", "version of the questionnaire items the answers were given to"
+    ),
 }
 
 #: file -> column -> Column, for what COMMON does not cover
@@ -36,7 +38,9 @@ FILES: dict[str, dict[str, Column]] = {
         "condition": Column("code", "the experimental condition given at enrolment, if any"),
         "human": Column("code", "simulated human profile or module:Class; empty for a person"),
         "world": Column("code", "events, pybullet or ros"),
-        "protocol": Column("code", "protocol name (protocols/NAME.toml); every value in protocol_values.csv"),
+        "protocol": Column(
+            "code", "protocol name (protocols/NAME.toml); every value in protocol_values.csv"
+        ),
         "seed": Column("integer", "seed of every random stream (simulated participants)"),
         "layout": Column("code", "Q-table layout: phase27, phase20 or flat112"),
         "status": Column("code", "enrolled, running or finished"),
@@ -76,31 +80,64 @@ FILES: dict[str, dict[str, Column]] = {
         "failures": Column("count", "failed handovers"),
         "aborted": Column("count", "episodes aborted by the experimenter (in no rate)"),
         "performance_rate": Column("%", "successes / episodes x 100 (METHOD.md 7)"),
-        "s1_share": Column("1", "share of the successes with strategy S1 (robot lets go; METHOD.md 4)"),
-        "s2_share": Column("1", "share of the successes with strategy S2 (human pulls, robot lets go)"),
-        "s3_share": Column("1", "share of the successes with strategy S3 (taken from a half-open hand)"),
-        "robot_liable_share": Column("1", "share of the failures the robot was liable for (override if any)"),
-        "human_liable_share": Column("1", "share of the failures the human was liable for (override if any)"),
-        "final_p_palm_up": Column("points", "P_palm_up = Q(approach, palm_up, drop) - Q(approach, palm_up, serve) after the set's last episode"),
-        "final_p_palm_down": Column("points", "P_palm_down = Q(approach, palm_down, drop) - Q(approach, palm_down, serve) after the set's last episode"),
+        "s1_share": Column(
+            "1", "share of the successes with strategy S1 (robot lets go; METHOD.md 4)"
+        ),
+        "s2_share": Column(
+            "1", "share of the successes with strategy S2 (human pulls, robot lets go)"
+        ),
+        "s3_share": Column(
+            "1", "share of the successes with strategy S3 (taken from a half-open hand)"
+        ),
+        "robot_liable_share": Column(
+            "1", "share of the failures the robot was liable for (override if any)"
+        ),
+        "human_liable_share": Column(
+            "1", "share of the failures the human was liable for (override if any)"
+        ),
+        "final_p_palm_up": Column(
+            "points",
+            "P_palm_up = Q(approach, palm_up, drop) - Q(approach, palm_up, serve) after the set's last episode",
+        ),
+        "final_p_palm_down": Column(
+            "points",
+            "P_palm_down = Q(approach, palm_down, drop) - Q(approach, palm_down, serve) after the set's last episode",
+        ),
         "mean_score": Column("points", "mean shared score of the set's episodes"),
-        "overall_perception": Column("score 1..7", "questionnaire overall score for the set (mean of the six subscales); empty if not answered"),
+        "overall_perception": Column(
+            "score 1..7",
+            "questionnaire overall score for the set (mean of the six subscales); empty if not answered",
+        ),
     },
     "episodes.csv": {
         "outcome": Column("code", "success, failure or aborted"),
-        "score": Column("points", "shared score both saw: 10 + seconds left on success, -10 on failure"),
+        "score": Column(
+            "points", "shared score both saw: 10 + seconds left on success, -10 on failure"
+        ),
         "seconds_left": Column("s", "episode clock left at the end"),
         "strategy": Column("code", "S1, S2 or S3 for a success (METHOD.md 4); empty otherwise"),
-        "liability": Column("code", "robot or human for a failure, as labelled automatically (METHOD.md 4)"),
-        "liability_override": Column("code", "robot or human if the experimenter overrode the label; else empty"),
+        "liability": Column(
+            "code", "robot or human for a failure, as labelled automatically (METHOD.md 4)"
+        ),
+        "liability_override": Column(
+            "code", "robot or human if the experimenter overrode the label; else empty"
+        ),
         "epsilon_before": Column("1", "exploration rate during the episode"),
         "epsilon_after": Column("1", "exploration rate after the episode's update"),
-        "end_cause": Column("code", "handed_over, dropped, timeout, secondary_task or aborted: cause"),
+        "end_cause": Column(
+            "code", "handed_over, dropped, timeout, secondary_task or aborted: cause"
+        ),
         "duration_s": Column("s", "episode clock used"),
         "n_steps": Column("count", "robot decisions in the episode"),
         "explored_steps": Column("count", "decisions taken at random (exploration)"),
-        "p_palm_up": Column("points", "P_palm_up after the episode: Q(approach, palm_up, drop) - Q(approach, palm_up, serve); positive prefers drop"),
-        "p_palm_down": Column("points", "P_palm_down after the episode: Q(approach, palm_down, drop) - Q(approach, palm_down, serve)"),
+        "p_palm_up": Column(
+            "points",
+            "P_palm_up after the episode: Q(approach, palm_up, drop) - Q(approach, palm_up, serve); positive prefers drop",
+        ),
+        "p_palm_down": Column(
+            "points",
+            "P_palm_down after the episode: Q(approach, palm_down, drop) - Q(approach, palm_down, serve)",
+        ),
         "human_strategy": Column("code", "what a simulated human tried; empty for a person"),
         "wall_start": Column("s", f"episode reset, {_WALL}"),
         "wall_end": Column("s", f"episode end, {_WALL}"),
@@ -144,7 +181,10 @@ FILES: dict[str, dict[str, Column]] = {
     "game_events.csv": {
         "seq": Column("index", "event number within the episode's game log"),
         "type": Column("code", "message or connection event type (docs/game.md)"),
-        "t_monotonic": Column("s", "when the event happened, by the sender's monotonic clock (the game's for its messages, the runner's for connection events; differences only); the runner's read time is payload.received_mono"),
+        "t_monotonic": Column(
+            "s",
+            "when the event happened, by the sender's monotonic clock (the game's for its messages, the runner's for connection events; differences only); the runner's read time is payload.received_mono",
+        ),
         "t_wall": Column("s", f"when the event happened, by the sender's wall clock, {_WALL}"),
         "payload": Column("json", "the message's content as JSON"),
     },
@@ -222,6 +262,14 @@ def write_codebook(out: Path, headers: Mapping[str, Iterable[str]]) -> int:
         for file, columns in headers.items():
             for column in columns:
                 entry = describe(file, column)
-                writer.writerow([file, column, entry.unit, entry.description, "yes" if entry.free_text else "no"])
+                writer.writerow(
+                    [
+                        file,
+                        column,
+                        entry.unit,
+                        entry.description,
+                        "yes" if entry.free_text else "no",
+                    ]
+                )
                 n += 1
     return n

@@ -8,13 +8,19 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
+from colearn_cli.analysis.report import (
+    FIGURES,
+    ParticipantData,
+    indicators,
+    load_participant,
+    strip_category,
+)
 from colearn_cli.cli.main import app
 from colearn_cli.core.protocol import load_protocol
 from colearn_cli.core.questionnaire import load_questionnaire
-from colearn_cli.report import FIGURES, ParticipantData, indicators, load_participant, strip_category
-from colearn_cli.simulate import simulate
 from colearn_cli.store import Store
 from colearn_cli.store import questionnaire as qs
+from colearn_cli.sweeps.simulate import simulate
 
 runner = CliRunner()
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -32,7 +38,13 @@ def study(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[str]]:
     db = tmp_path_factory.mktemp("report") / "study.db"
     q = load_questionnaire()
     with Store(db) as store:
-        runs = simulate(store, load_protocol("quick"), ["puller", "overloaded", "switcher"], participants=3, seed=4)
+        runs = simulate(
+            store,
+            load_protocol("quick"),
+            ["puller", "overloaded", "switcher"],
+            participants=3,
+            seed=4,
+        )
         pids = [r.participant_id for r in runs]
         for s in (1, 2, 3, 4):
             qs.record_questionnaire(store, pids[0], s, q, [min(7, 2 + s)] * 15)
@@ -46,7 +58,9 @@ def _check_figure(path: Path, min_width: int = 600) -> None:
     assert 10_000 < path.stat().st_size < 3_000_000, path
 
 
-def test_every_figure_for_every_participant_and_the_study(study: tuple[Path, list[str]], tmp_path: Path) -> None:
+def test_every_figure_for_every_participant_and_the_study(
+    study: tuple[Path, list[str]], tmp_path: Path
+) -> None:
     db, pids = study
     result = runner.invoke(app, ["report", "--db", str(db), "--out", str(tmp_path), "--all"])
     assert result.exit_code == 0, result.output
@@ -59,12 +73,16 @@ def test_every_figure_for_every_participant_and_the_study(study: tuple[Path, lis
     for requirement in ("R1", "R2", "R3", "R4", "R5"):
         assert summary.count(f"**{requirement} ") == len(pids)
     assert summary.count("| set | episodes | performance |") == len(pids)
-    assert "shared-goal subscale: set 1: 4.00" in summary  # participant 2 answered 4s: 4.0 everywhere
+    assert (
+        "shared-goal subscale: set 1: 4.00" in summary
+    )  # participant 2 answered 4s: 4.0 everywhere
 
 
 def test_one_participant(study: tuple[Path, list[str]], tmp_path: Path) -> None:
     db, pids = study
-    result = runner.invoke(app, ["report", "--db", str(db), "--out", str(tmp_path), "--participant", pids[2]])
+    result = runner.invoke(
+        app, ["report", "--db", str(db), "--out", str(tmp_path), "--participant", pids[2]]
+    )
     assert result.exit_code == 0, result.output
     assert sorted(p.name for p in (tmp_path / pids[2]).iterdir()) == sorted(FIGURES)
     assert not (tmp_path / "fig5_strategies.png").exists()  # no study panels for one participant
@@ -73,9 +91,14 @@ def test_one_participant(study: tuple[Path, list[str]], tmp_path: Path) -> None:
 
 @pytest.mark.parametrize(
     ("args", "fragment"),
-    [(["--participant", "P-NOBODY"], "no such participant"), (["--participant", "x", "--all"], "exclude each other")],
+    [
+        (["--participant", "P-NOBODY"], "no such participant"),
+        (["--participant", "x", "--all"], "exclude each other"),
+    ],
 )
-def test_bad_options_give_one_line_and_exit_2(study: tuple[Path, list[str]], tmp_path: Path, args: list[str], fragment: str) -> None:
+def test_bad_options_give_one_line_and_exit_2(
+    study: tuple[Path, list[str]], tmp_path: Path, args: list[str], fragment: str
+) -> None:
     db, _ = study
     result = runner.invoke(app, ["report", "--db", str(db), "--out", str(tmp_path), *args])
     assert result.exit_code == 2 and fragment in result.stderr
@@ -89,24 +112,36 @@ def test_the_indicators_use_the_stored_measures(study: tuple[Path, list[str]]) -
     assert set(ind.r1_dominant) == set(d.measures)
     # the same raw x on every item: shared goal = (item 14 reversed 8 - x, item 15 x) / 2 = 4 whatever x
     assert ind.r3_shared_goal == {1: 4.0, 2: 4.0, 3: 4.0, 4: 4.0}
-    assert d.perception[1]["collaboration_fluency"] == 3.0 and d.perception[4]["collaboration_fluency"] == 6.0
+    assert (
+        d.perception[1]["collaboration_fluency"] == 3.0
+        and d.perception[4]["collaboration_fluency"] == 6.0
+    )
     assert 0.2 <= ind.r4_min_epsilon <= 1.0
     assert all(0 <= seen <= total for seen, total in ind.r5_states_seen.values())
 
 
 def test_strip_categories() -> None:
     assert strip_category({"outcome": "success", "strategy": "S2"}) == "S2"
-    assert strip_category({"outcome": "failure", "liability": "robot", "liability_override": "human"}) == "human"
+    assert (
+        strip_category({"outcome": "failure", "liability": "robot", "liability_override": "human"})
+        == "human"
+    )
     assert strip_category({"outcome": "aborted"}) == "aborted"
 
 
-def test_a_participant_without_episodes_and_a_flat_table_still_get_every_figure(tmp_path: Path) -> None:
+def test_a_participant_without_episodes_and_a_flat_table_still_get_every_figure(
+    tmp_path: Path,
+) -> None:
     db = tmp_path / "edge.db"
     with Store(db) as store:
         protocol = load_protocol("quick").with_overrides({"decomposition": "false"}, origin="test")
         flat = simulate(store, protocol, ["puller"], participants=1, seed=2)[0].participant_id
-        store.add_participant("P-EMPTY", protocol_name="thesis", protocol_values={"sets": 4, "set_seconds": 600.0},
-                              layout="phase27")
+        store.add_participant(
+            "P-EMPTY",
+            protocol_name="thesis",
+            protocol_values={"sets": 4, "set_seconds": 600.0},
+            layout="phase27",
+        )
     out = tmp_path / "report"
     result = runner.invoke(app, ["report", "--db", str(db), "--out", str(out)])
     assert result.exit_code == 0, result.output

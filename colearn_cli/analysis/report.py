@@ -22,11 +22,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from colearn_cli.analysis.export import layout_shape, protocol_of
 from colearn_cli.core import metrics
 from colearn_cli.core.metrics import Measures
 from colearn_cli.core.spaces import VARIABLES
 from colearn_cli.errors import UsageError
-from colearn_cli.export import layout_shape, protocol_of
 from colearn_cli.store import Store
 from colearn_cli.store import questionnaire as qs
 
@@ -93,7 +93,8 @@ def load_participant(store: Store, pid: str) -> ParticipantData:
     visited: dict[str, set[str]] = {}
     seen: dict[str, set[int]] = {v: set() for v in VARIABLES}
     for phase, state, episode, *bits in store.conn.execute(
-        f"SELECT phase, state, episode, {', '.join(VARIABLES)} FROM steps WHERE participant_id = ?", (pid,)
+        f"SELECT phase, state, episode, {', '.join(VARIABLES)} FROM steps WHERE participant_id = ?",
+        (pid,),
     ):
         visited.setdefault(phase, set()).add(state)
         for variable, bit in zip(VARIABLES, bits):
@@ -110,9 +111,14 @@ def load_participant(store: Store, pid: str) -> ParticipantData:
         episodes=episodes,
         measures=per_set,
         perception=perception,
-        states_seen={p: (len(visited.get(p, set()) & set(shape.states[p])), len(shape.states[p])) for p in shape.phases},
+        states_seen={
+            p: (len(visited.get(p, set()) & set(shape.states[p])), len(shape.states[p]))
+            for p in shape.phases
+        },
         variables_seen={v: (len(seen[v]) / n_episodes if n_episodes else 0.0) for v in VARIABLES},
-        interviewed=tuple(q for q, note in qs.interview_notes(store, pid).items() if note.text or note.followup),
+        interviewed=tuple(
+            q for q, note in qs.interview_notes(store, pid).items() if note.text or note.followup
+        ),
     )
 
 
@@ -128,7 +134,9 @@ def _set_axis(ax: Any, d: ParticipantData) -> None:
     ax.set_xticks(sets)
     ax.set_xticklabels([str(s) for s in sets])
     ax.set_xlim(min(sets, default=1) - 0.6, max(sets, default=1) + 0.6)
-    length = f"{d.set_seconds / 60:g}-minute" if d.set_seconds >= 60 else f"{d.set_seconds:g}-second"
+    length = (
+        f"{d.set_seconds / 60:g}-minute" if d.set_seconds >= 60 else f"{d.set_seconds:g}-second"
+    )
     ax.set_xlabel(f"set ({length} session)" if d.set_seconds else "set")
 
 
@@ -137,14 +145,18 @@ def draw_performance_fluency(ax: Any, d: ParticipantData, legend: bool = True) -
     sets = list(d.sets)
     perf = [_nan(d.measures[s].performance_rate) if s in d.measures else math.nan for s in sets]
     fluency = [_nan(d.perception.get(s, {}).get(qs.OVERALL)) for s in sets]
-    ax.plot(sets, perf, "o-", color=PERFORMANCE_COLOUR, lw=2, label="performance rate (% successes)")
+    ax.plot(
+        sets, perf, "o-", color=PERFORMANCE_COLOUR, lw=2, label="performance rate (% successes)"
+    )
     ax.set_ylim(0, 105)
     ax.set_ylabel("performance rate (%)", color=PERFORMANCE_COLOUR)
     ax.tick_params(axis="y", colors=PERFORMANCE_COLOUR)
     _set_axis(ax, d)
     right = ax.twinx()
     answered = not all(math.isnan(f) for f in fluency)
-    label = "perceived fluency (questionnaire)" if answered else "perceived fluency (no answers yet)"
+    label = (
+        "perceived fluency (questionnaire)" if answered else "perceived fluency (no answers yet)"
+    )
     right.plot(sets, fluency, "s--", color=PERCEPTION_COLOUR, lw=2, label=label)
     right.set_ylim(1, 7.2)
     right.set_yticks(range(1, 8))
@@ -153,7 +165,9 @@ def draw_performance_fluency(ax: Any, d: ParticipantData, legend: bool = True) -
     ax.grid(axis="y", alpha=0.3)
     if legend:
         handles = ax.get_lines()[:1] + right.get_lines()[:1]
-        ax.legend(handles, [h.get_label() for h in handles], loc="lower right", fontsize=8, framealpha=0.9)
+        ax.legend(
+            handles, [h.get_label() for h in handles], loc="lower right", fontsize=8, framealpha=0.9
+        )
 
 
 def draw_strategies(ax: Any, d: ParticipantData, legend: bool = True) -> None:
@@ -162,9 +176,17 @@ def draw_strategies(ax: Any, d: ParticipantData, legend: bool = True) -> None:
     bottom = [0.0] * len(sets)
     for name in metrics.STRATEGY_NAMES:
         shares = [
-            100 * (d.measures[s].strategy_shares.get(name) or 0.0) if s in d.measures else 0.0 for s in sets
+            100 * (d.measures[s].strategy_shares.get(name) or 0.0) if s in d.measures else 0.0
+            for s in sets
         ]
-        ax.bar(sets, shares, bottom=bottom, color=STRATEGY_COLOURS[name], label=STRATEGY_LABELS[name], width=0.6)
+        ax.bar(
+            sets,
+            shares,
+            bottom=bottom,
+            color=STRATEGY_COLOURS[name],
+            label=STRATEGY_LABELS[name],
+            width=0.6,
+        )
         bottom = [b + v for b, v in zip(bottom, shares)]
     _count_labels(ax, d, sets, "successes", "success")
     ax.set_ylabel("share of successes (%)")
@@ -177,8 +199,15 @@ def _count_labels(ax: Any, d: ParticipantData, sets: list[int], field: str, word
     """Above each set's 0-100 % bar, how many episodes it is a share of; room kept for them."""
     for s in sets:
         n = getattr(d.measures[s], field) if s in d.measures else 0
-        ax.text(s, 102, f"{n} {word}s" if n != 1 else f"1 {word}", ha="center", va="bottom", fontsize=8,
-                color="black" if n else "0.5")
+        ax.text(
+            s,
+            102,
+            f"{n} {word}s" if n != 1 else f"1 {word}",
+            ha="center",
+            va="bottom",
+            fontsize=8,
+            color="black" if n else "0.5",
+        )
     ax.set_ylim(0, 115)
     ax.set_yticks(range(0, 101, 25))
 
@@ -186,10 +215,18 @@ def _count_labels(ax: Any, d: ParticipantData, sets: list[int], field: str, word
 def draw_liability(ax: Any, d: ParticipantData, legend: bool = True) -> None:
     """Figure 7: robot-liable share from the bottom (left axis), human-liable from the top (right axis)."""
     sets = list(d.sets)
-    robot = [100 * _zero(d.measures[s].liability_shares.get("robot")) if s in d.measures else 0.0 for s in sets]
-    human = [100 * _zero(d.measures[s].liability_shares.get("human")) if s in d.measures else 0.0 for s in sets]
+    robot = [
+        100 * _zero(d.measures[s].liability_shares.get("robot")) if s in d.measures else 0.0
+        for s in sets
+    ]
+    human = [
+        100 * _zero(d.measures[s].liability_shares.get("human")) if s in d.measures else 0.0
+        for s in sets
+    ]
     ax.bar(sets, robot, color=LIABILITY_COLOURS["robot"], width=0.6, label="robot liable")
-    ax.bar(sets, human, bottom=robot, color=LIABILITY_COLOURS["human"], width=0.6, label="human liable")
+    ax.bar(
+        sets, human, bottom=robot, color=LIABILITY_COLOURS["human"], width=0.6, label="human liable"
+    )
     _count_labels(ax, d, sets, "failures", "failure")
     ax.set_ylabel("robot liable (%)")
     right = ax.twinx()  # the human's share reads downwards from the top, as in the thesis
@@ -203,8 +240,17 @@ def draw_liability(ax: Any, d: ParticipantData, legend: bool = True) -> None:
 
 
 def _no_data(ax: Any, text: str) -> None:
-    ax.text(0.5, 0.72, text, transform=ax.transAxes, ha="center", va="center", fontsize=9, color="0.3",
-            bbox=dict(facecolor="white", edgecolor="0.7", boxstyle="round"))
+    ax.text(
+        0.5,
+        0.72,
+        text,
+        transform=ax.transAxes,
+        ha="center",
+        va="center",
+        fontsize=9,
+        color="0.3",
+        bbox=dict(facecolor="white", edgecolor="0.7", boxstyle="round"),
+    )
 
 
 def _integer_ticks() -> Any:
@@ -222,8 +268,17 @@ def draw_preference(ax: Any, d: ParticipantData, legend: bool = True) -> None:
     series = metrics.preference_series(d.episodes)
     episodes = [e for e, *_ in series]
     ax.axhline(0, color="0.6", lw=1)
-    for key, index, label in (("palm_up", 2, "P_palm_up (human palm up)"), ("palm_down", 3, "P_palm_down (human palm down)")):
-        ax.plot(episodes, [_nan(row[index]) for row in series], color=P_COLOURS[key], lw=1.6, label=label)
+    for key, index, label in (
+        ("palm_up", 2, "P_palm_up (human palm up)"),
+        ("palm_down", 3, "P_palm_down (human palm down)"),
+    ):
+        ax.plot(
+            episodes,
+            [_nan(row[index]) for row in series],
+            color=P_COLOURS[key],
+            lw=1.6,
+            label=label,
+        )
     firsts: dict[int, int] = {}
     for episode, set_index, *_ in series:
         firsts.setdefault(set_index, episode)
@@ -231,7 +286,16 @@ def draw_preference(ax: Any, d: ParticipantData, legend: bool = True) -> None:
     for set_index, first in sorted(firsts.items()):
         if set_index != min(firsts):
             ax.axvline(first - 0.5, color="0.3", ls="--", lw=0.9)
-        ax.text(first, top, f" set {set_index}", transform=ax.get_xaxis_transform(), va="top", ha="left", fontsize=8, color="0.3")
+        ax.text(
+            first,
+            top,
+            f" set {set_index}",
+            transform=ax.get_xaxis_transform(),
+            va="top",
+            ha="left",
+            fontsize=8,
+            color="0.3",
+        )
     ax.set_xlabel("episode")
     ax.xaxis.set_major_locator(_integer_ticks())
     ax.set_ylabel("P_s = Q(drop) - Q(serve)\n> 0 drop preferred, < 0 serve")
@@ -248,7 +312,9 @@ def draw_preference(ax: Any, d: ParticipantData, legend: bool = True) -> None:
         _no_data(ax, "no P_s: a flat Q-table\nhas no approach phase")
 
     if legend:
-        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2, fontsize=8, frameon=False)
+        ax.legend(
+            loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2, fontsize=8, frameon=False
+        )
 
 
 def strip_category(row: dict[str, Any]) -> str:
@@ -263,7 +329,10 @@ def strip_category(row: dict[str, Any]) -> str:
 def draw_strip(ax: Any, d: ParticipantData, legend: bool = True) -> None:
     """Appendix A: one row per set (set 1 on top), one dot per episode in order."""
     style = {
-        **{s: dict(color=STRATEGY_COLOURS[s], marker="o", label=f"success, {STRATEGY_LABELS[s]}") for s in STRATEGY_COLOURS},
+        **{
+            s: dict(color=STRATEGY_COLOURS[s], marker="o", label=f"success, {STRATEGY_LABELS[s]}")
+            for s in STRATEGY_COLOURS
+        },
         "robot": dict(color=LIABILITY_COLOURS["robot"], marker="o", label="failure, robot liable"),
         "human": dict(color=LIABILITY_COLOURS["human"], marker="o", label="failure, human liable"),
         "unknown": dict(color="#e6e6e6", marker="o", label="failure, liability unknown"),
@@ -281,8 +350,17 @@ def draw_strip(ax: Any, d: ParticipantData, legend: bool = True) -> None:
             ys.append(s)
     for category, (xs, ys) in points.items():
         st = style[category]
-        ax.scatter(xs, ys, s=70 if longest <= 40 else 30, c=st["color"], marker=st["marker"],
-                   edgecolors="black", linewidths=0.6, label=st["label"], zorder=3)
+        ax.scatter(
+            xs,
+            ys,
+            s=70 if longest <= 40 else 30,
+            c=st["color"],
+            marker=st["marker"],
+            edgecolors="black",
+            linewidths=0.6,
+            label=st["label"],
+            zorder=3,
+        )
     ax.set_yticks(list(d.sets))
     ax.set_yticklabels([f"set {s}" for s in d.sets])
     ax.set_ylim(max(d.sets, default=1) + 0.6, min(d.sets, default=1) - 0.6)
@@ -294,20 +372,40 @@ def draw_strip(ax: Any, d: ParticipantData, legend: bool = True) -> None:
         _no_data(ax, "no episodes yet")
     ax.grid(axis="x", alpha=0.2)
     if legend:
-        order = [k for k in ("S1", "S2", "S3", "S?", "robot", "human", "unknown", "aborted") if k in points]
+        order = [
+            k
+            for k in ("S1", "S2", "S3", "S?", "robot", "human", "unknown", "aborted")
+            if k in points
+        ]
         handles, labels = ax.get_legend_handles_labels()
         by_label = dict(zip(labels, handles))
         wanted = [style[k]["label"] for k in order]
-        ax.legend([by_label[w] for w in wanted], wanted, loc="upper center", bbox_to_anchor=(0.5, -0.2),
-                  ncol=4, fontsize=8, frameon=False)
+        ax.legend(
+            [by_label[w] for w in wanted],
+            wanted,
+            loc="upper center",
+            bbox_to_anchor=(0.5, -0.2),
+            ncol=4,
+            fontsize=8,
+            frameon=False,
+        )
 
 
 DRAW = {
     "fig5_strategies.png": (draw_strategies, "Strategies of the successful handovers per set"),
-    "fig6_performance_fluency.png": (draw_performance_fluency, "Performance rate and perceived fluency per set"),
+    "fig6_performance_fluency.png": (
+        draw_performance_fluency,
+        "Performance rate and perceived fluency per set",
+    ),
     "fig7_liability.png": (draw_liability, "Relative liability of the failures per set"),
-    "fig8_preference.png": (draw_preference, "Action preference in the approach phase, after every episode"),
-    "episode_strip.png": (draw_strip, "Every episode: strategy of successes, liability of failures"),
+    "fig8_preference.png": (
+        draw_preference,
+        "Action preference in the approach phase, after every episode",
+    ),
+    "episode_strip.png": (
+        draw_strip,
+        "Every episode: strategy of successes, liability of failures",
+    ),
 }
 SIZES = {"fig8_preference.png": (9.0, 4.2), "episode_strip.png": (9.0, 3.8)}
 
@@ -333,8 +431,20 @@ def participant_figure(name: str, d: ParticipantData, path: Path) -> Path:
 
 def _legend_rank(label: str) -> tuple[int, str]:
     """Legends list strategies S1..S3, then robot, then human, then the rest."""
-    order = ("performance", "perceived", "P_palm_up", "P_palm_down", "S1", "S2", "S3", "strategy unknown", "robot",
-             "human", "unknown", "aborted")
+    order = (
+        "performance",
+        "perceived",
+        "P_palm_up",
+        "P_palm_down",
+        "S1",
+        "S2",
+        "S3",
+        "strategy unknown",
+        "robot",
+        "human",
+        "unknown",
+        "aborted",
+    )
     for rank, key in enumerate(order):
         if key in label:
             return rank, label
@@ -363,8 +473,14 @@ def study_figure(name: str, data: Sequence[ParticipantData], path: Path) -> Path
             handles.setdefault(label, h)
     if handles:
         labels = sorted(handles, key=_legend_rank)
-        fig.legend([handles[k] for k in labels], labels, loc="outside lower center", ncol=min(4, len(labels)),
-                   fontsize=8, frameon=False)
+        fig.legend(
+            [handles[k] for k in labels],
+            labels,
+            loc="outside lower center",
+            ncol=min(4, len(labels)),
+            fontsize=8,
+            frameon=False,
+        )
     fig.suptitle(title, fontsize=12)
     fig.savefig(path)
     return path
@@ -382,7 +498,11 @@ def _share(value: float | None) -> str:
 
 
 def _num(value: float | None, fmt: str = "+.2f") -> str:
-    return "–" if value is None or (isinstance(value, float) and math.isnan(value)) else format(value, fmt)
+    return (
+        "–"
+        if value is None or (isinstance(value, float) and math.isnan(value))
+        else format(value, fmt)
+    )
 
 
 def _slope(points: Sequence[tuple[float, float]]) -> float | None:
@@ -447,7 +567,9 @@ def indicators(d: ParticipantData) -> Indicators:
         r2_robot_share=robot,
         r2_slope=slope,
         r2_episodes_to_criterion=metrics.episodes_to_criterion([e["outcome"] for e in d.episodes]),
-        r3_shared_goal={s: v[SHARED_GOAL] for s, v in sorted(d.perception.items()) if SHARED_GOAL in v},
+        r3_shared_goal={
+            s: v[SHARED_GOAL] for s, v in sorted(d.perception.items()) if SHARED_GOAL in v
+        },
         r3_interviewed_q1="Q1" in d.interviewed,
         r4_sign_changes_after_set_2={
             "P_palm_up": metrics.sign_changes([e.get("p_palm_up") for e in late]),
@@ -470,7 +592,9 @@ def summary_section(d: ParticipantData, figures: Sequence[str] = ()) -> str:
         m = d.measures.get(s)
         p = d.perception.get(s, {})
         if m is None:
-            lines.append(f"| {s} | 0 | – | – | – | – | – | – | – | – | {_num(p.get(qs.OVERALL), '.2f')} | {_num(p.get(SHARED_GOAL), '.2f')} |")
+            lines.append(
+                f"| {s} | 0 | – | – | – | – | – | – | – | – | {_num(p.get(qs.OVERALL), '.2f')} | {_num(p.get(SHARED_GOAL), '.2f')} |"
+            )
             continue
         lines.append(
             f"| {s} | {m.episodes} | {_pct(m.performance_rate)} | {_share(m.strategy_shares['S1'])} | "
@@ -480,15 +604,25 @@ def summary_section(d: ParticipantData, figures: Sequence[str] = ()) -> str:
             f"{_num(p.get(qs.OVERALL), '.2f')} | {_num(p.get(SHARED_GOAL), '.2f')} |"
         )
     ind = indicators(d)
-    dominant = ", ".join(
-        f"set {s}: {name} {_share(share)}" if name else f"set {s}: no successes"
-        for s, (name, share) in ind.r1_dominant.items()
-    ) or "no episodes"
+    dominant = (
+        ", ".join(
+            f"set {s}: {name} {_share(share)}" if name else f"set {s}: no successes"
+            for s, (name, share) in ind.r1_dominant.items()
+        )
+        or "no episodes"
+    )
     converged = {True: "yes", False: "no", None: "–"}[ind.r1_converged]
-    robot = ", ".join(f"set {s}: {_share(v)}" for s, v in ind.r2_robot_share.items()) or "no episodes"
-    shared = ", ".join(f"set {s}: {v:.2f}" for s, v in ind.r3_shared_goal.items()) or "no questionnaire answers"
+    robot = (
+        ", ".join(f"set {s}: {_share(v)}" for s, v in ind.r2_robot_share.items()) or "no episodes"
+    )
+    shared = (
+        ", ".join(f"set {s}: {v:.2f}" for s, v in ind.r3_shared_goal.items())
+        or "no questionnaire answers"
+    )
     mean_shared = (
-        f"; mean {sum(ind.r3_shared_goal.values()) / len(ind.r3_shared_goal):.2f}" if ind.r3_shared_goal else ""
+        f"; mean {sum(ind.r3_shared_goal.values()) / len(ind.r3_shared_goal):.2f}"
+        if ind.r3_shared_goal
+        else ""
     )
     changes = ", ".join(f"{k} {v}" for k, v in ind.r4_sign_changes_after_set_2.items())
     switch = {True: "yes", False: "no", None: "–"}[ind.r4_strategy_switch_late]
@@ -531,9 +665,13 @@ def make_report(store: Store, out: Path, participants: Sequence[str] | None = No
     """Figures per participant (out/<participant>/) and, for several, per study (out/); summary.md."""
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out {out}: exists and is not a folder")
-    pids = list(participants) if participants is not None else [p["id"] for p in store.participants()]
+    pids = (
+        list(participants) if participants is not None else [p["id"] for p in store.participants()]
+    )
     if not pids:
-        raise UsageError(f"no participants in {store.where}; run `colearn simulate` or `colearn run` first")
+        raise UsageError(
+            f"no participants in {store.where}; run `colearn simulate` or `colearn run` first"
+        )
     data = [load_participant(store, pid) for pid in pids]
     out.mkdir(parents=True, exist_ok=True)
     figures: list[Path] = []
@@ -558,10 +696,17 @@ def make_report(store: Store, out: Path, participants: Sequence[str] | None = No
         "",
     ]
     if panels:
-        head += ["Study figures (one panel per participant): " + ", ".join(f"[{n}]({n})" for n in FIGURES), ""]
+        head += [
+            "Study figures (one panel per participant): "
+            + ", ".join(f"[{n}]({n})" for n in FIGURES),
+            "",
+        ]
     elif len(data) > MAX_PANELS:
-        head += [f"No study figures: more than {MAX_PANELS} participants would not fit one panel each "
-                 "(each participant's figures are in their folder).", ""]
+        head += [
+            f"No study figures: more than {MAX_PANELS} participants would not fit one panel each "
+            "(each participant's figures are in their folder).",
+            "",
+        ]
     summary.write_text("\n".join(head + sections), encoding="utf-8")
     return ReportResult(figures=figures, summary=summary, participants=pids)
 

@@ -34,7 +34,15 @@ from colearn_cli.core.world import World, WorldError
 from colearn_cli.errors import UsageError
 from colearn_cli.store import EpisodeRow, Store, StoreError, default_db_path
 from colearn_cli.study import PER_EPISODE, Study, StudyControl, WorldClock
-from colearn_cli.wiring import WORLDS, WiringError, colearn_version, command_line, load_human, make_world, streams
+from colearn_cli.wiring import (
+    WORLDS,
+    WiringError,
+    colearn_version,
+    command_line,
+    load_human,
+    make_world,
+    streams,
+)
 
 KEYBOARD: Final = "keyboard"
 INTERRUPTED: Final = "aborted: interrupted (the run stopped before the episode was committed)"
@@ -46,7 +54,9 @@ PAUSING: Final = "pausing"  # pause asked during an episode: it pauses when the 
 PAUSED: Final = "paused"
 STOPPING: Final = "stopping"  # emergency stop asked; the episode is being aborted
 STOPPED: Final = "stopped"  # after an emergency stop: robot stopped, set paused
-WATCHDOG: Final = "watchdog"  # the real robot's watchdog stopped it: set paused until the experimenter resumes
+WATCHDOG: Final = (
+    "watchdog"  # the real robot's watchdog stopped it: set paused until the experimenter resumes
+)
 BETWEEN: Final = "between_sets"  # questionnaire / interview
 QUITTING: Final = "quitting"
 FINISHED: Final = "finished"
@@ -72,7 +82,9 @@ class RunOptions:
     speed: float | None = 1.0  # real-time factor of a simulated world; None: as fast as it runs
     hardware: str | None = None  # --world ros
     gui: bool = False  # pybullet window
-    game: bool = False  # --world ros: the participant plays the asteroid game (colearn game --connect)
+    game: bool = (
+        False  # --world ros: the participant plays the asteroid game (colearn game --connect)
+    )
     autostart: bool = False  # start each set at once (headless); else wait for start()
 
 
@@ -109,7 +121,9 @@ class ParticipantLock:
 def _protocol_for(store: Store, participant: dict[str, Any], name: str | None) -> Protocol:
     """The values the participant was enrolled with; --protocol may change them only before
     the first set has begun."""
-    stored = protocol_from_dict(json.loads(participant["protocol_json"]), name=participant["protocol_name"])
+    stored = protocol_from_dict(
+        json.loads(participant["protocol_json"]), name=participant["protocol_name"]
+    )
     if name is None:
         return stored
     proto = load_protocol(name)
@@ -122,9 +136,13 @@ def _protocol_for(store: Store, participant: dict[str, Any], name: str | None) -
             "its values cannot change now (leave --protocol out)"
         )
     with store.atomic():
-        store.conn.execute("UPDATE participants SET protocol_name = ?, protocol_json = ? WHERE id = ?",
-                           (proto.name, json.dumps(proto.as_dict(), sort_keys=True), pid))
-        store.audit(pid, "protocol_changed", {"from": participant["protocol_name"], "to": proto.name})
+        store.conn.execute(
+            "UPDATE participants SET protocol_name = ?, protocol_json = ? WHERE id = ?",
+            (proto.name, json.dumps(proto.as_dict(), sort_keys=True), pid),
+        )
+        store.audit(
+            pid, "protocol_changed", {"from": participant["protocol_name"], "to": proto.name}
+        )
     return proto
 
 
@@ -145,14 +163,18 @@ def _clock(speed: float | None, world: World) -> Clock:
     return ScaledClock(speed)
 
 
-def _build_world(opts: RunOptions, protocol: Protocol, seed: int) -> tuple[World, Any, Protocol, Clock]:
+def _build_world(
+    opts: RunOptions, protocol: Protocol, seed: int
+) -> tuple[World, Any, Protocol, Clock]:
     """(world, human model or None, protocol as run, clock)."""
     from colearn_cli.worlds.paced import PacedWorld
 
     if opts.world not in WORLDS:
         raise UsageError(f"--world {opts.world!r} is not allowed; allowed: {', '.join(WORLDS)}")
     if opts.speed is not None and opts.speed <= 0:
-        raise UsageError(f"--speed {opts.speed} is not allowed; allowed: a number > 0 (0 in the CLI: as fast as possible)")
+        raise UsageError(
+            f"--speed {opts.speed} is not allowed; allowed: a number > 0 (0 in the CLI: as fast as possible)"
+        )
     if opts.world == "ros":
         if opts.human is not None:
             raise UsageError("--human is for simulated worlds; --world ros senses the real person")
@@ -170,11 +192,15 @@ def _build_world(opts: RunOptions, protocol: Protocol, seed: int) -> tuple[World
         if opts.game:
             from colearn_cli.game.link import GameLink
 
-            link = GameLink(proto.as_dict(), port=int(proto.game_port), participant=opts.participant)
+            link = GameLink(
+                proto.as_dict(), port=int(proto.game_port), participant=opts.participant
+            )
             try:
                 link.start_in_thread()
             except OSError as exc:
-                raise UsageError(f"the game link cannot listen on port {proto.game_port} ({exc.strerror or exc})") from None
+                raise UsageError(
+                    f"the game link cannot listen on port {proto.game_port} ({exc.strerror or exc})"
+                ) from None
         try:
             world = make_ros_world(proto, hw, task_source=link)
         except WorldError as exc:
@@ -184,10 +210,12 @@ def _build_world(opts: RunOptions, protocol: Protocol, seed: int) -> tuple[World
         world.game_link = link  # type: ignore[attr-defined]
         return world, None, proto, RealClock()
     if opts.game:
-        raise UsageError("--game is for --world ros; a simulated human plays its own secondary task")
+        raise UsageError(
+            "--game is for --world ros; a simulated human plays its own secondary task"
+        )
     spec = opts.human or KEYBOARD
     if spec == KEYBOARD:
-        from colearn_cli.keyboard_human import KeyboardHuman
+        from colearn_cli.live.keyboard_human import KeyboardHuman
 
         if opts.speed is None:
             raise UsageError("--human keyboard needs a real-time world; leave --speed at 1")
@@ -206,7 +234,9 @@ def open_run(opts: RunOptions, listener: Listener | None = None) -> LiveRun:
     """Check the request, lock the participant, and build the run; raises one-line errors."""
     path = default_db_path(opts.db)
     if not path.exists():
-        raise StoreError(f"{path}: no such database; enrol a participant first with `colearn participant add`")
+        raise StoreError(
+            f"{path}: no such database; enrol a participant first with `colearn participant add`"
+        )
     lock = ParticipantLock(path, opts.participant)
     lock.acquire()
     store = ops = None
@@ -214,7 +244,9 @@ def open_run(opts: RunOptions, listener: Listener | None = None) -> LiveRun:
         store = Store(path)
         participant = store.participant(opts.participant)
         if participant is None:
-            raise StoreError(f"unknown participant {opts.participant} in {store.where}; see `colearn participant list`")
+            raise StoreError(
+                f"unknown participant {opts.participant} in {store.where}; see `colearn participant list`"
+            )
         pid = participant["id"]
         if participant["status"] == "finished":
             raise StoreError(f"participant {pid} has finished every set; nothing to run")
@@ -227,17 +259,33 @@ def open_run(opts: RunOptions, listener: Listener | None = None) -> LiveRun:
         marker = _marker(store, pid)
         started = bool(sets) or checkpoint is not None or marker is not None
         if opts.set_index is not None and sets.get(opts.set_index, {}).get("status") == "finished":
-            raise UsageError(f"--set {opts.set_index}: set {opts.set_index} of {pid} is finished; "
-                             f"allowed: a set not yet finished")
+            raise UsageError(
+                f"--set {opts.set_index}: set {opts.set_index} of {pid} is finished; "
+                f"allowed: a set not yet finished"
+            )
         if started and not opts.resume and opts.set_index is None:
-            raise UsageError(f"participant {pid} has begun (sets so far: {len(sets)}); continue with --resume, "
-                             "or start a given set with --set N")
+            raise UsageError(
+                f"participant {pid} has begun (sets so far: {len(sets)}); continue with --resume, "
+                "or start a given set with --set N"
+            )
         seed = _participant_seed(store, participant)
         world, human, run_protocol, clock = _build_world(opts, protocol, seed)
         agent = make_agent(run_protocol, streams(seed, 0).agent)
-        ops = Store(path)  # the console's writes (notes, overrides, pauses, answers) on their own connection
-        return LiveRun(opts, store=store, ops=ops, lock=lock, protocol=run_protocol, world=world,
-                       human=human, agent=agent, clock=clock, listener=listener)
+        ops = Store(
+            path
+        )  # the console's writes (notes, overrides, pauses, answers) on their own connection
+        return LiveRun(
+            opts,
+            store=store,
+            ops=ops,
+            lock=lock,
+            protocol=run_protocol,
+            world=world,
+            human=human,
+            agent=agent,
+            clock=clock,
+            listener=listener,
+        )
     except BaseException:
         if ops is not None:
             ops.close()
@@ -267,26 +315,65 @@ def recover_interrupted(store: Store, pid: str, agent: QLearner) -> int | None:
         eps = float(marker["epsilon"])
         prefs = {"palm_up": agent.preference("palm_up"), "palm_down": agent.preference("palm_down")}
         res = EpisodeResult(
-            ABORTED, None, None, 0.0,
+            ABORTED,
+            None,
+            None,
+            0.0,
             max(0.0, marker["seen_mono"] - marker["started_mono"]) if running else 0.0,
-            None, None, INTERRUPTED, (), eps, eps, 0.0, 0.0, 0.0, None, prefs,
+            None,
+            None,
+            INTERRUPTED,
+            (),
+            eps,
+            eps,
+            0.0,
+            0.0,
+            0.0,
+            None,
+            prefs,
         )
-        store.write_episodes([EpisodeRow(
-            pid, episode, int(marker["set_index"]), marker["session_id"], res, agent.q.tolist(),
-            float(marker["set_clock_start_s"]), float(marker["started_wall"]), float(marker["seen_wall"]),
-            float(marker["started_mono"]), float(marker["seen_mono"]),
-        )])
-        store.audit(pid, "episode_interrupted", {"episode": episode, "set": int(marker["set_index"]),
-                                                 "stage": marker["stage"]})
+        store.write_episodes(
+            [
+                EpisodeRow(
+                    pid,
+                    episode,
+                    int(marker["set_index"]),
+                    marker["session_id"],
+                    res,
+                    agent.q.tolist(),
+                    float(marker["set_clock_start_s"]),
+                    float(marker["started_wall"]),
+                    float(marker["seen_wall"]),
+                    float(marker["started_mono"]),
+                    float(marker["seen_mono"]),
+                )
+            ]
+        )
+        store.audit(
+            pid,
+            "episode_interrupted",
+            {"episode": episode, "set": int(marker["set_index"]), "stage": marker["stage"]},
+        )
     return episode
 
 
 class LiveRun:
     """A live study for one participant: the Study, its world, the experimenter's controls."""
 
-    def __init__(self, opts: RunOptions, *, store: Store, ops: Store, lock: ParticipantLock,
-                 protocol: Protocol, world: World, human: Any, agent: QLearner, clock: Clock,
-                 listener: Listener | None = None) -> None:
+    def __init__(
+        self,
+        opts: RunOptions,
+        *,
+        store: Store,
+        ops: Store,
+        lock: ParticipantLock,
+        protocol: Protocol,
+        world: World,
+        human: Any,
+        agent: QLearner,
+        clock: Clock,
+        listener: Listener | None = None,
+    ) -> None:
         self.opts = opts
         self.pid = opts.participant
         self.store = store
@@ -317,18 +404,37 @@ class LiveRun:
         self._thread: threading.Thread | None = None
         self._done = threading.Event()  # run() has returned
         self.started_mono: float | None = None  # time.monotonic() of the last start / resume
-        self.study = Study(protocol=protocol, participant_id=self.pid, world=world, agent=agent, store=store,
-                           clock=clock, session_id=None, commit=PER_EPISODE, emit=self._on_event,
-                           control=self.control, between_sets=self._between_sets)
-        self.start_set, self.start_elapsed = self._start_point()  # may refuse: before the session row
+        self.study = Study(
+            protocol=protocol,
+            participant_id=self.pid,
+            world=world,
+            agent=agent,
+            store=store,
+            clock=clock,
+            session_id=None,
+            commit=PER_EPISODE,
+            emit=self._on_event,
+            control=self.control,
+            between_sets=self._between_sets,
+        )
+        self.start_set, self.start_elapsed = (
+            self._start_point()
+        )  # may refuse: before the session row
         self.session_id = store.begin_session(
-            self.pid, world=opts.world, human=(opts.human or (KEYBOARD if opts.world != "ros" else None)),
-            command=command_line(), wall=clock.wall(), mono=clock.now(), resumed=opts.resume,
+            self.pid,
+            world=opts.world,
+            human=(opts.human or (KEYBOARD if opts.world != "ros" else None)),
+            command=command_line(),
+            wall=clock.wall(),
+            mono=clock.now(),
+            resumed=opts.resume,
             version=colearn_version(),
         )
         self.study.session_id = self.session_id
         self.game_link = getattr(world, "game_link", None)
-        self._pause_cause: str | None = None  # why a PAUSING run pauses (operator, game_disconnected)
+        self._pause_cause: str | None = (
+            None  # why a PAUSING run pauses (operator, game_disconnected)
+        )
         self.refusal: str | None = None  # why the last start() was refused, for the console
         #: the watchdog's cause while the set waits for the experimenter (a real robot's stop)
         self.watchdog_cause: str | None = None
@@ -352,15 +458,25 @@ class LiveRun:
         sets = {r["set_index"]: r for r in self.store.sets(self.pid)}
         if start > self.protocol.sets or sets.get(start, {}).get("status") == "finished":
             # a `--set N` run may have left an earlier set undone: resume with the first such
-            undone = [i for i in range(1, self.protocol.sets + 1) if sets.get(i, {}).get("status") != "finished"]
+            undone = [
+                i
+                for i in range(1, self.protocol.sets + 1)
+                if sets.get(i, {}).get("status") != "finished"
+            ]
             if undone and undone[0] != start:
                 start = undone[0]
                 row = sets.get(start)
-                elapsed = float(row["elapsed_s"]) if row is not None and row["status"] == "running" else 0.0
+                elapsed = (
+                    float(row["elapsed_s"])
+                    if row is not None and row["status"] == "running"
+                    else 0.0
+                )
         if opts.set_index is not None:
             if opts.resume and opts.set_index != start:
-                raise UsageError(f"--set {opts.set_index} --resume: the run to resume is in set {start}; "
-                                 f"allowed: --set {start} or no --set")
+                raise UsageError(
+                    f"--set {opts.set_index} --resume: the run to resume is in set {start}; "
+                    f"allowed: --set {start} or no --set"
+                )
             if opts.set_index != start:
                 start, elapsed = opts.set_index, 0.0
         return start, elapsed
@@ -376,7 +492,11 @@ class LiveRun:
                 if self.state != QUITTING:
                     self.store.set_status(self.pid, "finished")
             else:
-                if self.start_set > 1 and self.start_elapsed == 0 and self.questionnaire_due(self.start_set - 1):
+                if (
+                    self.start_set > 1
+                    and self.start_elapsed == 0
+                    and self.questionnaire_due(self.start_set - 1)
+                ):
                     self._between_sets(self.start_set - 1)  # the questionnaire a kill interrupted
                 if self.opts.autostart:
                     if self.game_link is not None:
@@ -455,15 +575,32 @@ class LiveRun:
                 self.in_episode = False
                 set_clock = self.study.set_clock
                 res = payload["result"]
-                if (self.state == RUNNING and res.outcome == ABORTED and "game disconnected" in res.end_cause
-                        and set_clock is not None and set_clock.left() > 0):
+                if (
+                    self.state == RUNNING
+                    and res.outcome == ABORTED
+                    and "game disconnected" in res.end_cause
+                    and set_clock is not None
+                    and set_clock.left() > 0
+                ):
                     # the participant's game went away: no more episodes until it is back
                     self.control.running.clear()
                     self.state, self._pause_cause = PAUSING, "game_disconnected"
-                if res.outcome == ABORTED and res.end_cause.startswith(WATCHDOG_CAUSE) and self.state != QUITTING:
-                    self._watchdog_stopped(res.end_cause[len("aborted: "):], set_clock)
-                if self.state in (PAUSING, STOPPING) and set_clock is not None and set_clock.left() > 0:
-                    reason = (self._pause_cause or "operator") if self.state == PAUSING else "emergency_stop"
+                if (
+                    res.outcome == ABORTED
+                    and res.end_cause.startswith(WATCHDOG_CAUSE)
+                    and self.state != QUITTING
+                ):
+                    self._watchdog_stopped(res.end_cause[len("aborted: ") :], set_clock)
+                if (
+                    self.state in (PAUSING, STOPPING)
+                    and set_clock is not None
+                    and set_clock.left() > 0
+                ):
+                    reason = (
+                        (self._pause_cause or "operator")
+                        if self.state == PAUSING
+                        else "emergency_stop"
+                    )
                     self._pause_cause = None
                     self._open_pause(reason)
                     self.state = PAUSED if self.state == PAUSING else STOPPED
@@ -478,7 +615,9 @@ class LiveRun:
         if kind == "committed":
             # after the console has it: a kill before this line leaves a mark of a stored
             # episode, which the resume recognises and drops
-            self.store.conn.execute("DELETE FROM live_episodes WHERE participant_id = ?", (self.pid,))
+            self.store.conn.execute(
+                "DELETE FROM live_episodes WHERE participant_id = ?", (self.pid,)
+            )
             if self.game_link is not None:
                 from colearn_cli.game.attach import store_new_game_events
 
@@ -507,17 +646,25 @@ class LiveRun:
         log = getattr(self.world, "stop_log", None)
         if not log:
             return
-        new = list(log[self._stops_written:])
+        new = list(log[self._stops_written :])
         now_mono, now_wall = time.monotonic(), time.time()
         for trip in new:
             delay = trip.stop_delay_s
-            store.audit(self.pid, "watchdog_stop", {
-                "episode": episode, "set": set_index, "cause": trip.cause, "stream": trip.stream,
-                "detected_mono": trip.detected_at, "last_fresh_mono": trip.last_fresh_at,
-                "stop_commanded_mono": trip.stop_commanded_at,
-                "stop_delay_ms": None if delay is None else round(delay * 1000, 3),
-                "detected_wall": now_wall - (now_mono - trip.detected_at),
-            })
+            store.audit(
+                self.pid,
+                "watchdog_stop",
+                {
+                    "episode": episode,
+                    "set": set_index,
+                    "cause": trip.cause,
+                    "stream": trip.stream,
+                    "detected_mono": trip.detected_at,
+                    "last_fresh_mono": trip.last_fresh_at,
+                    "stop_commanded_mono": trip.stop_commanded_at,
+                    "stop_delay_ms": None if delay is None else round(delay * 1000, 3),
+                    "detected_wall": now_wall - (now_mono - trip.detected_at),
+                },
+            )
         self._stops_written += len(new)
 
     def _forward(self, kind: str, payload: dict[str, Any]) -> None:
@@ -535,8 +682,19 @@ class LiveRun:
             " epsilon, started_wall, started_mono, seen_wall, seen_mono) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)"
             " ON CONFLICT(participant_id) DO UPDATE SET stage = excluded.stage, seen_wall = excluded.seen_wall,"
             " seen_mono = excluded.seen_mono",
-            (self.pid, self.episode, self.study.set_index, self.session_id, stage,
-             sc.elapsed() if sc is not None else 0.0, self.agent.epsilon, wall, mono, wall, mono),
+            (
+                self.pid,
+                self.episode,
+                self.study.set_index,
+                self.session_id,
+                stage,
+                sc.elapsed() if sc is not None else 0.0,
+                self.agent.epsilon,
+                wall,
+                mono,
+                wall,
+                mono,
+            ),
         )
 
     def _between_sets(self, set_index: int) -> None:
@@ -567,8 +725,10 @@ class LiveRun:
             if self.state not in (WAITING, PAUSED, STOPPED, WATCHDOG):
                 return False
             if self.game_link is not None and not self.game_link.connected:
-                self.refusal = (f"the participant's game is not connected: colearn game --connect "
-                                f"127.0.0.1:{self.game_link.port}")
+                self.refusal = (
+                    f"the participant's game is not connected: colearn game --connect "
+                    f"127.0.0.1:{self.game_link.port}"
+                )
                 return False
             self._acknowledge_watchdog()
             self._close_pause()
@@ -591,8 +751,11 @@ class LiveRun:
         if callable(acknowledge):
             acknowledge()
         self.watchdog_cause = None
-        self.ops.audit(self.pid, "watchdog_acknowledged", {"cause": cause, "set": self.study.set_index,
-                                                           "episode": self.episode})
+        self.ops.audit(
+            self.pid,
+            "watchdog_acknowledged",
+            {"cause": cause, "set": self.study.set_index, "episode": self.episode},
+        )
 
     def mark_object(self, outcome: str) -> bool:
         """The experimenter's judgement of the object on the real robot (success: the person
@@ -680,7 +843,9 @@ class LiveRun:
             self._interrupt()
         if not simulated:
             self.world.stop()  # a real robot stops from here; a simulated one in its study thread
-        self.ops.audit(self.pid, "emergency_stop", {"episode": self.episode, "set": self.study.set_index})
+        self.ops.audit(
+            self.pid, "emergency_stop", {"episode": self.episode, "set": self.study.set_index}
+        )
         self._forward("state", {})
 
     def can_quit(self) -> bool:
@@ -716,15 +881,24 @@ class LiveRun:
         text = text.strip()
         if not text:
             raise UsageError("an empty note is not stored")
-        self.ops.add_note(self.pid, text, set_index=self.study.set_index, episode=self.episode,
-                          wall=self.clock.wall() if wall is None else wall,
-                          mono=self.clock.now() if mono is None else mono)
+        self.ops.add_note(
+            self.pid,
+            text,
+            set_index=self.study.set_index,
+            episode=self.episode,
+            wall=self.clock.wall() if wall is None else wall,
+            mono=self.clock.now() if mono is None else mono,
+        )
 
     def last_failure(self) -> dict[str, Any] | None:
-        rows = list(self.ops.db.query(
-            "SELECT e.episode, e.liability, o.override FROM episodes e LEFT JOIN liability_overrides o"
-            " ON o.participant_id = e.participant_id AND o.episode = e.episode"
-            " WHERE e.participant_id = ? AND e.outcome = 'failure' ORDER BY e.episode DESC LIMIT 1", [self.pid]))
+        rows = list(
+            self.ops.db.query(
+                "SELECT e.episode, e.liability, o.override FROM episodes e LEFT JOIN liability_overrides o"
+                " ON o.participant_id = e.participant_id AND o.episode = e.episode"
+                " WHERE e.participant_id = ? AND e.outcome = 'failure' ORDER BY e.episode DESC LIMIT 1",
+                [self.pid],
+            )
+        )
         return rows[0] if rows else None
 
     def override_liability(self, episode: int, override: str, reason: str | None = None) -> None:
@@ -735,7 +909,9 @@ class LiveRun:
         from colearn_cli.store import questionnaire as qs
 
         done = {s["set_index"]: s["status"] for s in self.ops.sets(self.pid)}
-        return done.get(set_index) == "finished" and set_index not in qs.answered_sets(self.ops, self.pid)
+        return done.get(set_index) == "finished" and set_index not in qs.answered_sets(
+            self.ops, self.pid
+        )
 
     def interview_due(self) -> bool:
         from colearn_cli.store import questionnaire as qs
@@ -772,8 +948,9 @@ class LiveRun:
         sc = self.study.set_clock
         if sc is not None:
             sc.pause()
-        self._pause_id = self.ops.begin_pause(self.pid, self.study.set_index, reason,
-                                              self.clock.wall(), self.clock.now())
+        self._pause_id = self.ops.begin_pause(
+            self.pid, self.study.set_index, reason, self.clock.wall(), self.clock.now()
+        )
         self._pause_reason = reason
 
     def _close_pause(self) -> None:
@@ -792,13 +969,19 @@ class LiveRun:
         if self.closed:
             return
         thread = self._thread
-        if thread is not None and thread is not threading.current_thread() and not self._done.is_set():
+        if (
+            thread is not None
+            and thread is not threading.current_thread()
+            and not self._done.is_set()
+        ):
             # (a worker thread may belong to a pool and outlive the run: wait for the run, not the thread)
             self.shutdown("the run closed")
             self._done.wait(timeout=30)
         self.closed = True
         try:
-            self._audit_stops(self.store, self.episode, self.study.set_index)  # a stop after the last commit
+            self._audit_stops(
+                self.store, self.episode, self.study.set_index
+            )  # a stop after the last commit
             self.store.end_session(self.session_id, self.clock.wall())
         finally:
             try:
@@ -814,11 +997,20 @@ class LiveRun:
 def episode_row(episode: int, set_index: int, res: EpisodeResult) -> dict[str, Any]:
     """One episode as the console's log and the metrics read it."""
     return {
-        "episode": episode, "set_index": set_index, "outcome": res.outcome, "score": res.score,
-        "strategy": res.strategy, "liability": res.liability, "liability_override": None,
-        "end_cause": res.end_cause, "steps": len(res.steps), "explored": sum(s.explored for s in res.steps),
-        "epsilon_after": res.epsilon_after, "p_palm_up": res.preference.get("palm_up"),
-        "p_palm_down": res.preference.get("palm_down"), "duration_s": res.duration_s,
+        "episode": episode,
+        "set_index": set_index,
+        "outcome": res.outcome,
+        "score": res.score,
+        "strategy": res.strategy,
+        "liability": res.liability,
+        "liability_override": None,
+        "end_cause": res.end_cause,
+        "steps": len(res.steps),
+        "explored": sum(s.explored for s in res.steps),
+        "epsilon_after": res.epsilon_after,
+        "p_palm_up": res.preference.get("palm_up"),
+        "p_palm_down": res.preference.get("palm_down"),
+        "duration_s": res.duration_s,
         "human_strategy": res.human_strategy,
     }
 
@@ -830,13 +1022,19 @@ def run_headless(run: LiveRun, out: Callable[[str], None] = print) -> None:
     def listen(kind: str, payload: dict[str, Any]) -> None:
         if kind == "committed":
             r = payload["row"]
-            out(f"committed {r['episode']} set {r['set_index']} {r['outcome']}"
+            out(
+                f"committed {r['episode']} set {r['set_index']} {r['outcome']}"
                 + (f" score {r['score']:.1f}" if r["score"] is not None else "")
-                + f" left {payload['left']:.1f}")
+                + f" left {payload['left']:.1f}"
+            )
         elif kind == "set_end":
-            out(f"set_end {payload['set']} episodes {payload['episodes']} successes {payload['successes']}")
+            out(
+                f"set_end {payload['set']} episodes {payload['episodes']} successes {payload['successes']}"
+            )
         elif kind == "between_sets":
-            out(f"questionnaire {payload['set']}: `colearn questionnaire --participant {run.pid} --set {payload['set']}`")
+            out(
+                f"questionnaire {payload['set']}: `colearn questionnaire --participant {run.pid} --set {payload['set']}`"
+            )
 
     run.listener = listen
     if run.recovered is not None:
@@ -845,6 +1043,8 @@ def run_headless(run: LiveRun, out: Callable[[str], None] = print) -> None:
     finished = run.store.participant(run.pid)["status"] == "finished"
     if run.watchdog_cause is not None and not finished:
         # nobody at a console to resume: the run ends; --resume is the experimenter's decision
-        out(f"watchdog stopped the robot: {run.watchdog_cause}; after checking, continue with "
-            f"`colearn run --participant {run.pid} --resume`")
+        out(
+            f"watchdog stopped the robot: {run.watchdog_cause}; after checking, continue with "
+            f"`colearn run --participant {run.pid} --resume`"
+        )
     out("finished" if finished else "stopped")

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import colearn_cli.gym  # noqa: F401  (registers colearn/Handover-v0)
-from colearn_cli.gym import ENV_ID, HandoverEnv
+import colearn_cli.sweeps.gym  # noqa: F401  (registers colearn/Handover-v0)
+from colearn_cli.sweeps.gym import ENV_ID, HandoverEnv
 
 
 def test_the_environment_passes_gymnasiums_env_checker():
@@ -41,7 +41,11 @@ def test_a_seeded_rollout_is_deterministic_and_scores_like_the_method():
     assert a == b
     for outcome, strategy, liability, score in a:
         assert outcome in ("success", "failure")
-        assert (10 <= score <= 30 and strategy in ("S1", "S2", "S3")) if outcome == "success" else (score == -10 and liability)
+        assert (
+            (10 <= score <= 30 and strategy in ("S1", "S2", "S3"))
+            if outcome == "success"
+            else (score == -10 and liability)
+        )
 
 
 def test_the_final_reward_is_the_step_penalty_plus_the_shared_score():
@@ -61,7 +65,9 @@ def test_an_invalid_action_index_is_taken_modulo_the_phase_actions():
     obs, info = env.reset(seed=1)
     assert info["phase"] == "start" and list(info["action_mask"]) == [1, 1, 0]
     obs, _, _, _, info = env.step(3)  # 3 mod 2 = 1: go_to_human
-    assert info["invalid_action"] and info["action"] == "go_to_human" and info["phase"] == "approach"
+    assert (
+        info["invalid_action"] and info["action"] == "go_to_human" and info["phase"] == "approach"
+    )
 
 
 def test_the_pybullet_world_passes_the_env_checker_too():

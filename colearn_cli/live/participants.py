@@ -69,8 +69,14 @@ class ParticipantSummary:
     note: str | None
 
 
-def enrol(store: Store, protocol: Protocol, pid: str | None = None, *, condition: str | None = None,
-          note: str | None = None) -> str:
+def enrol(
+    store: Store,
+    protocol: Protocol,
+    pid: str | None = None,
+    *,
+    condition: str | None = None,
+    note: str | None = None,
+) -> str:
     """Add a live participant (generated ID if none is given); returns the ID."""
     import numpy as np
 
@@ -84,30 +90,55 @@ def enrol(store: Store, protocol: Protocol, pid: str | None = None, *, condition
     else:
         check_participant_id(pid)
     layout = layout_name(make_agent(protocol, np.random.default_rng(0)))
-    store.add_participant(pid, protocol_name=protocol.name, protocol_values=protocol.as_dict(),
-                          layout=layout, kind="live", condition=condition, note=note)
+    store.add_participant(
+        pid,
+        protocol_name=protocol.name,
+        protocol_values=protocol.as_dict(),
+        layout=layout,
+        kind="live",
+        condition=condition,
+        note=note,
+    )
     return pid
 
 
 def summaries(store: Store, *, kind: str | None = None) -> list[ParticipantSummary]:
-    sets_done = dict(store.conn.execute(
-        "SELECT participant_id, COUNT(*) FROM sets WHERE status = 'finished' GROUP BY participant_id").fetchall())
-    episodes = dict(store.conn.execute(
-        "SELECT participant_id, COUNT(*) FROM episodes GROUP BY participant_id").fetchall())
+    sets_done = dict(
+        store.conn.execute(
+            "SELECT participant_id, COUNT(*) FROM sets WHERE status = 'finished' GROUP BY participant_id"
+        ).fetchall()
+    )
+    episodes = dict(
+        store.conn.execute(
+            "SELECT participant_id, COUNT(*) FROM episodes GROUP BY participant_id"
+        ).fetchall()
+    )
     out = []
     for p in store.participants():
         if kind is not None and p["kind"] != kind:
             continue
-        out.append(ParticipantSummary(p["id"], p["kind"], p["condition"], p["status"], p["protocol_name"],
-                                      int(sets_done.get(p["id"], 0)), int(episodes.get(p["id"], 0)),
-                                      float(p["created_wall"]), p["note"]))
+        out.append(
+            ParticipantSummary(
+                p["id"],
+                p["kind"],
+                p["condition"],
+                p["status"],
+                p["protocol_name"],
+                int(sets_done.get(p["id"], 0)),
+                int(episodes.get(p["id"], 0)),
+                float(p["created_wall"]),
+                p["note"],
+            )
+        )
     return out
 
 
 def require(store: Store, pid: str) -> dict[str, Any]:
     row = store.participant(pid)
     if row is None:
-        raise StoreError(f"unknown participant {pid} in {store.where}; see `colearn participant list`")
+        raise StoreError(
+            f"unknown participant {pid} in {store.where}; see `colearn participant list`"
+        )
     return row
 
 
@@ -125,16 +156,24 @@ def details(store: Store, pid: str) -> dict[str, Any]:
         "participant": row,
         "sets": per_set,
         "overall": measures(rows, pid, None),
-        "sessions": list(store.db.query("SELECT * FROM sessions WHERE participant_id = ? ORDER BY id", [pid])),
-        "pauses": list(store.db.query("SELECT * FROM pauses WHERE participant_id = ? ORDER BY id", [pid])),
-        "notes": list(store.db.query("SELECT * FROM notes WHERE participant_id = ? ORDER BY id", [pid])),
-        "in_progress": list(store.db.query("SELECT * FROM live_episodes WHERE participant_id = ?", [pid])),
+        "sessions": list(
+            store.db.query("SELECT * FROM sessions WHERE participant_id = ? ORDER BY id", [pid])
+        ),
+        "pauses": list(
+            store.db.query("SELECT * FROM pauses WHERE participant_id = ? ORDER BY id", [pid])
+        ),
+        "notes": list(
+            store.db.query("SELECT * FROM notes WHERE participant_id = ? ORDER BY id", [pid])
+        ),
+        "in_progress": list(
+            store.db.query("SELECT * FROM live_episodes WHERE participant_id = ?", [pid])
+        ),
     }
 
 
 def withdraw(store: Store, pid: str, reason: str | None = None) -> dict[str, int]:
     """Delete every row of the participant; only an audit entry of the deletion remains."""
-    from colearn_cli.runner import ParticipantLock
+    from colearn_cli.live.runner import ParticipantLock
 
     require(store, pid)
     reason = _check_text("--reason", reason)

@@ -13,7 +13,7 @@ from colearn_cli.cli.main import app
 from colearn_cli.core.protocol import ProtocolError, load_protocol
 from colearn_cli.errors import UsageError
 from colearn_cli.store import Store
-from colearn_cli.sweep import parse_vary, plan_sweep, run_sweep
+from colearn_cli.sweeps.sweep import parse_vary, plan_sweep, run_sweep
 
 # sets of 240 s instead of 600 s (about 50 episodes a run): the switcher still switches (after 30)
 SHORT = load_protocol("thesis").with_overrides({"set_seconds": 240}, origin="test")
@@ -22,8 +22,17 @@ PROFILES = ["switcher", "trainer"]
 
 # columns stamped with the machine's wall clock (time.time()) differ between two runs
 _WALL = {"created_wall", "updated_wall", "at_wall"}
-_TABLES = ("participants", "sessions", "sets", "episodes", "steps", "qtables", "checkpoints",
-           "sweep_runs", "run_measures")
+_TABLES = (
+    "participants",
+    "sessions",
+    "sets",
+    "episodes",
+    "steps",
+    "qtables",
+    "checkpoints",
+    "sweep_runs",
+    "run_measures",
+)
 
 
 def content(path: Path) -> dict[str, list[tuple]]:
@@ -52,19 +61,28 @@ def serial(tmp_path_factory) -> Path:
 
 def test_a_sweep_records_every_run_with_its_variant(serial):
     conn = sqlite3.connect(serial)
-    rows = conn.execute("SELECT p.variant_json, p.human, p.seed, p.status, r.variant_label FROM participants p"
-                        " JOIN sweep_runs r ON r.participant_id = p.id ORDER BY r.position").fetchall()
+    rows = conn.execute(
+        "SELECT p.variant_json, p.human, p.seed, p.status, r.variant_label FROM participants p"
+        " JOIN sweep_runs r ON r.participant_id = p.id ORDER BY r.position"
+    ).fetchall()
     assert len(rows) == 12
     assert {r[4] for r in rows} == {"lambda=0", "lambda=0.8"}
     assert {r[0] for r in rows} == {'{"lambda": 0.0}', '{"lambda": 0.8}'}
     assert {r[3] for r in rows} == {"finished"}
-    assert sorted({(r[1], r[2]) for r in rows}) == [(p, s) for p in ("switcher", "trainer") for s in (1, 2, 3)]
-    measures = conn.execute("SELECT COUNT(DISTINCT participant_id), COUNT(*) FROM run_measures").fetchone()
+    assert sorted({(r[1], r[2]) for r in rows}) == [
+        (p, s) for p in ("switcher", "trainer") for s in (1, 2, 3)
+    ]
+    measures = conn.execute(
+        "SELECT COUNT(DISTINCT participant_id), COUNT(*) FROM run_measures"
+    ).fetchone()
     assert measures[0] == 12
     # the switcher switches after 30 episodes: its re-adaptation is defined, the trainer's is not
-    readapt = dict(conn.execute(
-        "SELECT p.human, COUNT(m.value) FROM run_measures m JOIN participants p ON p.id = m.participant_id"
-        " WHERE m.measure = 'readaptation' GROUP BY p.human").fetchall())
+    readapt = dict(
+        conn.execute(
+            "SELECT p.human, COUNT(m.value) FROM run_measures m JOIN participants p ON p.id = m.participant_id"
+            " WHERE m.measure = 'readaptation' GROUP BY p.human"
+        ).fetchall()
+    )
     assert readapt["trainer"] == 0 and readapt["switcher"] > 0
 
 
@@ -99,8 +117,11 @@ def test_resume_skips_finished_runs(serial, tmp_path):
         assert store.conn.execute("SELECT COUNT(*) FROM sweep_runs").fetchone()[0] == 12
     # a resumed sweep holds the same data as one run straight through (row order aside)
     a, b = content(path), content(serial)
-    assert {t: sorted(map(repr, v)) for t, v in a.items() if t not in ("sessions", "sets", "episodes")} == \
-           {t: sorted(map(repr, v)) for t, v in b.items() if t not in ("sessions", "sets", "episodes")}
+    assert {
+        t: sorted(map(repr, v)) for t, v in a.items() if t not in ("sessions", "sets", "episodes")
+    } == {
+        t: sorted(map(repr, v)) for t, v in b.items() if t not in ("sessions", "sets", "episodes")
+    }
 
 
 def test_two_worker_processes_write_what_one_process_writes(serial, tmp_path):
@@ -113,18 +134,28 @@ def test_two_worker_processes_write_what_one_process_writes(serial, tmp_path):
 def test_dask_on_a_local_cluster_writes_what_local_workers_write(serial, tmp_path):
     distributed = pytest.importorskip("distributed")
     path = tmp_path / "e.db"
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False, protocol="tcp://", host="127.0.0.1",
-                                  dashboard_address=None) as cluster:
+    with distributed.LocalCluster(
+        n_workers=1,
+        threads_per_worker=2,
+        processes=False,
+        protocol="tcp://",
+        host="127.0.0.1",
+        dashboard_address=None,
+    ) as cluster:
         out = sweep(path, executor="dask", scheduler=cluster.scheduler_address)
     assert out.ran == 12
     assert content(path) == content(serial)
 
 
 def test_vary_values_are_validated_through_the_protocol():
-    factors, variants = parse_vary(["decomposition=true,false", "epsilon_rule=text,as_printed"], SHORT)
+    factors, variants = parse_vary(
+        ["decomposition=true,false", "epsilon_rule=text,as_printed"], SHORT
+    )
     assert factors == {"decomposition": [True, False], "epsilon_rule": ["text", "as_printed"]}
-    assert [v.label for v in variants][:2] == ["decomposition=true, epsilon_rule=text",
-                                              "decomposition=true, epsilon_rule=as_printed"]
+    assert [v.label for v in variants][:2] == [
+        "decomposition=true, epsilon_rule=text",
+        "decomposition=true, epsilon_rule=as_printed",
+    ]
     with pytest.raises(ProtocolError, match=r"--vary lambda: learning.lambda = .* out of range"):
         parse_vary(["lambda=0,1.5"], SHORT)
     with pytest.raises(ProtocolError, match="unknown key 'lamda'"):
@@ -137,7 +168,9 @@ def test_vary_values_are_validated_through_the_protocol():
 
 def test_the_thesis_configuration_is_the_reference():
     plan = plan_sweep("x", SHORT, ["decomposition=false,true", "reward=shared,binary"], PROFILES, 1)
-    assert plan.reference is not None and plan.reference.label == "decomposition=true, reward=shared"
+    assert (
+        plan.reference is not None and plan.reference.label == "decomposition=true, reward=shared"
+    )
     assert len(plan.runs) == 4 * 2 and len({r.participant_id for r in plan.runs}) == 8
 
 
@@ -154,7 +187,9 @@ def test_bad_sweep_options_are_one_line_and_exit_2(tmp_path):
         res = runner.invoke(app, ["sweep", "--db", str(tmp_path / "x.db"), "-q", *args])
         assert res.exit_code == 2, (args, res.output)
         lines = [l for l in res.output.splitlines() if l.strip()]
-        assert len(lines) == 1 and lines[0].startswith("colearn: error:") and words in lines[0], res.output
+        assert len(lines) == 1 and lines[0].startswith("colearn: error:") and words in lines[0], (
+            res.output
+        )
 
 
 def test_cli_sweep_then_report_writes_tables_and_a_figure_per_measure(tmp_path):
@@ -162,14 +197,36 @@ def test_cli_sweep_then_report_writes_tables_and_a_figure_per_measure(tmp_path):
     proto.write_text('name = "short"\nextends = "thesis"\n[study]\nset_seconds = 120\n')
     db, out = tmp_path / "s.db", tmp_path / "report"
     runner = CliRunner()
-    res = runner.invoke(app, ["sweep", "--db", str(db), "--protocol", str(proto), "--vary", "lambda=0,0.8",
-                              "--profiles", "switcher,trainer", "--seeds", "2", "-q"])
+    res = runner.invoke(
+        app,
+        [
+            "sweep",
+            "--db",
+            str(db),
+            "--protocol",
+            str(proto),
+            "--vary",
+            "lambda=0,0.8",
+            "--profiles",
+            "switcher,trainer",
+            "--seeds",
+            "2",
+            "-q",
+        ],
+    )
     assert res.exit_code == 0, res.output
     res = runner.invoke(app, ["sweep", "report", "--db", str(db), "--out", str(out)])
     assert res.exit_code == 0, res.output
     assert "effect sizes against lambda=0.8" in res.output
     names = sorted(p.name for p in out.iterdir())
-    assert {"runs.csv", "summary.csv", "effects.csv", "learning_pace.png", "readaptation.png",
-            "final_performance.png", "ps_sign_changes.png"} <= set(names)
+    assert {
+        "runs.csv",
+        "summary.csv",
+        "effects.csv",
+        "learning_pace.png",
+        "readaptation.png",
+        "final_performance.png",
+        "ps_sign_changes.png",
+    } <= set(names)
     assert all((out / n).read_bytes()[:4] == b"\x89PNG" for n in names if n.endswith(".png"))
     assert len((out / "runs.csv").read_text().splitlines()) == 1 + 8
