@@ -10,645 +10,78 @@ Each participant gets a folder with the five; with several participants the stud
 gets each figure with one panel per participant, like the thesis' six teams. summary.md holds
 the per-set table and the indicators for the design requirements R1..R5.
 
-The numbers come from core.metrics (per set, sign changes, learning pace) and the store; this
-module only arranges and draws them.
+The numbers come from core.metrics (per set, sign changes, learning pace) and the store; the
+report only arranges and draws them: `report_data` loads a participant, `figures` draws, and
+`indicators` writes the R1..R5 indicators and the summary. This module puts them in folders.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
-from colearn_cli.analysis.export import layout_shape, protocol_of
-from colearn_cli.core import metrics
-from colearn_cli.core.metrics import Measures
-from colearn_cli.core.spaces import VARIABLES
+from colearn_cli.analysis.figures import (
+    FIGURES,
+    LIABILITY_COLOURS,
+    P_COLOURS,
+    PERCEPTION_COLOUR,
+    PERFORMANCE_COLOUR,
+    STRATEGY_COLOURS,
+    STRATEGY_LABELS,
+    draw_liability,
+    draw_performance_fluency,
+    draw_preference,
+    draw_strategies,
+    draw_strip,
+    participant_figure,
+    strip_category,
+    study_figure,
+)
+from colearn_cli.analysis.indicators import (
+    CONVERGED_SHARE,
+    Indicators,
+    dominant_strategy,
+    indicators,
+    summary_section,
+)
+from colearn_cli.analysis.report_data import SHARED_GOAL, ParticipantData, load_participant
 from colearn_cli.errors import UsageError
 from colearn_cli.store import Store
-from colearn_cli.store import questionnaire as qs
 
-FIGURES = (
-    "fig5_strategies.png",
-    "fig6_performance_fluency.png",
-    "fig7_liability.png",
-    "fig8_preference.png",
-    "episode_strip.png",
-)
+__all__ = [
+    "CONVERGED_SHARE",
+    "FIGURES",
+    "LIABILITY_COLOURS",
+    "MAX_PANELS",
+    "PERCEPTION_COLOUR",
+    "PERFORMANCE_COLOUR",
+    "P_COLOURS",
+    "SHARED_GOAL",
+    "STRATEGY_COLOURS",
+    "STRATEGY_LABELS",
+    "SUMMARY",
+    "Indicators",
+    "ParticipantData",
+    "ReportResult",
+    "dominant_strategy",
+    "draw_liability",
+    "draw_performance_fluency",
+    "draw_preference",
+    "draw_strategies",
+    "draw_strip",
+    "indicators",
+    "load_participant",
+    "make_report",
+    "participant_figure",
+    "strip_category",
+    "study_figure",
+    "summary_section",
+]
+
 SUMMARY = "summary.md"
 #: study figures get one panel per participant up to this many (the thesis had six teams)
 MAX_PANELS = 12
-SHARED_GOAL = "perception_of_shared_goal"
-
-# One palette for every figure: strategies in colour, liability in greys (thesis appendix A).
-STRATEGY_COLOURS = {"S1": "#1f77b4", "S2": "#ff7f0e", "S3": "#2ca02c"}
-STRATEGY_LABELS = {
-    "S1": "S1 robot lets go",
-    "S2": "S2 human pulls",
-    "S3": "S3 taken from half-open hand",
-}
-LIABILITY_COLOURS = {"robot": "#4d4d4d", "human": "#b3b3b3"}
-PERFORMANCE_COLOUR = "#d62728"  # the thesis draws performance red and perception blue
-PERCEPTION_COLOUR = "#1f4fb4"
-P_COLOURS = {"palm_up": "#1f77b4", "palm_down": "#ff7f0e"}
-DPI = 120
-
-
-@dataclass
-class ParticipantData:
-    """Everything the figures and the summary show for one participant."""
-
-    pid: str
-    kind: str
-    human: str | None
-    protocol: str
-    sets: tuple[int, ...]  # 1..sets of the protocol
-    set_seconds: float
-    episodes: list[dict[str, Any]]  # with liability_override
-    measures: dict[int, Measures]  # set -> measures
-    perception: dict[int, dict[str, float]]  # set -> subscale key -> score, and 'overall'
-    states_seen: dict[str, tuple[int, int]] = field(default_factory=dict)  # phase -> (visited, all)
-    variables_seen: dict[str, float] = field(default_factory=dict)  # variable -> share of episodes
-    interviewed: tuple[str, ...] = ()  # questions with notes
-
-    @property
-    def title(self) -> str:
-        who = f"simulated {self.human}" if self.kind == "simulated" and self.human else self.kind
-        return f"{self.pid} ({who})"
-
-
-def load_participant(store: Store, pid: str) -> ParticipantData:
-    row = store.participant(pid)
-    if row is None:
-        raise UsageError(f"--participant {pid}: no such participant in {store.where}")
-    protocol = protocol_of(store, pid)
-    n_sets = int(protocol.get("sets") or max((s["set_index"] for s in store.sets(pid)), default=0))
-    episodes = store.episodes_with_overrides(pid)
-    per_set = {m.set_index: m for m in metrics.per_set(episodes)}
-    perception = {s: scores for (_, s), scores in qs.questionnaire_scores(store, pid).items()}
-
-    shape = layout_shape(row["layout"])
-    visited: dict[str, set[str]] = {}
-    seen: dict[str, set[int]] = {v: set() for v in VARIABLES}
-    for phase, state, episode, *bits in store.conn.execute(
-        f"SELECT phase, state, episode, {', '.join(VARIABLES)} FROM steps WHERE participant_id = ?",
-        (pid,),
-    ):
-        visited.setdefault(phase, set()).add(state)
-        for variable, bit in zip(VARIABLES, bits):
-            if bit:
-                seen[variable].add(episode)
-    n_episodes = sum(1 for e in episodes if e["outcome"] != "aborted")
-    return ParticipantData(
-        pid=pid,
-        kind=row["kind"],
-        human=row["human"],
-        protocol=row["protocol_name"],
-        sets=tuple(range(1, n_sets + 1)),
-        set_seconds=float(protocol.get("set_seconds") or 0.0),
-        episodes=episodes,
-        measures=per_set,
-        perception=perception,
-        states_seen={
-            p: (len(visited.get(p, set()) & set(shape.states[p])), len(shape.states[p]))
-            for p in shape.phases
-        },
-        variables_seen={v: (len(seen[v]) / n_episodes if n_episodes else 0.0) for v in VARIABLES},
-        interviewed=tuple(
-            q for q, note in qs.interview_notes(store, pid).items() if note.text or note.followup
-        ),
-    )
-
-
-# --- drawing: one function per figure, onto an Axes, so one panel or a grid of teams --------
-
-
-def _nan(value: float | None) -> float:
-    return math.nan if value is None else float(value)
-
-
-def _set_axis(ax: Any, d: ParticipantData) -> None:
-    sets = list(d.sets)
-    ax.set_xticks(sets)
-    ax.set_xticklabels([str(s) for s in sets])
-    ax.set_xlim(min(sets, default=1) - 0.6, max(sets, default=1) + 0.6)
-    length = (
-        f"{d.set_seconds / 60:g}-minute" if d.set_seconds >= 60 else f"{d.set_seconds:g}-second"
-    )
-    ax.set_xlabel(f"set ({length} session)" if d.set_seconds else "set")
-
-
-def draw_performance_fluency(ax: Any, d: ParticipantData, legend: bool = True) -> None:
-    """Figure 6: performance rate (left axis, %) and perceived fluency (right axis, 1..7) per set."""
-    sets = list(d.sets)
-    perf = [_nan(d.measures[s].performance_rate) if s in d.measures else math.nan for s in sets]
-    fluency = [_nan(d.perception.get(s, {}).get(qs.OVERALL)) for s in sets]
-    ax.plot(
-        sets, perf, "o-", color=PERFORMANCE_COLOUR, lw=2, label="performance rate (% successes)"
-    )
-    ax.set_ylim(0, 105)
-    ax.set_ylabel("performance rate (%)", color=PERFORMANCE_COLOUR)
-    ax.tick_params(axis="y", colors=PERFORMANCE_COLOUR)
-    _set_axis(ax, d)
-    right = ax.twinx()
-    answered = not all(math.isnan(f) for f in fluency)
-    label = (
-        "perceived fluency (questionnaire)" if answered else "perceived fluency (no answers yet)"
-    )
-    right.plot(sets, fluency, "s--", color=PERCEPTION_COLOUR, lw=2, label=label)
-    right.set_ylim(1, 7.2)
-    right.set_yticks(range(1, 8))
-    right.set_ylabel("perceived fluency (1-7)", color=PERCEPTION_COLOUR)
-    right.tick_params(axis="y", colors=PERCEPTION_COLOUR)
-    ax.grid(axis="y", alpha=0.3)
-    if legend:
-        handles = ax.get_lines()[:1] + right.get_lines()[:1]
-        ax.legend(
-            handles, [h.get_label() for h in handles], loc="lower right", fontsize=8, framealpha=0.9
-        )
-
-
-def draw_strategies(ax: Any, d: ParticipantData, legend: bool = True) -> None:
-    """Figure 5: shares of S1, S2, S3 among each set's successes (stacked, %), n above each bar."""
-    sets = list(d.sets)
-    bottom = [0.0] * len(sets)
-    for name in metrics.STRATEGY_NAMES:
-        shares = [
-            100 * (d.measures[s].strategy_shares.get(name) or 0.0) if s in d.measures else 0.0
-            for s in sets
-        ]
-        ax.bar(
-            sets,
-            shares,
-            bottom=bottom,
-            color=STRATEGY_COLOURS[name],
-            label=STRATEGY_LABELS[name],
-            width=0.6,
-        )
-        bottom = [b + v for b, v in zip(bottom, shares)]
-    _count_labels(ax, d, sets, "successes", "success")
-    ax.set_ylabel("share of successes (%)")
-    _set_axis(ax, d)
-    if legend:
-        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=3, fontsize=8, frameon=False)
-
-
-def _count_labels(ax: Any, d: ParticipantData, sets: list[int], field: str, word: str) -> None:
-    """Above each set's 0-100 % bar, how many episodes it is a share of; room kept for them."""
-    for s in sets:
-        n = getattr(d.measures[s], field) if s in d.measures else 0
-        ax.text(
-            s,
-            102,
-            f"{n} {word}s" if n != 1 else f"1 {word}",
-            ha="center",
-            va="bottom",
-            fontsize=8,
-            color="black" if n else "0.5",
-        )
-    ax.set_ylim(0, 115)
-    ax.set_yticks(range(0, 101, 25))
-
-
-def draw_liability(ax: Any, d: ParticipantData, legend: bool = True) -> None:
-    """Figure 7: robot-liable share from the bottom (left axis), human-liable from the top (right axis)."""
-    sets = list(d.sets)
-    robot = [
-        100 * _zero(d.measures[s].liability_shares.get("robot")) if s in d.measures else 0.0
-        for s in sets
-    ]
-    human = [
-        100 * _zero(d.measures[s].liability_shares.get("human")) if s in d.measures else 0.0
-        for s in sets
-    ]
-    ax.bar(sets, robot, color=LIABILITY_COLOURS["robot"], width=0.6, label="robot liable")
-    ax.bar(
-        sets, human, bottom=robot, color=LIABILITY_COLOURS["human"], width=0.6, label="human liable"
-    )
-    _count_labels(ax, d, sets, "failures", "failure")
-    ax.set_ylabel("robot liable (%)")
-    right = ax.twinx()  # the human's share reads downwards from the top, as in the thesis
-    right.set_ylim(ax.get_ylim())
-    right.set_yticks(list(range(0, 101, 25)))
-    right.set_yticklabels([str(100 - t) for t in range(0, 101, 25)])
-    right.set_ylabel("human liable (%)")
-    _set_axis(ax, d)
-    if legend:
-        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=2, fontsize=8, frameon=False)
-
-
-def _no_data(ax: Any, text: str) -> None:
-    ax.text(
-        0.5,
-        0.72,
-        text,
-        transform=ax.transAxes,
-        ha="center",
-        va="center",
-        fontsize=9,
-        color="0.3",
-        bbox=dict(facecolor="white", edgecolor="0.7", boxstyle="round"),
-    )
-
-
-def _integer_ticks() -> Any:
-    from matplotlib.ticker import MaxNLocator
-
-    return MaxNLocator(integer=True)
-
-
-def _zero(value: float | None) -> float:
-    return 0.0 if value is None else float(value)
-
-
-def draw_preference(ax: Any, d: ParticipantData, legend: bool = True) -> None:
-    """Figure 8: P_s = Q(approach, s, drop) - Q(approach, s, serve) after every episode, set boundaries dashed."""
-    series = metrics.preference_series(d.episodes)
-    episodes = [e for e, *_ in series]
-    ax.axhline(0, color="0.6", lw=1)
-    for key, index, label in (
-        ("palm_up", 2, "P_palm_up (human palm up)"),
-        ("palm_down", 3, "P_palm_down (human palm down)"),
-    ):
-        ax.plot(
-            episodes,
-            [_nan(row[index]) for row in series],
-            color=P_COLOURS[key],
-            lw=1.6,
-            label=label,
-        )
-    firsts: dict[int, int] = {}
-    for episode, set_index, *_ in series:
-        firsts.setdefault(set_index, episode)
-    top = 1.0
-    for set_index, first in sorted(firsts.items()):
-        if set_index != min(firsts):
-            ax.axvline(first - 0.5, color="0.3", ls="--", lw=0.9)
-        ax.text(
-            first,
-            top,
-            f" set {set_index}",
-            transform=ax.get_xaxis_transform(),
-            va="top",
-            ha="left",
-            fontsize=8,
-            color="0.3",
-        )
-    ax.set_xlabel("episode")
-    ax.xaxis.set_major_locator(_integer_ticks())
-    ax.set_ylabel("P_s = Q(drop) - Q(serve)\n> 0 drop preferred, < 0 serve")
-    if episodes:
-        ax.set_xlim(min(episodes) - 0.5, max(episodes) + 0.5)
-        lo, hi = ax.get_ylim()
-        span = max(abs(lo), abs(hi), 1.0)
-        ax.set_ylim(-span * 1.15, span * 1.25)
-    ax.grid(alpha=0.25)
-    if not episodes:
-        ax.set_xticks([])
-        _no_data(ax, "no episodes yet")
-    elif all(r[2] is None and r[3] is None for r in series):
-        _no_data(ax, "no P_s: a flat Q-table\nhas no approach phase")
-
-    if legend:
-        ax.legend(
-            loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2, fontsize=8, frameon=False
-        )
-
-
-def strip_category(row: dict[str, Any]) -> str:
-    """What colours an episode's dot: its strategy, who was liable, or aborted."""
-    if row["outcome"] == "success":
-        return row.get("strategy") or "S?"
-    if row["outcome"] == "failure":
-        return metrics.effective_liability(row) or "unknown"
-    return "aborted"
-
-
-def draw_strip(ax: Any, d: ParticipantData, legend: bool = True) -> None:
-    """Appendix A: one row per set (set 1 on top), one dot per episode in order."""
-    style = {
-        **{
-            s: dict(color=STRATEGY_COLOURS[s], marker="o", label=f"success, {STRATEGY_LABELS[s]}")
-            for s in STRATEGY_COLOURS
-        },
-        "robot": dict(color=LIABILITY_COLOURS["robot"], marker="o", label="failure, robot liable"),
-        "human": dict(color=LIABILITY_COLOURS["human"], marker="o", label="failure, human liable"),
-        "unknown": dict(color="#e6e6e6", marker="o", label="failure, liability unknown"),
-        "S?": dict(color="#9467bd", marker="o", label="success, strategy unknown"),
-        "aborted": dict(color="white", marker="X", label="aborted"),
-    }
-    points: dict[str, tuple[list[int], list[int]]] = {}
-    longest = 1
-    for s in d.sets:
-        rows = [e for e in d.episodes if e["set_index"] == s]
-        longest = max(longest, len(rows))
-        for i, row in enumerate(rows, start=1):
-            xs, ys = points.setdefault(strip_category(row), ([], []))
-            xs.append(i)
-            ys.append(s)
-    for category, (xs, ys) in points.items():
-        st = style[category]
-        ax.scatter(
-            xs,
-            ys,
-            s=70 if longest <= 40 else 30,
-            c=st["color"],
-            marker=st["marker"],
-            edgecolors="black",
-            linewidths=0.6,
-            label=st["label"],
-            zorder=3,
-        )
-    ax.set_yticks(list(d.sets))
-    ax.set_yticklabels([f"set {s}" for s in d.sets])
-    ax.set_ylim(max(d.sets, default=1) + 0.6, min(d.sets, default=1) - 0.6)
-    ax.set_xlim(0.3, longest + 0.7)
-    ax.xaxis.set_major_locator(_integer_ticks())
-    ax.set_xlabel("episode within the set")
-    if not d.episodes:
-        ax.set_xticks([])
-        _no_data(ax, "no episodes yet")
-    ax.grid(axis="x", alpha=0.2)
-    if legend:
-        order = [
-            k
-            for k in ("S1", "S2", "S3", "S?", "robot", "human", "unknown", "aborted")
-            if k in points
-        ]
-        handles, labels = ax.get_legend_handles_labels()
-        by_label = dict(zip(labels, handles))
-        wanted = [style[k]["label"] for k in order]
-        ax.legend(
-            [by_label[w] for w in wanted],
-            wanted,
-            loc="upper center",
-            bbox_to_anchor=(0.5, -0.2),
-            ncol=4,
-            fontsize=8,
-            frameon=False,
-        )
-
-
-DRAW = {
-    "fig5_strategies.png": (draw_strategies, "Strategies of the successful handovers per set"),
-    "fig6_performance_fluency.png": (
-        draw_performance_fluency,
-        "Performance rate and perceived fluency per set",
-    ),
-    "fig7_liability.png": (draw_liability, "Relative liability of the failures per set"),
-    "fig8_preference.png": (
-        draw_preference,
-        "Action preference in the approach phase, after every episode",
-    ),
-    "episode_strip.png": (
-        draw_strip,
-        "Every episode: strategy of successes, liability of failures",
-    ),
-}
-SIZES = {"fig8_preference.png": (9.0, 4.2), "episode_strip.png": (9.0, 3.8)}
-
-
-def _figure(size: tuple[float, float]) -> Any:
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    from matplotlib.figure import Figure
-
-    return Figure(figsize=size, dpi=DPI, layout="constrained")
-
-
-def participant_figure(name: str, d: ParticipantData, path: Path) -> Path:
-    draw, title = DRAW[name]
-    fig = _figure(SIZES.get(name, (7.0, 4.2)))
-    ax = fig.add_subplot()
-    draw(ax, d)
-    fig.suptitle(f"{title}\n{d.title}", fontsize=11)
-    fig.savefig(path)
-    return path
-
-
-def _legend_rank(label: str) -> tuple[int, str]:
-    """Legends list strategies S1..S3, then robot, then human, then the rest."""
-    order = (
-        "performance",
-        "perceived",
-        "P_palm_up",
-        "P_palm_down",
-        "S1",
-        "S2",
-        "S3",
-        "strategy unknown",
-        "robot",
-        "human",
-        "unknown",
-        "aborted",
-    )
-    for rank, key in enumerate(order):
-        if key in label:
-            return rank, label
-    return 99, label
-
-
-def study_figure(name: str, data: Sequence[ParticipantData], path: Path) -> Path:
-    """One panel per participant (the thesis' teams), one shared legend below."""
-    draw, title = DRAW[name]
-    n = len(data)
-    cols = min(3, n)
-    rows = math.ceil(n / cols)
-    wide = name in SIZES
-    fig = _figure(((6.0 if wide else 4.6) * cols, (3.3 if wide else 3.2) * rows + 0.9))
-    axes = fig.subplots(rows, cols, squeeze=False)
-    for i, d in enumerate(data):
-        ax = axes[i // cols][i % cols]
-        draw(ax, d, legend=False)
-        ax.set_title(d.title, fontsize=9)
-    for j in range(n, rows * cols):
-        axes[j // cols][j % cols].set_visible(False)
-    # the shared legend: draw the first participant once more into an invisible axes for its handles
-    handles: dict[str, Any] = {}
-    for ax in fig.axes:
-        for h, label in zip(*ax.get_legend_handles_labels()):
-            handles.setdefault(label, h)
-    if handles:
-        labels = sorted(handles, key=_legend_rank)
-        fig.legend(
-            [handles[k] for k in labels],
-            labels,
-            loc="outside lower center",
-            ncol=min(4, len(labels)),
-            fontsize=8,
-            frameon=False,
-        )
-    fig.suptitle(title, fontsize=12)
-    fig.savefig(path)
-    return path
-
-
-# --- the summary ---------------------------------------------------------------------------
-
-
-def _pct(value: float | None) -> str:
-    return "–" if value is None else f"{value:.0f}%"
-
-
-def _share(value: float | None) -> str:
-    return "–" if value is None else f"{100 * value:.0f}%"
-
-
-def _num(value: float | None, fmt: str = "+.2f") -> str:
-    return (
-        "–"
-        if value is None or (isinstance(value, float) and math.isnan(value))
-        else format(value, fmt)
-    )
-
-
-def _slope(points: Sequence[tuple[float, float]]) -> float | None:
-    """Least-squares slope of y over x; None with fewer than two points."""
-    if len(points) < 2:
-        return None
-    mx = sum(x for x, _ in points) / len(points)
-    my = sum(y for _, y in points) / len(points)
-    sxx = sum((x - mx) ** 2 for x, _ in points)
-    return None if sxx == 0 else sum((x - mx) * (y - my) for x, y in points) / sxx
-
-
-def dominant_strategy(m: Measures) -> tuple[str | None, float | None]:
-    if not m.successes:
-        return None, None
-    name = max(metrics.STRATEGY_NAMES, key=lambda s: m.strategies.get(s, 0))
-    return name, m.strategy_shares[name]
-
-
-@dataclass(frozen=True)
-class Indicators:
-    """Quantitative indicators for the design requirements (thesis section V), for one participant."""
-
-    r1_dominant: dict[int, tuple[str | None, float | None]]  # set -> (dominant strategy, its share)
-    r1_converged: bool | None  # the last set's dominant strategy holds >= 70 % of its successes
-    r2_robot_share: dict[int, float | None]  # set -> robot-liable share of failures
-    r2_slope: float | None  # percentage points per set
-    r2_episodes_to_criterion: int | None
-    r3_shared_goal: dict[int, float]  # set -> shared-goal subscale
-    r3_interviewed_q1: bool
-    r4_sign_changes_after_set_2: dict[str, int]  # P_palm_up / P_palm_down
-    r4_strategy_switch_late: bool | None  # dominant strategy differs between the last two sets
-    r4_min_epsilon: float | None
-    r5_states_seen: dict[str, tuple[int, int]]
-    r5_variables_seen: dict[str, float]
-
-
-CONVERGED_SHARE = 0.7
-
-
-def indicators(d: ParticipantData) -> Indicators:
-    done = [s for s in d.sets if s in d.measures]
-    dominant = {s: dominant_strategy(d.measures[s]) for s in done}
-    with_successes = [s for s in done if dominant[s][0] is not None]
-    converged = None
-    if with_successes:
-        share = dominant[with_successes[-1]][1]
-        converged = share is not None and share >= CONVERGED_SHARE
-    robot = {s: d.measures[s].liability_shares.get("robot") for s in done}
-    slope = _slope([(s, 100 * v) for s, v in robot.items() if v is not None])
-    # sets 3+, starting from the preference the robot took out of set 2
-    done_rows = [e for e in d.episodes if e["outcome"] != "aborted"]
-    early = [e for e in done_rows if e["set_index"] <= 2]
-    late = early[-1:] + [e for e in done_rows if e["set_index"] > 2]
-    switch = None
-    if len(with_successes) >= 2:
-        switch = dominant[with_successes[-1]][0] != dominant[with_successes[-2]][0]
-    eps = [e["epsilon_after"] for e in d.episodes if e.get("epsilon_after") is not None]
-    return Indicators(
-        r1_dominant=dominant,
-        r1_converged=converged,
-        r2_robot_share=robot,
-        r2_slope=slope,
-        r2_episodes_to_criterion=metrics.episodes_to_criterion([e["outcome"] for e in d.episodes]),
-        r3_shared_goal={
-            s: v[SHARED_GOAL] for s, v in sorted(d.perception.items()) if SHARED_GOAL in v
-        },
-        r3_interviewed_q1="Q1" in d.interviewed,
-        r4_sign_changes_after_set_2={
-            "P_palm_up": metrics.sign_changes([e.get("p_palm_up") for e in late]),
-            "P_palm_down": metrics.sign_changes([e.get("p_palm_down") for e in late]),
-        },
-        r4_strategy_switch_late=switch,
-        r4_min_epsilon=min(eps) if eps else None,
-        r5_states_seen=d.states_seen,
-        r5_variables_seen=d.variables_seen,
-    )
-
-
-def summary_section(d: ParticipantData, figures: Sequence[str] = ()) -> str:
-    lines = [f"## {d.title}", "", f"Protocol `{d.protocol}`, {len(d.episodes)} episodes.", ""]
-    lines += [
-        "| set | episodes | performance | S1 | S2 | S3 | robot liable | human liable | P_palm_up | P_palm_down | fluency (1-7) | shared goal (1-7) |",
-        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
-    ]
-    for s in d.sets:
-        m = d.measures.get(s)
-        p = d.perception.get(s, {})
-        if m is None:
-            lines.append(
-                f"| {s} | 0 | – | – | – | – | – | – | – | – | {_num(p.get(qs.OVERALL), '.2f')} | {_num(p.get(SHARED_GOAL), '.2f')} |"
-            )
-            continue
-        lines.append(
-            f"| {s} | {m.episodes} | {_pct(m.performance_rate)} | {_share(m.strategy_shares['S1'])} | "
-            f"{_share(m.strategy_shares['S2'])} | {_share(m.strategy_shares['S3'])} | "
-            f"{_share(m.liability_shares['robot'])} | {_share(m.liability_shares['human'])} | "
-            f"{_num(m.final_p_palm_up)} | {_num(m.final_p_palm_down)} | "
-            f"{_num(p.get(qs.OVERALL), '.2f')} | {_num(p.get(SHARED_GOAL), '.2f')} |"
-        )
-    ind = indicators(d)
-    dominant = (
-        ", ".join(
-            f"set {s}: {name} {_share(share)}" if name else f"set {s}: no successes"
-            for s, (name, share) in ind.r1_dominant.items()
-        )
-        or "no episodes"
-    )
-    converged = {True: "yes", False: "no", None: "–"}[ind.r1_converged]
-    robot = (
-        ", ".join(f"set {s}: {_share(v)}" for s, v in ind.r2_robot_share.items()) or "no episodes"
-    )
-    shared = (
-        ", ".join(f"set {s}: {v:.2f}" for s, v in ind.r3_shared_goal.items())
-        or "no questionnaire answers"
-    )
-    mean_shared = (
-        f"; mean {sum(ind.r3_shared_goal.values()) / len(ind.r3_shared_goal):.2f}"
-        if ind.r3_shared_goal
-        else ""
-    )
-    changes = ", ".join(f"{k} {v}" for k, v in ind.r4_sign_changes_after_set_2.items())
-    switch = {True: "yes", False: "no", None: "–"}[ind.r4_strategy_switch_late]
-    states = ", ".join(f"{p} {seen}/{total}" for p, (seen, total) in ind.r5_states_seen.items())
-    variables = ", ".join(f"{v} {_share(share)}" for v, share in ind.r5_variables_seen.items())
-    lines += [
-        "",
-        "Indicators for the design requirements (thesis section V):",
-        "",
-        f"- **R1 dependencies (strategy convergence)**: dominant strategy per set: {dominant}. "
-        f"Converged in the last set (dominant >= {CONVERGED_SHARE:.0%} of its successes): {converged}.",
-        f"- **R2 learning pace (liability trend)**: robot-liable share of failures: {robot}; "
-        f"trend {_num(ind.r2_slope, '+.1f')} percentage points per set (near 0: similar pace). "
-        f"Episodes until 80% success over 10: {ind.r2_episodes_to_criterion or 'not reached'}.",
-        f"- **R3 shared goal**: questionnaire shared-goal subscale: {shared}{mean_shared}. "
-        f"Interview Q1 (the participant's objective) noted: {'yes' if ind.r3_interviewed_q1 else 'no'}.",
-        f"- **R4 adaptability (policy changes after set 2)**: sign changes of the action preference in sets 3+: "
-        f"{changes}; dominant strategy changed between the last two sets: {switch}; "
-        f"lowest epsilon {_num(ind.r4_min_epsilon, '.3f')} (never 0 keeps the robot adaptable).",
-        f"- **R5 observability (coverage)**: states the robot observed, per phase: {states}. "
-        f"Episodes in which each variable was observed true: {variables}.",
-        "",
-    ]
-    if figures:
-        lines += ["Figures: " + ", ".join(f"[{Path(f).name}]({f})" for f in figures), ""]
-    return "\n".join(lines)
 
 
 # --- the whole report ----------------------------------------------------------------------
