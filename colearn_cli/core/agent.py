@@ -133,7 +133,8 @@ class QLearner:
 
     def max_q(self, phase: str, state: str) -> float:
         q = self.q
-        return max(q[i] for i in self.row_list[(phase, state)])
+        best: float = max(q[i] for i in self.row_list[(phase, state)])
+        return best
 
     def update(
         self,

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Final
+from typing import Any, Final
 
 import numpy as np
 
@@ -96,7 +96,8 @@ class AsteroidPath:
             2 * math.pi * self.frequencies[None] * (self.time_scale * ts[:, None, None])
             + self.phases[None]
         )
-        return 0.5 + np.sum(self.amplitudes[None] * np.sin(arg), axis=2)
+        out: np.ndarray = 0.5 + np.sum(self.amplitudes[None] * np.sin(arg), axis=2)
+        return out
 
 
 def distance(a: Point, b: Point, aspect: float = 1.0) -> float:
@@ -189,7 +190,7 @@ class TaskEvent:
 
     kind: str
     t: float
-    data: dict = field(default_factory=dict)
+    data: dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -217,7 +218,7 @@ class TaskSettings:
                 kwargs[name] = getattr(values, name)
         return cls(**kwargs)
 
-    def as_dict(self) -> dict:
+    def as_dict(self) -> dict[str, Any]:
         return {name: getattr(self, name) for name in self.__dataclass_fields__}
 
 

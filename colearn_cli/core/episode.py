@@ -490,6 +490,7 @@ def run_episode(
         phase, state, obs = stepper.decision()
         choice = agent.choose(phase, state)
         if emit:
+            assert stepper.sig is not None
             emit(
                 "decision",
                 {
@@ -536,6 +537,7 @@ def run_episode(
 
     eps_after = agent.end_episode(stepper.end_cause == CAUGHT_OR_TAKEN)
     end = stepper.end()
+    assert stepper.sig is not None
     res = EpisodeResult(
         SUCCESS if end.success else FAILURE,
         end.score,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import Final
+from typing import Any, Final
 
 import numpy as np
 
@@ -80,11 +80,11 @@ class HumanModel(ABC):
         """The strategy the human is trying in this episode (for logs), if it has one."""
         return None
 
-    def state_dict(self) -> dict:
+    def state_dict(self) -> dict[str, Any]:
         """What the model has learned, as plain data, so that a resumed study continues."""
         return {}
 
-    def load_state_dict(self, state: dict) -> None:
+    def load_state_dict(self, state: dict[str, Any]) -> None:
         return None
 
 
@@ -335,7 +335,7 @@ class LearningHuman(HumanModel):
         self.lapse_rate *= p.lapse_decay
         self.episodes += 1
 
-    def state_dict(self) -> dict:
+    def state_dict(self) -> dict[str, Any]:
         return {
             "profile": self.profile.name,
             "values": self.values.tolist(),
@@ -344,7 +344,7 @@ class LearningHuman(HumanModel):
             "episodes": self.episodes,
         }
 
-    def load_state_dict(self, state: dict) -> None:
+    def load_state_dict(self, state: dict[str, Any]) -> None:
         self.values = np.array(state["values"], dtype=float)
         self.temperature = float(state["temperature"])
         self.lapse_rate = float(state["lapse_rate"])

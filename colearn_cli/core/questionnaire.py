@@ -200,9 +200,10 @@ def questionnaire_from_dict(
     if not isinstance(scale_data, Mapping):
         raise fail("scale", "missing table [scale] with min, max, labels")
     lo, hi, labels = scale_data.get("min"), scale_data.get("max"), scale_data.get("labels")
-    for key, value in (("min", lo), ("max", hi)):
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise fail(f"scale.{key}", "must be an integer")
+    if isinstance(lo, bool) or not isinstance(lo, int):
+        raise fail("scale.min", "must be an integer")
+    if isinstance(hi, bool) or not isinstance(hi, int):
+        raise fail("scale.max", "must be an integer")
     if not lo < hi:
         raise fail("scale", f"min ({lo}) must be below max ({hi})")
     if (

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Callable
+from typing import Any
 
 from colearn_cli.core.signals import Signals
 
@@ -65,10 +66,10 @@ class World(ABC):
         """Release the world's resources (a physics server, a bridge connection)."""
 
     # Resume support: a simulated world's random streams (and its human) as plain data.
-    def state_dict(self) -> dict:
+    def state_dict(self) -> dict[str, Any]:
         return {}
 
-    def load_state_dict(self, state: dict) -> None:
+    def load_state_dict(self, state: dict[str, Any]) -> None:
         return None
 
 
@@ -110,8 +111,8 @@ class WorldWrapper(World):
     def close(self) -> None:
         self.inner.close()
 
-    def state_dict(self) -> dict:
+    def state_dict(self) -> dict[str, Any]:
         return self.inner.state_dict()
 
-    def load_state_dict(self, state: dict) -> None:
+    def load_state_dict(self, state: dict[str, Any]) -> None:
         self.inner.load_state_dict(state)

@@ -33,7 +33,7 @@ def write_game_events(
             row["participant_id"] = participant
         rows.append(row)
     if rows:
-        store.db["game_events"].insert_all(rows)
+        store.db.table("game_events").insert_all(rows)
     return len(rows)
 
 

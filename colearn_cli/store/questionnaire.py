@@ -186,7 +186,8 @@ def questionnaire_definition(store: Store, version: str) -> dict[str, Any] | Non
 
 
 def _where(pid: str | None, set_index: int | None) -> tuple[str, list[Any]]:
-    clauses, args = [], []
+    clauses: list[str] = []
+    args: list[Any] = []
     if pid is not None:
         clauses.append("participant_id = ?")
         args.append(pid)

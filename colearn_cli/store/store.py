@@ -26,7 +26,7 @@ class StoreError(RuntimeError):
     """The database cannot be used as asked (busy, unknown participant, ...): one clear line."""
 
 
-def default_db_path(explicit: str | os.PathLike | None = None) -> Path:
+def default_db_path(explicit: str | os.PathLike[str] | None = None) -> Path:
     """--db PATH, else $COLEARN_DB, else colearn.db in the working directory."""
     if explicit:
         return Path(explicit)
@@ -138,7 +138,7 @@ _INSERT_STEP = (
 _INSERT_Q = "INSERT INTO qtables (participant_id, episode, q_json) VALUES (?, ?, ?)"
 
 
-def _episode_values(row: EpisodeRow) -> tuple:
+def _episode_values(row: EpisodeRow) -> tuple[Any, ...]:
     r = row.result
     return (
         row.participant_id,
@@ -171,7 +171,7 @@ def _episode_values(row: EpisodeRow) -> tuple:
     )
 
 
-def _step_values(row: EpisodeRow) -> list[tuple]:
+def _step_values(row: EpisodeRow) -> list[tuple[Any, ...]]:
     pid, ep = row.participant_id, row.episode
     out = []
     for s in row.result.steps:
@@ -209,7 +209,7 @@ class Store:
 
     def __init__(
         self,
-        path: str | os.PathLike | None = None,
+        path: str | os.PathLike[str] | None = None,
         *,
         memory: bool = False,
         durable: bool = True,
@@ -274,7 +274,7 @@ class Store:
         if self.participant(pid) is not None:
             raise StoreError(f"participant {pid} already exists in {self.where}")
         with self.atomic():
-            self.db["participants"].insert(
+            self.db.table("participants").insert(
                 {
                     "id": pid,
                     "kind": kind,
@@ -354,7 +354,8 @@ class Store:
             )
             self.set_status(pid, "running")
             self.audit(pid, "session_started", {"world": world, "human": human, "resumed": resumed})
-        return int(cur.lastrowid)
+        assert cur.lastrowid is not None
+        return cur.lastrowid
 
     def end_session(self, session_id: int, wall: float) -> None:
         self.conn.execute("UPDATE sessions SET ended_wall = ? WHERE id = ?", (wall, session_id))
@@ -539,7 +540,8 @@ class Store:
             "INSERT INTO pauses (participant_id, set_index, reason, started_wall, started_mono) VALUES (?, ?, ?, ?, ?)",
             (pid, set_index, reason, wall, mono),
         )
-        return int(cur.lastrowid)
+        assert cur.lastrowid is not None
+        return cur.lastrowid
 
     def end_pause(self, pause_id: int, wall: float, mono: float) -> None:
         self.conn.execute(
