@@ -13,8 +13,11 @@ import numpy as np
 
 from colearn_cli.core.protocol import Protocol
 from colearn_cli.core.spaces import (
+    APPROACH,
+    DROP,
     FLAT,
     NEXT_PHASE,
+    SERVE,
     START,
     TableShape,
     decomposed_shape,
@@ -45,6 +48,7 @@ class Hyper:
     epsilon_cap: float = 0.5
     epsilon_rule: str = TEXT_RULE
     q_init: float = 0.0
+    initial_preference: float = 0.0  # P_s at the start: drop minus serve (METHOD.md section 7)
 
     @classmethod
     def from_protocol(cls, p: Protocol) -> Hyper:
@@ -58,6 +62,7 @@ class Hyper:
             epsilon_cap=p.epsilon_cap,
             epsilon_rule=p.epsilon_rule,
             q_init=p.q_init,
+            initial_preference=p.initial_preference,
         )
 
 
@@ -96,6 +101,12 @@ class QLearner:
                 self.row[(p, s)] = np.array(idx, dtype=np.intp)
                 self.row_list[(p, s)] = idx
         self.q = np.full(len(self.entries), hyper.q_init, dtype=np.float64)
+        if hyper.initial_preference:
+            # the orientation choice (approach phase; every flat row): P_s starts at the value
+            half = hyper.initial_preference / 2
+            for i, (p, _, a) in enumerate(self.entries):
+                if p in (APPROACH, FLAT) and a in (DROP, SERVE):
+                    self.q[i] += half if a == DROP else -half
         self.e = np.zeros(len(self.entries), dtype=np.float64)
         self.epsilon = hyper.epsilon_start
         self.episodes_learned = 0

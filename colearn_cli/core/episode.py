@@ -25,8 +25,12 @@ from colearn_cli.core.signals import (
     is_success,
 )
 from colearn_cli.core.spaces import (
+    DROP,
     FINAL,
+    GO_TO_HUMAN,
     OPEN_FULL,
+    OPEN_PARTIAL,
+    SERVE,
     WAIT,
     Observation,
     phase_state,
@@ -205,7 +209,9 @@ class _Watch:
         if self.mode == "wait":
             obs = det.observation(not self.changed)
             return phase_state(self.phase, obs, self.initial_rows) != self.state
-        return False  # "release": the robot's part is over, only the end stops the advance
+        # "release": the robot's part is over; "hold": the robot keeps still before an action
+        # (set_off_s, hold_open_s). Only the end stops the advance.
+        return False
 
 
 @dataclass(frozen=True, slots=True)
@@ -276,6 +282,24 @@ class EpisodeStepper:
         self.last_observation: Observation | None = None
         self.end_cause: str | None = None
         self.seconds_left = 0.0
+        self.went_to_human = False
+        self.at_pose_t: float | None = None  # world time the robot reached the handover pose
+
+    def _hold_before(self, motion: str, t: float) -> float:
+        """Seconds the robot keeps still before `motion` may begin: the protocol's set_off_s
+        (measured on the episode clock) and hold_open_s (from reaching the handover pose)."""
+        p = self.protocol
+        if motion == GO_TO_HUMAN:
+            return max(0.0, self.t0 + p.set_off_s - t)
+        if motion in (OPEN_PARTIAL, OPEN_FULL) and self.at_pose_t is not None:
+            return max(0.0, self.at_pose_t + p.hold_open_s - t)
+        return 0.0
+
+    def _ended(self, sig: Signals) -> bool:
+        det = detect(sig, self.rules)
+        return (
+            is_success(det) or is_dropped(det) or sig.task.failed or sig.t >= self.deadline - 1e-9
+        )
 
     def _abort(self, cause: str, t_start: float, t_now: float) -> None:
         self.world.stop()
@@ -345,19 +369,28 @@ class EpisodeStepper:
         t_dec = sig.t
         nxt = self.next_phase_of(phase, action)
         motion = physical_action(action)
-        world.start(motion)
         watch.phase, watch.state = phase, state
-        watch.mode = "wait" if motion == WAIT else ("release" if nxt is None else "motion")
-        left = max(0.0, self.deadline - sig.t)
-        timeout = min(self.protocol.decision_timeout_s, left) if motion == WAIT else left
+        hold = self._hold_before(motion, sig.t)
         try:
-            sig = world.advance(watch, timeout)
+            if hold > 0:
+                watch.mode = "hold"
+                sig = world.advance(watch, min(hold, max(0.0, self.deadline - sig.t)))
+            if not watch.aborted and not (hold > 0 and self._ended(sig)):
+                world.start(motion)
+                watch.mode = "wait" if motion == WAIT else ("release" if nxt is None else "motion")
+                left = max(0.0, self.deadline - sig.t)
+                timeout = min(self.protocol.decision_timeout_s, left) if motion == WAIT else left
+                sig = world.advance(watch, timeout)
         except WorldError as exc:
             self._abort(exc.cause, self.t0, world.now())
             return None
         if watch.aborted:
             self._abort(watch.aborted, self.t0, sig.t)
             return None
+        if motion == GO_TO_HUMAN:
+            self.went_to_human = True
+        elif motion in (DROP, SERVE) and self.went_to_human and sig.motion_done:
+            self.at_pose_t = sig.t
         self.sig = sig
         self.det = det = detect(sig, rules)
         if not watch.changed and det.bits() != watch.initial_bits:

@@ -164,6 +164,17 @@ SCHEMA: dict[str, Spec] = {
     "gamma": _s("learning", float, "1", DEFAULT, 0.9, "discount factor", lo=0, hi=1),
     "lambda": _s("learning", float, "1", DEFAULT, 0.8, "eligibility trace decay", lo=0, hi=1),
     "q_init": _s("learning", float, "points", DEFAULT, 0.0, "initial Q-values", lo=-1000, hi=1000),
+    "initial_preference": _s(
+        "learning",
+        float,
+        "points",
+        DEFAULT,
+        0.0,
+        "initial P_s = Q(approach, s, drop) - Q(approach, s, serve) in every approach row"
+        " (positive: starts preferring drop; half added to drop, half taken from serve)",
+        lo=-100,
+        hi=100,
+    ),
     # exploration (METHOD.md section 5, equation 6)
     "epsilon_start": _s(
         "exploration", float, "1", THESIS, 1.0, "exploration rate of the first episode", lo=0, hi=1
@@ -225,6 +236,38 @@ SCHEMA: dict[str, Spec] = {
         open_lo=True,
         hi=1,
         open_hi=True,
+    ),
+    # the robot's manner: what a condition such as a patient or an impatient robot changes
+    "motion_speed": _s(
+        "robot",
+        float,
+        "1",
+        DEFAULT,
+        1.0,
+        "arm and hand speed as a fraction of the world's nominal speed (never above it)",
+        lo=0,
+        open_lo=True,
+        hi=1,
+    ),
+    "set_off_s": _s(
+        "robot",
+        float,
+        "s",
+        DEFAULT,
+        0.0,
+        "go_to_human begins no earlier than this into the episode clock (0: at once)",
+        lo=0,
+        hi=60,
+    ),
+    "hold_open_s": _s(
+        "robot",
+        float,
+        "s",
+        DEFAULT,
+        0.0,
+        "at the handover pose the hand stays closed at least this long before it may open",
+        lo=0,
+        hi=60,
     ),
     "workspace_lo": _s(
         "robot",

@@ -101,6 +101,7 @@ class EventWorld(World):
         self._out_pos = (lo[0] - 0.3, hi[1] + 0.3, lo[2])
         self.partial = protocol.partial_closure
         self.displaced_m = protocol.displacement_m + 0.02
+        self.speed = protocol.motion_speed  # the robot's motions take 1/speed as long
         self.t = 0.0
         self._reset_state()
 
@@ -132,6 +133,10 @@ class EventWorld(World):
     def _sample(self, spec: tuple[float, float]) -> float:
         mean, sd = spec
         return max(0.3 * mean, mean + sd * float(self.rng.standard_normal()))
+
+    def _motion(self, spec: tuple[float, float]) -> float:
+        """A robot motion's duration at the protocol's motion_speed."""
+        return self._sample(spec) / self.speed
 
     def _schedule(self, dt: float, kind: str, key: str | None = None) -> None:
         """Schedule an event; a newer event of the same key makes the older one stale."""
@@ -180,7 +185,7 @@ class EventWorld(World):
         if action == "go_to_human":
             if self.loc == HOME:
                 self.loc = MOVING
-                self._schedule(self._sample(d.go_to_human), "motion_end:go", "motion")
+                self._schedule(self._motion(d.go_to_human), "motion_end:go", "motion")
                 self._changed()
             else:
                 self._schedule(0.1, "motion_end:none", "motion")
@@ -188,23 +193,23 @@ class EventWorld(World):
         if action in ("drop", "serve"):
             if self.loc == HOME:
                 self._schedule(
-                    self._sample(d.orient_at_home), f"motion_end:{action}@home", "motion"
+                    self._motion(d.orient_at_home), f"motion_end:{action}@home", "motion"
                 )
             elif self.loc == MOVING:
                 self._schedule(
-                    self._sample(d.orient_and_arrive), f"motion_end:{action}@human", "motion"
+                    self._motion(d.orient_and_arrive), f"motion_end:{action}@human", "motion"
                 )
             else:  # already there: only the wrist turns
                 self._schedule(
-                    self._sample(d.orient_at_home), f"motion_end:{action}@human", "motion"
+                    self._motion(d.orient_at_home), f"motion_end:{action}@human", "motion"
                 )
             return
         if action == "open_partial":
-            dur = self._sample(d.open_partial) if self.closure > self.partial else 0.1
+            dur = self._motion(d.open_partial) if self.closure > self.partial else 0.1
             self._schedule(dur, "motion_end:open_partial", "motion")
             return
         if action == "open_full":
-            self._schedule(self._sample(d.open_full), "motion_end:open_full", "motion")
+            self._schedule(self._motion(d.open_full), "motion_end:open_full", "motion")
             return
         raise ValueError(f"unknown action {action!r}")
 

@@ -745,7 +745,8 @@ class PyBulletWorld(World):
         q1, _ = self._ik(tcp, orientation, _turned(self._q_cmd, self._orient, orientation))
         q0 = self._q_cmd.copy()
         span = float(np.max(np.abs(q1 - q0)))
-        duration = max(0.3, 1.5 * span / JOINT_SPEED)  # smoothstep peaks at 1.5x the mean speed
+        speed = JOINT_SPEED * self.protocol.motion_speed  # the protocol's motion_speed <= 1
+        duration = max(0.3, 1.5 * span / speed)  # smoothstep peaks at 1.5x the mean speed
         self._motion = (self._t, duration, q0, q1)
         if loc == MOVING:
             self._loc = MOVING
@@ -791,7 +792,7 @@ class PyBulletWorld(World):
             qd = (ds / duration) * (q1 - q0) if tau < 1.0 else np.zeros(N_JOINTS)
             self._command(self._q_cmd, qd)
         if self._closure != self._closure_target:
-            step = CLOSURE_RATE * CONTROL_DT
+            step = CLOSURE_RATE * self.protocol.motion_speed * CONTROL_DT
             c = self._closure
             c = (
                 max(self._closure_target, c - step)

@@ -284,6 +284,8 @@ class RosWorld(World):
             workspace=ws, displacement_m=float(protocol.displacement_m)
         )
         self.partial_closure = float(protocol.partial_closure)
+        # the protocol's motion_speed (<= 1) only ever slows the hardware profile's limits
+        self.speed = min(1.0, float(getattr(protocol, "motion_speed", 1.0)))
         self.joint_mode = joint_command(hardware)
         self.state_is_joints = normalise_type(hardware["arm.state_type"]) in JOINT_STATE_TYPES
         self.rate_hz = float(hardware["arm.command_rate_hz"])
@@ -579,7 +581,9 @@ class RosWorld(World):
             now_closure = (
                 self.closure_measured if self.closure_measured is not None else self.closure_target
             )
-        seconds = max(0.05, abs(closure - now_closure) * float(self.hw["limits.closure_s"]))
+        seconds = max(
+            0.05, abs(closure - now_closure) * float(self.hw["limits.closure_s"]) / self.speed
+        )
         msg = rosmsg.hand_command(
             self.hw["hand.command_type"], self.hw["hand.joint_name"], closure, seconds
         )
@@ -790,7 +794,10 @@ class RosWorld(World):
                 if start is None:
                     raise WorldError("no arm state yet: cannot plan a joint motion")
                 self.motion = joint_motion(
-                    start, goal, float(hw["limits.max_joint_speed_rad_s"]), self.rate_hz
+                    start,
+                    goal,
+                    float(hw["limits.max_joint_speed_rad_s"]) * self.speed,
+                    self.rate_hz,
                 )
                 return
             p0 = self.setpoint or (
@@ -805,8 +812,8 @@ class RosWorld(World):
                 q0,
                 tuple(goal),
                 q1,
-                float(hw["limits.max_speed_m_s"]),
-                float(hw["limits.max_angular_speed_rad_s"]),
+                float(hw["limits.max_speed_m_s"]) * self.speed,
+                float(hw["limits.max_angular_speed_rad_s"]) * self.speed,
                 self.rate_hz,
             )
             if self.setpoint_q is None:
