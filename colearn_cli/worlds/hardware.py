@@ -148,6 +148,15 @@ SCHEMA: dict[str, Key] = {
     "arm.command_rate_hz": _k(
         "arm", "float", 50.0, "how often interpolated set-points are sent", lo=1, hi=1000
     ),
+    "arm.setpoint_ttl_s": _k(
+        "arm",
+        "float",
+        0.1,
+        "a set-point not on the wire this long after it was made is dropped; a driver-side check "
+        "drops one whose header stamp is older than this",
+        lo=0.005,
+        hi=2,
+    ),
     # the qb SoftHand (synergy controller)
     "hand.command_topic": _k(
         "hand",
@@ -301,12 +310,28 @@ SCHEMA: dict[str, Key] = {
     "limits.max_joint_speed_rad_s": _k(
         "limits", "float", 0.6, "joint speed of the set-points", lo=0.001, hi=2.0
     ),
+    "limits.speed_window_s": _k(
+        "limits",
+        "float",
+        0.1,
+        "the set-points move no faster than the speed limits over any window this long",
+        lo=0.01,
+        hi=2,
+    ),
     "limits.closure_s": _k(
         "limits", "float", 0.6, "the hand's fastest full open/close", lo=0.05, hi=10
     ),
     # the watchdog
     "watchdog.quiet_limit_s": _k(
         "watchdog", "float", 0.3, "a stream quiet for longer trips the watchdog", lo=0.02, hi=5
+    ),
+    "watchdog.pause_after_s": _k(
+        "watchdog",
+        "float",
+        0.1,
+        "a stream this long without a fresh message pauses the set-points (below quiet_limit_s)",
+        lo=0.005,
+        hi=5,
     ),
     "watchdog.stop_within_s": _k(
         "watchdog", "float", 0.05, "the stop is commanded within this after a trip", lo=0.005, hi=1
@@ -455,6 +480,12 @@ def _check_relations(values: dict[str, Any], origin: str) -> None:
     if not all(a <= b for a, b in zip(rlo, rhi)):
         raise HardwareError(
             f"{origin}: poses.reach_lo = {rlo} is above poses.reach_hi = {rhi}; allowed: lo <= hi on every axis"
+        )
+    if values["watchdog.pause_after_s"] >= values["watchdog.quiet_limit_s"]:
+        raise HardwareError(
+            f"{origin}: watchdog.pause_after_s = {values['watchdog.pause_after_s']:g} is not below "
+            f"watchdog.quiet_limit_s = {values['watchdog.quiet_limit_s']:g}; allowed: a pause "
+            "shorter than the quiet limit (the set-points pause before the watchdog trips)"
         )
     if normalise_type(values["arm.command_type"]) in JOINT_COMMAND_TYPES:
         if values["poses.follow_hand"]:

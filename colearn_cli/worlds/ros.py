@@ -15,6 +15,7 @@ roslibpy is imported only when a real bridge is opened.
 
 from __future__ import annotations
 
+import json
 import math
 import threading
 import time
@@ -62,6 +63,10 @@ MARKS = (SUCCESS, DROP)
 
 
 # ---------------------------------------------------------------- the bridge
+class Publish(TypingProtocol):
+    def __call__(self, msg: dict, valid: Callable[[], bool] | None = None) -> None: ...
+
+
 class Bridge(ABC):
     """The few rosbridge operations the world uses; roslibpy in the field, fakes in tests."""
 
@@ -73,7 +78,10 @@ class Bridge(ABC):
     def subscribe(self, topic: str, msg_type: str, callback: Callable[[dict], None]) -> None: ...
 
     @abstractmethod
-    def publisher(self, topic: str, msg_type: str) -> Callable[[dict], None]: ...
+    def publisher(self, topic: str, msg_type: str, queue_size: int = 10) -> Publish:
+        """A function that publishes one message. Its `valid` argument, when given, is asked
+        just before the message is written to the socket: False drops it (a stop came, or it
+        is older than its time-to-live)."""
 
     @abstractmethod
     def on_close(self, callback: Callable[[], None]) -> None: ...
@@ -103,6 +111,7 @@ class RoslibpyBridge(Bridge):
         self.ros = roslibpy.Ros(host=host, port=port)
         self._topics: list[Any] = []
         self._closed = False
+        self.dropped = 0  # messages not written: stale, behind a stop, or behind a full socket
         try:
             self.ros.run(timeout=timeout)
         except Exception:  # roslibpy raises its own timeout error, or a Twisted failure
@@ -120,18 +129,44 @@ class RoslibpyBridge(Bridge):
         t.subscribe(lambda msg: callback(dict(msg)))
         self._topics.append(t)
 
-    def publisher(self, topic: str, msg_type: str) -> Callable[[dict], None]:
-        t = self._roslibpy.Topic(self.ros, topic, msg_type, queue_size=1)
+    def publisher(self, topic: str, msg_type: str, queue_size: int = 10) -> Publish:
+        t = self._roslibpy.Topic(self.ros, topic, msg_type, queue_size=queue_size)
         t.advertise()
         self._topics.append(t)
         bridge = self
 
-        def publish(msg: dict) -> None:
+        def publish(msg: dict, valid: Callable[[], bool] | None = None) -> None:
             # never queue set-points while the bridge is down: roslibpy would replay them on reconnect
-            if bridge.connected:
+            if not bridge.connected:
+                return
+            if valid is None:
                 t.publish(bridge._roslibpy.Message(msg))
+                return
+            payload = json.dumps({"op": "publish", "topic": topic, "msg": msg}).encode("utf8")
+            bridge._send_if(payload, valid)
 
         return publish
+
+    def _send_if(self, payload: bytes, valid: Callable[[], bool]) -> None:
+        """Write `payload` from the reactor thread if `valid()` still holds there and the socket
+        has nothing of ours waiting to go out (a hung bridge: the message would sit behind it)."""
+        from twisted.internet import reactor  # noqa: PLC0415 - roslibpy's own transport
+
+        def send() -> None:
+            proto = getattr(self.ros.factory, "_proto", None)
+            if proto is None or not valid():
+                self.dropped += 1
+                return
+            transport = getattr(proto, "transport", None)
+            backlog = len(getattr(transport, "dataBuffer", b"")) + int(
+                getattr(transport, "_tempDataLen", 0)
+            )
+            if backlog:
+                self.dropped += 1
+                return
+            proto.sendMessage(payload, isBinary=False)
+
+        reactor.callFromThread(send)
 
     def on_close(self, callback: Callable[[], None]) -> None:
         self.ros.on("close", lambda *_: callback())
@@ -200,28 +235,31 @@ class ImmediateTask:
 # ---------------------------------------------------------------- motions
 @dataclass
 class Motion:
-    """A straight, speed-limited motion from one set-point to another, stepped per command tick.
+    """A straight motion from one set-point to another that takes `duration_s` at the speed limits.
 
-    The set-point advances by at most the profile's speed limit per tick period, whatever the
-    wall clock does, so the commanded speed can never exceed the limit (a late tick makes the
-    motion slower, never faster).
+    It advances by "motion time": each set-point moves it on by at most the time since the last
+    set-point went out (never more than one command period, so a late tick makes the motion
+    slower, never faster: the streamer never catches up), and by no more than the Pacer allows
+    over its window.
     """
 
     start: tuple[float, ...]
     goal: tuple[float, ...]
-    steps: int
-    done_steps: int = 0
+    duration_s: float
+    elapsed_s: float = 0.0
     finished_at: float | None = None  # when the last set-point went out
     orientation_start: tuple[float, ...] | None = None
     orientation_goal: tuple[float, ...] | None = None
 
     @property
     def finished(self) -> bool:
-        return self.done_steps >= self.steps
+        return self.elapsed_s >= self.duration_s
 
-    def step(self) -> tuple[tuple[float, ...], tuple[float, ...] | None]:
-        self.done_steps = min(self.steps, self.done_steps + 1)
-        s = self.done_steps / self.steps if self.steps else 1.0
+    def advance(self, dt: float) -> tuple[tuple[float, ...], tuple[float, ...] | None]:
+        self.elapsed_s = min(self.duration_s, self.elapsed_s + max(0.0, dt))
+        s = self.elapsed_s / self.duration_s if self.duration_s > 0 else 1.0
+        if s >= 1.0:
+            self.elapsed_s = self.duration_s
         p = tuple(a + s * (b - a) for a, b in zip(self.start, self.goal))
         q = None
         if self.orientation_start is not None and self.orientation_goal is not None:
@@ -229,20 +267,39 @@ class Motion:
         return p, q
 
 
-def cartesian_motion(p0, q0, p1, q1, max_speed: float, max_turn: float, rate_hz: float) -> Motion:
-    dist = math.dist(p0, p1)
-    angle = rosmsg.quat_angle(q0, q1)
-    seconds = max(dist / max_speed, angle / max_turn)
-    steps = max(1, math.ceil(seconds * rate_hz - 1e-9))
+class Pacer:
+    """How much motion time the next set-point may cover, so that the set-points never exceed
+    the speed limits: not per tick, and not over any window of `window_s` (the sum of the motion
+    time of the set-points sent within any window is at most the window)."""
+
+    def __init__(self, period_s: float, window_s: float) -> None:
+        self.period_s = period_s
+        self.window_s = max(window_s, period_s)
+        self.last_t: float | None = None
+        self._sent: deque[tuple[float, float]] = deque()
+
+    def allowance(self, now: float) -> float:
+        dt = self.period_s if self.last_t is None else min(now - self.last_t, self.period_s)
+        while self._sent and self._sent[0][0] <= now - self.window_s:
+            self._sent.popleft()
+        used = sum(u for _, u in self._sent)
+        return max(0.0, min(dt, self.window_s - used))
+
+    def spent(self, now: float, motion_s: float) -> None:
+        self._sent.append((now, motion_s))
+        self.last_t = now
+
+
+def cartesian_motion(p0, q0, p1, q1, max_speed: float, max_turn: float) -> Motion:
+    seconds = max(math.dist(p0, p1) / max_speed, rosmsg.quat_angle(q0, q1) / max_turn)
     return Motion(
-        tuple(p0), tuple(p1), steps, orientation_start=tuple(q0), orientation_goal=tuple(q1)
+        tuple(p0), tuple(p1), seconds, orientation_start=tuple(q0), orientation_goal=tuple(q1)
     )
 
 
-def joint_motion(q0, q1, max_joint_speed: float, rate_hz: float) -> Motion:
+def joint_motion(q0, q1, max_joint_speed: float) -> Motion:
     seconds = max(abs(b - a) for a, b in zip(q0, q1)) / max_joint_speed
-    steps = max(1, math.ceil(seconds * rate_hz - 1e-9))
-    return Motion(tuple(q0), tuple(q1), steps)
+    return Motion(tuple(q0), tuple(q1), seconds)
 
 
 # ---------------------------------------------------------------- the world
@@ -253,6 +310,18 @@ class _Glove:
     normal: tuple[float, float, float] | None = None
     valid: bool = False
     grasp: bool | None = None  # None: the glove has no grasp signal
+
+
+@dataclass
+class EpisodeOutcome:
+    """What one episode has seen of the object: created when the episode starts (the end of
+    reset), so nothing observed before it (the move home after a handover, with the hand still
+    open and the human still there) can mark it."""
+
+    mark: str | None = None  # the experimenter's judgement
+    released_at: float | None = None
+    taken: bool = False
+    was_at_object_open: bool = False
 
 
 class RosWorld(World):
@@ -289,6 +358,12 @@ class RosWorld(World):
         self.joint_mode = joint_command(hardware)
         self.state_is_joints = normalise_type(hardware["arm.state_type"]) in JOINT_STATE_TYPES
         self.rate_hz = float(hardware["arm.command_rate_hz"])
+        self.pause_after_s = float(hardware["watchdog.pause_after_s"])
+        self.setpoint_ttl_s = float(hardware["arm.setpoint_ttl_s"])
+        self.pacer = Pacer(1.0 / self.rate_hz, float(hardware["limits.speed_window_s"]))
+        self.seq = 0  # the set-points' sequence number (header.seq)
+        self.epoch = 0  # a stop ends an epoch: set-points of an old one are never written
+        self.paused_ticks = 0  # command ticks that sent nothing because a stream was stale
         self.sensor_period = 1.0 / float(hardware["watchdog.sensor_rate_hz"])
         self.wait_first_s = (
             float(hardware["bridge.connect_timeout_s"]) if wait_first_s is None else wait_first_s
@@ -329,11 +404,8 @@ class RosWorld(World):
         self.commands: deque[tuple[float, str, dict]] = deque(maxlen=5000)
         self.stop_log: list[Trip] = []
 
-        # the episode's inferred object state
-        self._mark: str | None = None
-        self._released_at: float | None = None
-        self._taken = False
-        self._was_at_object_open = False
+        # the episode's inferred object state (a new one at every episode start)
+        self.episode = EpisodeOutcome()
         self._action: str | None = None
         self._loc = HOME  # home | moving | at_human, as the simulated worlds name it
         self._orient: str | None = None
@@ -370,7 +442,10 @@ class RosWorld(World):
     def _wire(self, natnet_receiver: Any) -> None:
         hw = self.hw
         b = self.bridge
-        self._pub_arm = b.publisher(hw["arm.command_topic"], hw["arm.command_type"])
+        # one second of set-points: a publisher queue of 1 drops one whenever two meet (a double step)
+        self._pub_arm = b.publisher(
+            hw["arm.command_topic"], hw["arm.command_type"], queue_size=max(10, int(self.rate_hz))
+        )
         self._pub_hand = b.publisher(hw["hand.command_topic"], hw["hand.command_type"])
         string_type = (
             "std_msgs/msg/String" if "/msg/" in hw["arm.state_type"] else "std_msgs/String"
@@ -558,12 +633,23 @@ class RosWorld(World):
 
     # ------------------------------------------------------------ commands
     def _publish_arm(
-        self, setpoint: tuple[float, ...], orientation: tuple[float, ...] | None, kind: str
+        self,
+        setpoint: tuple[float, ...],
+        orientation: tuple[float, ...] | None,
+        kind: str,
+        *,
+        t: float | None = None,
+        hold: bool = False,
     ) -> None:
-        t = self.clock()
+        """One set-point (or a hold), numbered and stamped with the wall time: the driver side
+        can drop one whose stamp is older than `arm.setpoint_ttl_s` (see docs/ros.md). A
+        set-point is only written while its epoch lasts (a stop ends it) and within its TTL."""
+        t = self.clock() if t is None else t
+        self.seq += 1
+        wall = time.time()
         if self.joint_mode:
             msg = rosmsg.joint_command(
-                self.hw["arm.command_type"], setpoint, self.hw["arm.frame_id"], time.time()
+                self.hw["arm.command_type"], setpoint, self.hw["arm.frame_id"], wall, seq=self.seq
             )
         else:
             msg = rosmsg.pose_command(
@@ -571,9 +657,17 @@ class RosWorld(World):
                 setpoint,
                 orientation or (0, 0, 0, 1),
                 self.hw["arm.frame_id"],
-                time.time(),
+                wall,
+                seq=self.seq,
             )
-        self._pub_arm(msg)
+        if hold:
+            self._pub_arm(msg)
+        else:
+            epoch, made, ttl = self.epoch, time.monotonic(), self.setpoint_ttl_s
+            self._pub_arm(
+                msg,
+                valid=lambda: self.epoch == epoch and time.monotonic() - made <= ttl,
+            )
         self.commands.append((t, kind, msg))
 
     def _publish_hand(self, closure: float, kind: str = "hand") -> None:
@@ -594,24 +688,23 @@ class RosWorld(World):
             self.closure_target = closure
             self.hand_done_at = t + seconds
 
+    def _stale_streams(self, now: float) -> list[str]:
+        """The required streams without a fresh message for longer than the pause limit: no
+        set-point goes out while one is stale (the arm state may be old, the human unseen)."""
+        with self.guard.lock:
+            return [
+                st.name
+                for st in self.watchdog.streams.values()
+                if st.required
+                and (st.last_fresh is None or now - st.last_fresh > self.pause_after_s)
+            ]
+
     def _stream(self) -> None:
         """Send the next set-point of the current motion every command period."""
         period = 1.0 / self.rate_hz
         next_t = self.clock()
         while not self._streamer_halt.is_set():
-            with self.lock:
-                motion = self.motion
-                if (
-                    motion is not None
-                    and not motion.finished
-                    and not self.halted
-                    and self.watchdog.trip is None
-                ):
-                    p, q = motion.step()
-                    self.setpoint, self.setpoint_q = p, (q if q is not None else self.setpoint_q)
-                    self._publish_arm(p, self.setpoint_q, "setpoint")
-                    if motion.finished:
-                        motion.finished_at = self.clock()
+            self._stream_tick()
             next_t += period
             delay = next_t - self.clock()
             if delay < 0:
@@ -619,27 +712,45 @@ class RosWorld(World):
                 delay = 0
             self._streamer_halt.wait(delay)
 
+    def _stream_tick(self) -> None:
+        now = self.clock()
+        with self.lock:
+            motion = self.motion
+            if (
+                motion is None
+                or motion.finished
+                or self.halted
+                or self.watchdog.trip is not None
+                or not self.bridge.connected
+            ):
+                return
+            if self._stale_streams(now):
+                self.paused_ticks += 1
+                return
+            allowed = self.pacer.allowance(now)
+            if allowed <= 0.0:
+                return
+            before = motion.elapsed_s
+            p, q = motion.advance(allowed)
+            self.pacer.spent(now, motion.elapsed_s - before)
+            self.setpoint, self.setpoint_q = p, (q if q is not None else self.setpoint_q)
+            self._publish_arm(p, self.setpoint_q, "setpoint", t=now)
+            if motion.finished:
+                motion.finished_at = now
+
     def _hold(self, kind: str) -> float:
-        """Stop streaming and command the arm to stay where it is measured to be (else where it was sent)."""
+        """Stop streaming and command the arm to stay at its last commanded set-point.
+
+        Never at a measured pose: after a stream went quiet that pose is old, and a hold there
+        moves the arm backwards. Set-points still queued towards the bridge are dropped (their
+        epoch is over). Nothing is sent for an arm that was never commanded."""
         with self.lock:
             self.halted = True
             self.motion = None
-            if self.joint_mode:
-                hold = self.joints if self.joints is not None else self.setpoint
-                q = None
-            else:
-                hold = (
-                    tuple(self.ee_position)
-                    if self.ee_position is not None and all(map(math.isfinite, self.ee_position))
-                    else self.setpoint
-                )
-                q = self.ee_orientation if self.ee_orientation is not None else self.setpoint_q
-            if hold is not None:
-                self.setpoint = tuple(hold)
-                if q is not None:
-                    self.setpoint_q = tuple(q)
+            self.epoch += 1  # anything queued behind this stop is not sent
+            if self.setpoint is not None:
                 try:
-                    self._publish_arm(self.setpoint, self.setpoint_q, kind)
+                    self._publish_arm(self.setpoint, self.setpoint_q, kind, hold=True)
                 except Exception:
                     pass  # a dead bridge: the controller holds the last set-point on its own
             closure = (
@@ -764,10 +875,8 @@ class RosWorld(World):
             self.watchdog.arm(self.clock())
         with self.lock:
             self.halted = False
-            self._mark = None
-            self._released_at = None
-            self._taken = False
-            self._was_at_object_open = False
+            # what the move home sees is judged against a throw-away record, never the new episode's
+            self.episode = EpisodeOutcome()
             self._action = None
         self._publish_hand(1.0)
         self._go_home()
@@ -776,6 +885,8 @@ class RosWorld(World):
         if not sig.motion_done:
             self.stop()
             raise WorldError("the arm did not reach home in time")
+        with self.lock:
+            self.episode = EpisodeOutcome()  # the episode starts here, with nothing seen yet
         # the secondary task's button stage begins once the robot is home with the object
         reset_task = getattr(self.task_source, "reset", None)
         if callable(reset_task):
@@ -794,10 +905,7 @@ class RosWorld(World):
                 if start is None:
                     raise WorldError("no arm state yet: cannot plan a joint motion")
                 self.motion = joint_motion(
-                    start,
-                    goal,
-                    float(hw["limits.max_joint_speed_rad_s"]) * self.speed,
-                    self.rate_hz,
+                    start, goal, float(hw["limits.max_joint_speed_rad_s"]) * self.speed
                 )
                 return
             p0 = self.setpoint or (
@@ -814,7 +922,6 @@ class RosWorld(World):
                 q1,
                 float(hw["limits.max_speed_m_s"]) * self.speed,
                 float(hw["limits.max_angular_speed_rad_s"]) * self.speed,
-                self.rate_hz,
             )
             if self.setpoint_q is None:
                 self.setpoint_q = tuple(q0)
@@ -922,7 +1029,7 @@ class RosWorld(World):
         if outcome not in MARKS:
             raise ValueError(f"unknown mark {outcome!r}; allowed: {', '.join(MARKS)}")
         with self.lock:
-            self._mark = outcome
+            self.episode.mark = outcome
 
     def _tcp(self) -> np.ndarray | None:
         return self.ee_position
@@ -947,18 +1054,19 @@ class RosWorld(World):
           being at the object: the human took it out (strategy S3).
         The experimenter's mark overrides all of it; in `operator` mode only the mark decides.
         """
-        if self._mark == SUCCESS:
+        ep = self.episode
+        if ep.mark == SUCCESS:
             return frozenset({HUMAN_HAND})
-        if self._mark == DROP:
+        if ep.mark == DROP:
             return frozenset({FLOOR})
         inferred = self.hw["outcome.mode"] == "inferred"
         holds = closure > self.rules.holds_above
         contacts: set[str] = set()
-        if not holds and self._released_at is None:
-            self._released_at = t
+        if not holds and ep.released_at is None:
+            ep.released_at = t
             if hand_at_object and grasping:
-                self._taken = True
-        if self._taken and inferred:
+                ep.taken = True
+        if ep.taken and inferred:
             return frozenset({HUMAN_HAND})
         if holds:
             contacts.add(ROBOT_HAND)
@@ -966,10 +1074,8 @@ class RosWorld(World):
                 contacts.add(HUMAN_HAND)
             partly_open = closure <= self.rules.closed_above
             if partly_open and hand_at_object and grasping:
-                self._was_at_object_open = True
-            elif (
-                partly_open and self._was_at_object_open and grasp_signal is not False and inferred
-            ):
+                ep.was_at_object_open = True
+            elif partly_open and ep.was_at_object_open and grasp_signal is not False and inferred:
                 # without a grasp signal a hand that leaves the open hand after being at the
                 # object is taken to carry it (the experimenter's mark corrects a wrong guess)
                 with self.lock:
@@ -979,17 +1085,15 @@ class RosWorld(World):
                     and tcp is not None
                     and math.dist(pos, tcp) > float(self.hw["calibration.take_away_m"])
                 ):
-                    self._taken = True
+                    ep.taken = True
                     return frozenset({HUMAN_HAND})
             return frozenset(contacts)
         if not inferred:
             return frozenset()
         if hand_at_object and grasping:
-            self._taken = True
+            ep.taken = True
             return frozenset({HUMAN_HAND})
-        if self._released_at is not None and t - self._released_at >= float(
-            self.hw["outcome.fall_s"]
-        ):
+        if ep.released_at is not None and t - ep.released_at >= float(self.hw["outcome.fall_s"]):
             return frozenset({FLOOR})
         return frozenset()  # falling
 

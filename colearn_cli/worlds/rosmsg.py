@@ -116,11 +116,20 @@ def _stamp(header: dict | None) -> float | None:
     return value if value > 0 else None
 
 
-def header(frame_id: str, t: float, ros2: bool) -> dict:
+def header_stamp(header: dict | None) -> float | None:
+    """The seconds of a std_msgs/Header stamp, None when unset."""
+    return _stamp(header)
+
+
+def header(frame_id: str, t: float, ros2: bool, seq: int | None = None) -> dict:
+    """std_msgs/Header; ROS 1 headers carry `seq` (ROS 2 ones have none)."""
     sec = int(t)
     nsec = int((t - sec) * 1e9)
     stamp = {"sec": sec, "nanosec": nsec} if ros2 else {"secs": sec, "nsecs": nsec}
-    return {"stamp": stamp, "frame_id": frame_id}
+    out: dict = {"stamp": stamp, "frame_id": frame_id}
+    if seq is not None and not ros2:
+        out = {"seq": int(seq) & 0xFFFFFFFF, **out}
+    return out
 
 
 def _vec(d: dict, keys: str = "xyz") -> tuple[float, ...]:
@@ -219,12 +228,17 @@ def read_bool(msg: dict) -> bool:
 
 # ---------------------------------------------------------------- commands
 def pose_command(
-    msg_type: str, position: Sequence[float], orientation: Sequence[float], frame_id: str, t: float
+    msg_type: str,
+    position: Sequence[float],
+    orientation: Sequence[float],
+    frame_id: str,
+    t: float,
+    seq: int | None = None,
 ) -> dict:
     """A Cartesian set-point as geometry_msgs/PoseStamped or iiwa_msgs/CartesianPose."""
     ros2 = "/msg/" in msg_type
     stamped = {
-        "header": header(frame_id, t, ros2),
+        "header": header(frame_id, t, ros2, seq),
         "pose": {
             "position": dict(zip("xyz", (float(v) for v in position))),
             "orientation": dict(zip("xyzw", (float(v) for v in orientation))),
@@ -236,13 +250,15 @@ def pose_command(
     return stamped
 
 
-def joint_command(msg_type: str, q: Sequence[float], frame_id: str, t: float) -> dict:
+def joint_command(
+    msg_type: str, q: Sequence[float], frame_id: str, t: float, seq: int | None = None
+) -> dict:
     """A joint set-point as lbr_fri_idl/LBRJointPositionCommand or iiwa_msgs/JointPosition."""
     values = [float(v) for v in q]
     if normalise_type(msg_type) == "lbr_fri_idl/LBRJointPositionCommand":
         return {"joint_position": values}
     return {
-        "header": header(frame_id, t, False),
+        "header": header(frame_id, t, False, seq),
         "position": {f"a{i + 1}": v for i, v in enumerate(values)},
     }
 

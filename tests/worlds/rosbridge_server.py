@@ -49,6 +49,8 @@ class RosbridgeServer:
         }
         self.drivers: dict[str, str] = {}  # topic -> the node that subscribes it server-side
         self.refuse = False
+        self.hung = False  # stopped (SIGSTOP): reads nothing, forwards nothing, sockets stay open
+        self._running: asyncio.Event | None = None
         self._subs: dict[str, set] = defaultdict(set)
         self._clients: set = set()
         self._loop = asyncio.new_event_loop()
@@ -67,6 +69,8 @@ class RosbridgeServer:
         self._loop.run_forever()
 
     async def _start(self) -> None:
+        self._running = asyncio.Event()
+        self._running.set()
         self._server = await websockets.serve(self._handle, self.host, 0)
         self.port = self._server.sockets[0].getsockname()[1]
 
@@ -77,6 +81,7 @@ class RosbridgeServer:
         self._clients.add(ws)
         try:
             async for raw in ws:
+                await self._running.wait()  # a hung bridge leaves what comes in unread
                 await self._on_message(ws, json.loads(raw))
         except websockets.ConnectionClosed:
             pass
@@ -113,6 +118,8 @@ class RosbridgeServer:
             await ws.send(json.dumps(reply))
 
     async def _send(self, topic: str, msg: dict, exclude: Any = None) -> None:
+        if self.hung:
+            return  # what ROS publishes meanwhile never reaches the clients
         data = json.dumps({"op": "publish", "topic": topic, "msg": msg})
         for ws in list(self._subs.get(topic, ())):
             if ws is exclude:
@@ -150,6 +157,16 @@ class RosbridgeServer:
         self.handlers[topic].append(handler)
         self.advertised.setdefault(topic, msg_type)
         self.drivers[topic] = node
+
+    def hang(self) -> None:
+        """Stop the bridge as SIGSTOP does: it reads and forwards nothing, the sockets stay open
+        (what clients send meanwhile waits in the socket and is read on `resume`)."""
+        self.hung = True
+        self._loop.call_soon_threadsafe(self._running.clear)
+
+    def resume(self) -> None:
+        self.hung = False
+        self._loop.call_soon_threadsafe(self._running.set)
 
     def subscribers(self, topic: str) -> int:
         return len(self._subs.get(topic, ()))
@@ -193,6 +210,10 @@ class KinematicLab:
         self, server: RosbridgeServer, hw: HardwareProfile, rate_hz: float = 100.0
     ) -> None:
         self.server = server
+        #: the driver-side check of docs/ros.md: drop a set-point whose stamp is older than this
+        self.ttl_s: float | None = None
+        self.accepted: list[tuple[float, tuple[float, ...]]] = []  # (monotonic, position or joints)
+        self.expired = 0
         self.hw = hw
         self.rate_hz = rate_hz
         self.joint_mode = joint_command(hw)
@@ -229,6 +250,13 @@ class KinematicLab:
 
     # ---------------------------------------------------------- commands in
     def _on_arm_command(self, msg: dict) -> None:
+        if self.ttl_s is not None:
+            stamp = rosmsg.header_stamp(
+                msg.get("header") or msg.get("poseStamped", {}).get("header")
+            )
+            if stamp is not None and time.time() - stamp > self.ttl_s:
+                self.expired += 1
+                return
         with self.lock:
             self.last_command_t = time.monotonic()
             if self.joint_mode:
@@ -242,6 +270,7 @@ class KinematicLab:
             else:
                 r = rosmsg.read_pose(msg, self.hw["arm.command_type"])
                 self.ee, self.ee_q = np.array(r.position), r.orientation
+            self.accepted.append((self.last_command_t, tuple(float(x) for x in self.ee)))
 
     def _on_hand_command(self, msg: dict) -> None:
         point = msg["points"][-1]

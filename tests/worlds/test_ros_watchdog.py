@@ -190,14 +190,77 @@ def test_the_bridge_dropping_aborts(lab):
     assert trip.stop_commanded_at - trip.detected_at <= STOP_WITHIN
 
 
-def test_the_hold_is_where_the_arm_was_measured(lab):
+def _progress(lab: Lab, positions) -> list[float]:
+    """How far along the way from home towards the hand-over point each position is, m."""
+    home = np.array(lab.hw["poses.home_position"])
+    way = np.array(lab.hw["poses.handover_position"]) - home
+    way = way / np.linalg.norm(way)
+    return [float((np.array(p) - home) @ way) for p in positions]
+
+
+def _setpoints(lab: Lab, since: float = 0.0) -> list[tuple[float, str, dict]]:
+    return [(t, k, m) for t, k, m in list(lab.world.commands) if t >= since]
+
+
+def test_the_hold_is_the_last_commanded_set_point(lab):
     _moving(lab)
     lab.robot.glove_mode = "silent"
     _expect_abort(lab, "tracking")
-    hold = next(m for _, kind, m in lab.world.commands if kind == "watchdog_stop")
-    held = np.array([hold["pose"]["position"][k] for k in "xyz"])
-    assert np.allclose(held, lab.robot.actual_ee(), atol=0.02)
-    assert not np.allclose(held, lab.hw["poses.handover_position"], atol=1e-3)
+    kinds = [(k, m) for _, k, m in lab.world.commands if k in ("setpoint", "watchdog_stop")]
+    i = next(i for i, (k, _) in enumerate(kinds) if k == "watchdog_stop")
+    hold, last = kinds[i][1], kinds[i - 1][1]
+    assert hold["pose"] == last["pose"]
+    assert not np.allclose(
+        [hold["pose"]["position"][k] for k in "xyz"], lab.hw["poses.handover_position"], atol=1e-3
+    )
+
+
+def test_losing_the_arm_state_pauses_the_set_points_and_never_moves_the_arm_back(lab):
+    """Issue 16, finding 2: the arm state goes quiet during go_to_human. No set-point goes out
+    once it is stale (pause_after_s), and the hold is the last commanded set-point, so the arm
+    (which kept following the commands) is never sent back to the 300 ms old measured pose."""
+    _moving(lab)
+    lab.world.advance(lambda s: False, timeout=0.2)  # well under way
+    t_silent = lab.world.clock()
+    n_before = len(lab.robot.accepted)
+    lab.robot.arm_silent = True
+    _expect_abort(lab, "robot state: quiet")
+    time.sleep(0.1)
+    after = [k for t, k, _ in _setpoints(lab, since=t_silent)]
+    pause, rate = lab.hw["watchdog.pause_after_s"], lab.hw["arm.command_rate_hz"]
+    assert after.count("setpoint") <= pause * rate + 2  # not the 15 of the whole quiet limit
+    progress = _progress(lab, [p for _, p in lab.robot.accepted[n_before - 1 :]])
+    assert all(b >= a - 1e-9 for a, b in zip(progress, progress[1:])), progress
+    assert lab.world.paused_ticks > 0
+
+
+def test_a_hung_bridge_replays_no_motion_after_the_stop(lab):
+    """Issue 16, finding 3: rosbridge stops (SIGSTOP) with the socket open for 1 s during a
+    motion. The watchdog stops on the quiet streams; what colearn wrote meanwhile is a few
+    set-points at most (none once the streams are stale), and the driver-side TTL check drops
+    every one that arrives late. On resume the arm advances by nothing and never goes back."""
+    lab.robot.ttl_s = lab.hw["arm.setpoint_ttl_s"]
+    _moving(lab)
+    lab.world.advance(lambda s: False, timeout=0.2)
+    where = lab.robot.actual_ee().copy()
+    n_before = len(lab.robot.accepted)
+    t_hang = lab.world.clock()
+    lab.server.hang()
+    _expect_abort(lab, "quiet")
+    time.sleep(0.7)
+    lab.server.resume()
+    time.sleep(0.3)  # what sat in the socket is read now
+    written = [k for _, k, _ in _setpoints(lab, since=t_hang)]
+    pause, rate = lab.hw["watchdog.pause_after_s"], lab.hw["arm.command_rate_hz"]
+    assert written.count("setpoint") <= pause * rate + 2
+    late = lab.robot.accepted[n_before:]
+    assert late == []  # every late one expired at the driver
+    assert lab.robot.expired >= 1
+    assert np.allclose(lab.robot.actual_ee(), where, atol=0.1 / rate + 1e-6)
+    # and what was written never points backwards (without the driver check it would be applied)
+    cmds = [m for t, k, m in _setpoints(lab, since=t_hang) if k in ("setpoint", "watchdog_stop")]
+    progress = _progress(lab, [[m["pose"]["position"][k] for k in "xyz"] for m in cmds])
+    assert all(b >= a - 1e-9 for a, b in zip(progress, progress[1:])), progress
 
 
 def test_after_a_trip_nothing_moves_until_the_experimenter_resets(lab):

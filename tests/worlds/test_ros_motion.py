@@ -1,0 +1,81 @@
+"""Motion limits over time, not per tick (issue 16, finding 9): after a late tick the set-point
+streamer never catches up, so the commanded speed over any window stays within the limit."""
+
+from __future__ import annotations
+
+import random
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from colearn_cli.worlds.ros import Pacer
+from tests.worlds.rosbridge_server import Lab
+
+SPEED = 0.25  # m/s, the thesis' laboratory limit
+RATE = 50.0  # Hz
+WINDOW = 0.1  # s, the window of the issue's measurement
+
+
+def test_the_pacer_gives_a_late_tick_one_period_and_an_early_one_its_own_time():
+    p = Pacer(period_s=0.02, window_s=0.1)
+    assert p.allowance(0.0) == pytest.approx(0.02)  # the first set-point: one period's worth
+    p.spent(0.0, 0.02)
+    assert p.allowance(0.035) == pytest.approx(0.02)  # late by 15 ms: still one period, no more
+    p.spent(0.035, 0.02)
+    assert p.allowance(0.040) == pytest.approx(0.005)  # the catch-up tick moves 5 ms' worth
+
+
+def test_the_pacer_keeps_every_window_within_its_budget():
+    p = Pacer(period_s=0.02, window_s=0.1)
+    t, spent = 0.0, []
+    for dt in [0.02, 0.02, 0.001, 0.02, 0.02, 0.02, 0.001, 0.02, 0.02]:
+        t += dt
+        u = p.allowance(t)
+        p.spent(t, u)
+        spent.append((t, u))
+    for t0, _ in spent:
+        inside = sum(u for t1, u in spent if t0 - 0.1 < t1 <= t0)
+        assert inside <= 0.1 + 1e-12
+
+
+def _commanded_speeds(times: list[float], points: list[np.ndarray], window: float) -> list[float]:
+    """The speed of the commanded set-point (a step function of time) over every window: from the
+    set-point in force at the window's start to the last one sent before its end."""
+    speeds = []
+    for k in range(len(times) - 1):
+        # the worst window starts just before set-point k+1 goes out (set-point k in force)
+        end = times[k + 1] + window
+        m = max(i for i in range(len(times)) if times[i] < end)
+        speeds.append(float(np.linalg.norm(points[m] - points[k])) / window)
+    return speeds
+
+
+def test_with_a_jittery_clock_the_commanded_speed_over_100_ms_stays_within_the_limit():
+    """The streamer's clock is late now and then by up to 1.5 command periods (a busy machine);
+    the set-points of go_to_human, as the world sent them, never exceed 0.25 m/s over any 100 ms
+    window, nor a 5 mm step in one tick."""
+    rng = random.Random(16)
+
+    def jittery() -> float:
+        if threading.current_thread().name == "colearn-setpoints" and rng.random() < 0.3:
+            time.sleep(rng.uniform(0.0, 1.5 / RATE))
+        return time.monotonic()
+
+    lab = Lab(updates={"limits.max_speed_m_s": SPEED}, clock=jittery)
+    try:
+        w = lab.world
+        w.reset()
+        since = w.clock()
+        w.start("go_to_human")
+        assert w.advance(lambda s: s.motion_done, timeout=10).motion_done
+        sent = [(t, m) for t, k, m in list(w.commands) if k == "setpoint" and t >= since]
+        times = [t for t, _ in sent]
+        points = [np.array([m["pose"]["position"][a] for a in "xyz"]) for _, m in sent]
+        assert len(points) > 10
+        steps = [float(np.linalg.norm(b - a)) for a, b in zip(points, points[1:])]
+        assert max(steps) <= SPEED / RATE + 1e-9
+        assert max(_commanded_speeds(times, points, WINDOW)) <= SPEED * (1 + 1e-6)
+    finally:
+        lab.close()
