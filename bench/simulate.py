@@ -1,16 +1,23 @@
-"""Episodes per second of a simulated study through the whole path, file store vs in-memory.
+"""Episodes per second of a simulated study through the whole path, against the bare learner.
 
-The whole path: study.py loop, event-level world, a learning human, the store writing to a
-SQLite file (WAL, synchronous FULL, one transaction per set). The baseline is the same run
-with an in-memory store, in the same process, interleaved so machine noise hits both alike.
-Targets (issue 2): >= 1,000 episodes/s for the whole path, and file/memory cost ratio <= 2.
+The whole path: `colearn simulate`'s loop (study.py, the event-level world, the six learning
+human profiles, the thesis protocol) writing to a SQLite file (WAL, synchronous FULL, one
+transaction per set), and the same run with an in-memory store. The baseline is the bare
+learner: a pure-Python phase-decomposed Q(lambda) loop over the same 27 entries, epsilon-greedy
+with the thesis' epsilon rule, random transitions, no world, no human, no store. All three run
+in this process, interleaved, so machine noise hits them alike.
 
-    python bench/simulate.py [--participants 6] [--rounds 3]
+Targets (issue 17): the whole path to a file >= 10 % of the bare learner's episodes/s and
+>= 10,000 episodes/s on an idle machine; the store's cost (memory/file) <= 2 (issue 2).
+
+    python bench/simulate.py [--participants 6] [--rounds 3] [--profile]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import random
 import tempfile
 import time
 from pathlib import Path
@@ -30,26 +37,115 @@ def run(store: Store, participants: int, seed: int) -> tuple[int, float]:
     return n, dt
 
 
+# -- the bare learner ---------------------------------------------------------------------
+# phase -> states (the initial row first) and actions, as core/spaces.py lays them out
+_STATES = {
+    "start": ("initial", "out_ws", "in_ws"),
+    "approach": ("initial", "palm_up", "palm_down"),
+    "transfer": ("initial", "closed", "partly_open", "pulled_closed", "pulled_partly_open"),
+}
+_ACTIONS = {
+    "start": ("wait", "go_to_human"),
+    "approach": ("drop", "serve"),
+    "transfer": ("wait", "open_partial", "open_full"),
+}
+_NEXT = {"go_to_human": "approach", "drop": "transfer", "serve": "transfer", "open_full": None}
+
+
+def bare_learner(episodes: int, seed: int) -> float:
+    """Seconds for `episodes` episodes of the bare Q(lambda) learner (alpha 0.3, gamma 0.9,
+    lambda 0.8, replacing traces; a trace lives only on entries visited this episode, so the
+    updates touch those, which is the same arithmetic as over the whole vector)."""
+    rnd = random.Random(seed)
+    random_, randrange = rnd.random, rnd.randrange
+    alpha, gamma, decay = 0.3, 0.9, 0.9 * 0.8
+    rows: dict[tuple[str, str], list[int]] = {}
+    n = 0
+    for phase, states in _STATES.items():
+        for s in states:
+            rows[(phase, s)] = list(range(n, n + len(_ACTIONS[phase])))
+            n += len(_ACTIONS[phase])
+    q = [0.0] * n
+    e = [0.0] * n
+    eps = 1.0
+    t = time.perf_counter()
+    for _ in range(episodes):
+        visited: list[int] = []
+        phase, state = "start", "initial"
+        steps = 0
+        while True:
+            acts = _ACTIONS[phase]
+            row = rows[(phase, state)]
+            if random_() < eps:
+                k = randrange(len(acts))
+            else:
+                best = max(q[i] for i in row)
+                ties = [j for j, i in enumerate(row) if q[i] == best]
+                k = ties[0] if len(ties) == 1 else ties[randrange(len(ties))]
+            action = acts[k]
+            i = row[k]
+            steps += 1
+            nxt = _NEXT.get(action, phase)
+            done = nxt is None or steps >= 20
+            reward = -1.0
+            success = False
+            if done:
+                success = nxt is None and random_() < 0.6
+                reward += 10.0 + 20.0 * random_() if success else -10.0
+                target = reward
+            else:
+                states = _STATES[nxt]
+                nstate = states[1 + randrange(len(states) - 1)]
+                target = reward + gamma * max(q[j] for j in rows[(nxt, nstate)])
+            delta = target - q[i]
+            if e[i] == 0.0:
+                visited.append(i)
+            e[i] = 1.0
+            ad = alpha * delta
+            for j in visited:
+                q[j] += ad * e[j]
+                e[j] *= decay
+            if done:
+                break
+            phase, state = nxt, nstate
+        for j in visited:
+            e[j] = 0.0
+        # equation 6, the text rule
+        if eps > 0.5 or success:
+            eps = max(0.9 * eps, 0.2)
+        else:
+            eps = min(eps / 0.9, 0.5)
+    return time.perf_counter() - t
+
+
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--participants", type=int, default=6)
     ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--bare-episodes", type=int, default=50_000)
     args = ap.parse_args()
-    file_rates, mem_rates = [], []
+    load = " ".join(f"{x:.2f}" for x in os.getloadavg())
+    print(f"machine: {os.cpu_count()} cores; load average before: {load}")
+    file_rates, mem_rates, bare_rates = [], [], []
     with tempfile.TemporaryDirectory() as tmp:
         for r in range(args.rounds):
+            bare_rates.append(args.bare_episodes / bare_learner(args.bare_episodes, seed=r))
             with Store(memory=True) as mem:
                 n, dt = run(mem, args.participants, seed=r)
                 mem_rates.append(n / dt)
             with Store(Path(tmp) / f"bench{r}.db") as f:
                 n, dt = run(f, args.participants, seed=r)
                 file_rates.append(n / dt)
-    best_file, best_mem = max(file_rates), max(mem_rates)
-    print(
-        f"whole path, SQLite file : {best_file:8.0f} episodes/s  (best of {args.rounds}; target >= 1000)"
-    )
+    best_file, best_mem, best_bare = max(file_rates), max(mem_rates), max(bare_rates)
+    print(f"best of {args.rounds} rounds; {n} episodes a run ({args.participants} participants)")
+    print(f"whole path, SQLite file : {best_file:8.0f} episodes/s  (target >= 10,000)")
     print(f"same run, in-memory     : {best_mem:8.0f} episodes/s")
+    print(f"bare learner            : {best_bare:8.0f} episodes/s")
+    print(f"ratio whole path / bare : {best_file / best_bare:8.3f}  (target >= 0.10)")
     print(f"ratio memory/file       : {best_mem / best_file:8.2f}  (the store's cost; target <= 2)")
+    print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 
 if __name__ == "__main__":

@@ -173,6 +173,7 @@ class Study:
             self.emit("set_start", {"set": set_index, "left": clock.left()})
         pending: list[EpisodeRow] = []
         n = successes = 0
+        take_abort = self.control.take_abort  # polled at every instant of every episode
         while not clock.expired():
             self.control.running.wait()
             if self.control.stop_after_episode:
@@ -182,7 +183,7 @@ class Study:
             wall0, mono0 = self.clock.wall(), self.clock.now()
             if self.emit:
                 self.emit("episode_begin", {"episode": self.episode_no, "set": set_index})
-            res = run_episode(self.world, self.agent, p, self.rules, self.emit, self._abort)
+            res = run_episode(self.world, self.agent, p, self.rules, self.emit, take_abort)
             row = EpisodeRow(
                 self.pid,
                 self.episode_no,
@@ -246,6 +247,3 @@ class Study:
                 ended_wall=None if running else self.clock.wall(),
             )
             self._checkpoint(set_index, elapsed if running else self.protocol.set_seconds)
-
-    def _abort(self) -> str | None:
-        return self.control.take_abort()

@@ -6,6 +6,7 @@ METHOD.md section 5, equation numbers as there. A Q-table is one numpy vector ov
 
 from __future__ import annotations
 
+from array import array
 from dataclasses import dataclass
 from typing import Any
 
@@ -100,16 +101,44 @@ class QLearner:
                 idx = [self.index[(p, s, a)] for a in shape.actions[p]]
                 self.row[(p, s)] = np.array(idx, dtype=np.intp)
                 self.row_list[(p, s)] = idx
-        self.q = np.full(len(self.entries), hyper.q_init, dtype=np.float64)
+        # Q and E live in plain double buffers that `q` and `e` view as numpy arrays (the same
+        # memory): the learner reads and writes single entries as Python floats, which is
+        # several times faster than numpy scalars for a table of 27 entries, and everyone else
+        # sees (and may write) numpy arrays. The arithmetic is the same IEEE double arithmetic.
+        n = len(self.entries)
+        self._qb = array("d", [float(hyper.q_init)]) * n
+        self._eb = array("d", [0.0]) * n
+        self._q = np.frombuffer(self._qb, dtype=np.float64)
+        self._e = np.frombuffer(self._eb, dtype=np.float64)
         if hyper.initial_preference:
             # the orientation choice (approach phase; every flat row): P_s starts at the value
             half = hyper.initial_preference / 2
             for i, (p, _, a) in enumerate(self.entries):
                 if p in (APPROACH, FLAT) and a in (DROP, SERVE):
-                    self.q[i] += half if a == DROP else -half
-        self.e = np.zeros(len(self.entries), dtype=np.float64)
+                    self._q[i] += half if a == DROP else -half
+        # the entries whose trace may be non-zero (set this episode); every other trace is 0
+        self._traced: list[int] = []
         self.epsilon = hyper.epsilon_start
         self.episodes_learned = 0
+
+    @property
+    def q(self) -> np.ndarray:
+        """The Q-table as one vector in `entries` order (a view: writes reach the learner)."""
+        return self._q
+
+    @q.setter
+    def q(self, values: Any) -> None:
+        self._q[:] = values
+
+    @property
+    def e(self) -> np.ndarray:
+        """The eligibility traces, laid out like `q` (a view)."""
+        return self._e
+
+    @e.setter
+    def e(self, values: Any) -> None:
+        self._e[:] = values
+        self._traced = [int(i) for i in np.flatnonzero(self._e)]
 
     # -- acting -----------------------------------------------------------------------
     def first_phase(self) -> str:
@@ -122,14 +151,16 @@ class QLearner:
         """Epsilon-greedy; greedy ties are broken at random (the agent's own stream)."""
         actions = self.shape.actions[phase]
         eps = self.epsilon
-        if self.rng.random() < eps:
-            return Choice(actions[int(self.rng.integers(len(actions)))], True, eps)
-        idx = self.row_list[(phase, state)]
-        q = self.q
-        best = max(q[i] for i in idx)
-        ties = [k for k, i in enumerate(idx) if q[i] == best]
-        k = ties[0] if len(ties) == 1 else ties[int(self.rng.integers(len(ties)))]
-        return Choice(actions[k], False, eps)
+        rng = self.rng
+        if rng.random() < eps:
+            return Choice(actions[int(rng.integers(len(actions)))], True, eps)
+        qb = self._qb
+        values = [qb[i] for i in self.row_list[(phase, state)]]
+        best = max(values)
+        if values.count(best) == 1:
+            return Choice(actions[values.index(best)], False, eps)
+        ties = [k for k, v in enumerate(values) if v == best]
+        return Choice(actions[ties[int(rng.integers(len(ties)))]], False, eps)
 
     def next_phase(self, phase: str, action: str) -> str | None:
         """The phase an action leads to; None when the robot's part ends (open_full)."""
@@ -140,11 +171,16 @@ class QLearner:
     # -- learning ---------------------------------------------------------------------
     def begin_episode(self) -> None:
         """Traces are reset to zero at the start of every episode (METHOD.md section 5)."""
-        self.e.fill(0.0)
+        eb = self._eb
+        for i in self._traced:
+            eb[i] = 0.0
+        self._traced = []
+        if self._e.any():  # a trace written from outside the learner
+            self._e.fill(0.0)
 
     def max_q(self, phase: str, state: str) -> float:
-        q = self.q
-        best: float = max(q[i] for i in self.row_list[(phase, state)])
+        qb = self._qb
+        best: float = max([qb[i] for i in self.row_list[(phase, state)]])
         return best
 
     def update(
@@ -166,15 +202,23 @@ class QLearner:
         E *= gamma * lambda                                              (3)
         """
         h = self.hyper
+        qb, eb, traced = self._qb, self._eb, self._traced
         i = self.index[(phase, state, action)]
         target = reward
         if not done:
             assert next_phase is not None and next_state is not None
-            target += h.gamma * self.max_q(next_phase, next_state)
-        delta = target - self.q[i]
-        self.e[i] = 1.0
-        self.q += (h.alpha * delta) * self.e
-        self.e *= h.gamma * h.lam
+            target += h.gamma * max([qb[j] for j in self.row_list[(next_phase, next_state)]])
+        delta = target - qb[i]
+        eb[i] = 1.0
+        if i not in traced:
+            traced.append(i)
+        # (5) and (3) over the entries with a trace: every other E is 0, so Q += alpha*delta*0
+        # and E *= gamma*lambda leave them as they are, exactly
+        step = h.alpha * delta
+        decay = h.gamma * h.lam
+        for j in traced:
+            qb[j] += step * eb[j]
+            eb[j] *= decay
         return float(delta)
 
     def end_episode(self, success: bool) -> float:
@@ -217,7 +261,7 @@ class QLearner:
         if [tuple(e) for e in state["entries"]] != self.entries:
             raise ValueError("stored agent state has a different table layout than this protocol")
         self.q = np.array(state["q"], dtype=np.float64)
-        self.e = np.array(state["e"], dtype=np.float64)
+        self.e = np.array(state["e"], dtype=np.float64)  # also finds the live traces
         self.epsilon = float(state["epsilon"])
         self.episodes_learned = int(state["episodes_learned"])
         self.rng.bit_generator.state = state["rng"]

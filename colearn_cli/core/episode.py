@@ -16,7 +16,10 @@ from colearn_cli.core.agent import QLearner
 from colearn_cli.core.protocol import Protocol
 from colearn_cli.core.signals import (
     BUTTON,
+    HELD_BY_HUMAN,
+    HELD_BY_ROBOT,
     HUMAN_HAND,
+    ON_FLOOR,
     Detection,
     DetectRules,
     Signals,
@@ -114,7 +117,12 @@ class Rewards:
 
     @classmethod
     def from_protocol(cls, p: Protocol) -> Rewards:
-        return cls(p.success_reward, p.failure_reward, p.step_penalty, p.reward == "shared")
+        last = _last_rewards
+        if last and last[0] is p:  # every episode of a study asks again with the same protocol
+            return last[1]
+        rewards = cls(p.success_reward, p.failure_reward, p.step_penalty, p.reward == "shared")
+        _last_rewards[:] = [p, rewards]
+        return rewards
 
     def score(self, success: bool, seconds_left: float) -> float:
         """The score the human sees (METHOD.md section 1)."""
@@ -125,6 +133,11 @@ class Rewards:
         if not success:
             return self.failure
         return self.success + (seconds_left if self.shared else 0.0)
+
+
+#: the last protocol Rewards.from_protocol was asked about, and its answer (one entry, so a
+#: worker that meets thousands of protocols keeps none of them alive)
+_last_rewards: list[Any] = []
 
 
 def label_strategy(
@@ -152,7 +165,12 @@ def label_liability(cause: str, det: Detection, human_touched: bool, robot_relea
 
 
 class _Watch:
-    """The `until` condition of one advance; it also sees every intermediate signal."""
+    """The `until` condition of one advance; it also sees every intermediate signal.
+
+    A world hands the same Signals object back until something changes (the event world
+    between events, every world while nothing moved), so the detection and what follows from
+    it are worked out once per Signals object: looking twice at one instant changes nothing.
+    """
 
     __slots__ = (
         "rules",
@@ -166,6 +184,9 @@ class _Watch:
         "human_touched",
         "aborted",
         "initial_rows",
+        "seen",
+        "det",
+        "touched_at",
     )
 
     def __init__(
@@ -187,22 +208,36 @@ class _Watch:
         self.human_touched = False  # human contact since the robot last held the object alone
         self.aborted: str | None = None
         self.initial_rows = initial_rows
+        self.seen: Signals | None = None  # the last Signals detected, and its detection
+        self.det: Detection | None = None
+        self.touched_at: Signals | None = None  # the last Signals human_touched looked at
 
-    def __call__(self, sig: Signals) -> bool:
+    def detection(self, sig: Signals) -> Detection:
+        """detect(sig), and whether any variable has changed since the episode began."""
+        if sig is self.seen:
+            return self.det  # type: ignore[return-value]
         det = detect(sig, self.rules)
         if not self.changed and det.bits() != self.initial_bits:
             self.changed = True
-        contacts = sig.object_contacts
-        if det.object_state in ("held_by_robot",):
-            self.human_touched = HUMAN_HAND in contacts
-        elif HUMAN_HAND in contacts:
-            self.human_touched = True
+        self.seen, self.det = sig, det
+        return det
+
+    def __call__(self, sig: Signals) -> bool:
+        det = self.detection(sig)
+        if sig is not self.touched_at:
+            self.touched_at = sig
+            contacts = sig.object_contacts
+            if det.object_state == HELD_BY_ROBOT:
+                self.human_touched = HUMAN_HAND in contacts
+            elif HUMAN_HAND in contacts:
+                self.human_touched = True
         if self.abort is not None:
             cause = self.abort()
             if cause:
                 self.aborted = cause
                 return True
-        if is_success(det) or is_dropped(det) or sig.task.failed or sig.t >= self.deadline - 1e-9:
+        # the end (is_success, is_dropped, the secondary task, the clock) stops every advance
+        if det.object_state in _ENDS or sig.task.failed or sig.t >= self.deadline - 1e-9:
             return True
         if self.mode == "motion":
             return sig.motion_done
@@ -212,6 +247,10 @@ class _Watch:
         # "release": the robot's part is over; "hold": the robot keeps still before an action
         # (set_off_s, hold_open_s). Only the end stops the advance.
         return False
+
+
+#: object states that end an episode: success (is_success) and the object dropped (is_dropped)
+_ENDS: Final = frozenset({HELD_BY_HUMAN, ON_FLOOR})
 
 
 @dataclass(frozen=True, slots=True)
@@ -353,10 +392,8 @@ class EpisodeStepper:
     def decision(self) -> tuple[str, str, Observation]:
         """The phase, the state and the observation the next decision is made in."""
         assert self.sig is not None and self.watch is not None
-        det = detect(self.sig, self.rules)
         watch = self.watch
-        if not watch.changed and det.bits() != watch.initial_bits:
-            watch.changed = True
+        det = watch.detection(self.sig)
         self.observation = obs = det.observation(not watch.changed)
         self.state = phase_state(self.phase, obs, self.initial_rows)
         return self.phase, self.state, obs
@@ -364,7 +401,7 @@ class EpisodeStepper:
     def act(self, action: str) -> Transition | None:
         """3-5. Execute one action until the next decision or the end; None if aborted."""
         assert self.sig is not None and self.watch is not None and self.observation is not None
-        world, watch, rules = self.world, self.watch, self.rules
+        world, watch = self.world, self.watch
         phase, state, sig = self.phase, self.state, self.sig
         t_dec = sig.t
         nxt = self.next_phase_of(phase, action)
@@ -392,9 +429,7 @@ class EpisodeStepper:
         elif motion in (DROP, SERVE) and self.went_to_human and sig.motion_done:
             self.at_pose_t = sig.t
         self.sig = sig
-        self.det = det = detect(sig, rules)
-        if not watch.changed and det.bits() != watch.initial_bits:
-            watch.changed = True
+        self.det = det = watch.detection(sig)
         seconds_left = max(0.0, self.deadline - sig.t)
         end_cause = None
         if is_success(det):

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Final
 
-from colearn_cli.core.spaces import Observation
+from colearn_cli.core.spaces import Observation, observation
 
 Vec3 = tuple[float, float, float]
 
@@ -107,7 +107,7 @@ class Detection:
     object_state: str
 
     def observation(self, initial: bool) -> Observation:
-        return Observation(self.hand_in_ws, self.palm_up, self.displaced, self.partly_open, initial)
+        return observation(self.hand_in_ws, self.palm_up, self.displaced, self.partly_open, initial)
 
     def bits(self) -> tuple[bool, bool, bool, bool]:
         return (self.hand_in_ws, self.palm_up, self.displaced, self.partly_open)
@@ -145,7 +145,16 @@ def detect(sig: Signals, rules: DetectRules) -> Detection:
     if rules.force_n is not None and sig.ee_force_n > rules.force_n:
         displaced = True
     partly_open = sig.closure <= rules.closed_above
-    return Detection(in_ws, palm_up, displaced, partly_open, object_state(sig, rules))
+    key = (in_ws, palm_up, displaced, partly_open, object_state(sig, rules))
+    det = _DETECTIONS.get(key)
+    if det is None:  # at most 16 x 6 of them: one shared (frozen) instance each
+        det = _DETECTIONS[key] = Detection(
+            bool(in_ws), bool(palm_up), bool(displaced), bool(partly_open), key[4]
+        )
+    return det
+
+
+_DETECTIONS: dict[tuple[bool, bool, bool, bool, str], Detection] = {}
 
 
 def is_success(det: Detection) -> bool:

@@ -85,6 +85,21 @@ class Observation:
         }
 
 
+_OBSERVATIONS: dict[tuple[bool, bool, bool, bool, bool], Observation] = {}
+
+
+def observation(
+    hand_in_ws: bool, palm_up: bool, displaced: bool, partly_open: bool, initial: bool = False
+) -> Observation:
+    """The Observation of these values: one shared (frozen) instance per combination, since
+    the episode loop asks for the same few thousands of times."""
+    key = (hand_in_ws, palm_up, displaced, partly_open, initial)
+    obs = _OBSERVATIONS.get(key)
+    if obs is None:
+        obs = _OBSERVATIONS[key] = Observation(*(bool(v) for v in key))
+    return obs
+
+
 def phase_state(phase: str, obs: Observation, initial_rows: bool = True) -> str:
     """The state name a phase's table sees for an observation (METHOD.md section 3)."""
     if initial_rows and obs.initial:

@@ -52,41 +52,60 @@ def simulate(
     """Run every simulated participant to the end of the protocol; returns what ran.
 
     Simulated participants of the same ID (same seed, index and profile) are replaced: their
-    seed re-creates them exactly.
+    seed re-creates them exactly. Each participant is written in one transaction (its sets
+    nest inside as savepoints): a crash leaves the participants before it whole and nothing
+    of the one in progress, and running the same command again re-creates it. One commit per
+    participant instead of about three per set is most of the difference between a file and
+    an in-memory store.
     """
     runs = []
     for index, profile in plan(profiles, participants):
         pid = participant_id(seed, index, profile)
         existing = store.participant(pid)
-        if existing is not None:
-            if existing["kind"] != "simulated":
-                raise UsageError(
-                    f"participant {pid} in {store.where} is a live participant; not replacing it"
-                )
-            store.withdraw(pid, reason="replaced by a new simulation with the same seed")
-        emit = None
-        if on_episode is not None:
-
-            def emit(kind: str, payload: dict, _cb=on_episode) -> None:
-                if kind == "episode_done" or kind == "committed":
-                    _cb(1)
-
-        study = simulated_participant(
-            store,
-            protocol,
-            pid,
-            profile,
-            seed=seed,
-            index=index,
-            world=world,
-            emit=emit,
-            commit=PER_SET,
-            variant=variant,
-            command=command_line(),
-        )
-        try:
-            study.run()
-        finally:
-            study.world.close()
+        if existing is not None and existing["kind"] != "simulated":
+            raise UsageError(
+                f"participant {pid} in {store.where} is a live participant; not replacing it"
+            )
+        with store.atomic():
+            _simulate_one(store, protocol, pid, profile, index, seed, world, on_episode, variant)
         runs.append(SimulatedRun(pid, profile, index))
     return runs
+
+
+def _simulate_one(
+    store: Store,
+    protocol: Protocol,
+    pid: str,
+    profile: str,
+    index: int,
+    seed: int,
+    world: str,
+    on_episode: Callable[[int], None] | None,
+    variant: dict | None,
+) -> None:
+    if store.participant(pid) is not None:
+        store.withdraw(pid, reason="replaced by a new simulation with the same seed")
+    emit = None
+    if on_episode is not None:
+
+        def emit(kind: str, payload: dict, _cb=on_episode) -> None:
+            if kind == "episode_done" or kind == "committed":
+                _cb(1)
+
+    study = simulated_participant(
+        store,
+        protocol,
+        pid,
+        profile,
+        seed=seed,
+        index=index,
+        world=world,
+        emit=emit,
+        commit=PER_SET,
+        variant=variant,
+        command=command_line(),
+    )
+    try:
+        study.run()
+    finally:
+        study.world.close()
