@@ -118,10 +118,10 @@ class Rewards:
     @classmethod
     def from_protocol(cls, p: Protocol) -> Rewards:
         last = _last_rewards
-        if last and last[0] is p:  # every episode of a study asks again with the same protocol
-            return last[1]
+        if last and last[0][0] is p:  # every episode of a study asks again with one protocol
+            return last[0][1]
         rewards = cls(p.success_reward, p.failure_reward, p.step_penalty, p.reward == "shared")
-        _last_rewards[:] = [p, rewards]
+        _last_rewards[:] = [(p, rewards)]
         return rewards
 
     def score(self, success: bool, seconds_left: float) -> float:
@@ -137,7 +137,7 @@ class Rewards:
 
 #: the last protocol Rewards.from_protocol was asked about, and its answer (one entry, so a
 #: worker that meets thousands of protocols keeps none of them alive)
-_last_rewards: list[Any] = []
+_last_rewards: list[tuple[Protocol, Rewards]] = []
 
 
 def label_strategy(
