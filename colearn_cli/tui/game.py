@@ -4,23 +4,18 @@ Play mode: the participant tracks the asteroid with the mouse and holds the butt
 a mouse button) until the loading bar is full; the game judges the task (core/asteroid.py)
 and reports every task event to the runner through a GameClient. View mode (`--game-view`):
 the same screen, driven through `show_status()` by a simulated human's task status.
-`make_game_app` is the one factory the CLI and the tests use.
+`make_game_app` is the one factory the CLI and the tests use. The widgets are in
+tui/game_widgets.py, the drawing of the app's state in tui/game_paint.py.
 """
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
 from typing import Any
 
-from rich.text import Text
 from textual import events
 from textual.app import App, ComposeResult
-from textual.containers import Center, Horizontal, Middle
-from textual.reactive import reactive
-from textual.widget import Widget
-from textual.widgets import Digits, Static
 
 from colearn_cli.core.asteroid import (
     TIME_UP,
@@ -30,189 +25,57 @@ from colearn_cli.core.asteroid import (
     TaskEvent,
     TaskSettings,
 )
-from colearn_cli.core.signals import BUTTON, DONE, RUNNING, TaskStatus
+from colearn_cli.core.signals import DONE, TaskStatus
 from colearn_cli.game import protocol as wire
 from colearn_cli.game.link import GameClient
 from colearn_cli.game.protocol import PLAY, VIEW, Message, Violation
+from colearn_cli.tui.game_paint import (
+    GAME_CSS,
+    HINT_FAILED,
+    HINT_HOLD,
+    HINT_RUN,
+    HINT_VIEW_HOLD,
+    HINT_VIEW_RUN,
+    HINT_WAIT,
+    GamePainter,
+    compose_game,
+)
+from colearn_cli.tui.game_widgets import (
+    BODY_RADIUS,
+    CELL_ASPECT,
+    MOUSE,
+    AsteroidField,
+    Bar,
+    ResultSound,
+    field_aspect,
+    format_score,
+)
 
-#: a terminal cell is about twice as high as it is wide
-CELL_ASPECT = 2.0
-#: the asteroid's body, in field widths
-BODY_RADIUS = 0.03
-MOUSE = "mouse"
-
-# What the participant reads; one line each.
-HINT_HOLD = "Hold {key} until the bar is full, then let go. Keep the mouse on the asteroid."
-HINT_RUN = "Keep the mouse on the asteroid. The robot hands you the object."
-HINT_FAILED = "Asteroid lost!"
-HINT_WAIT = "Waiting for the next episode..."
-HINT_VIEW_HOLD = "The simulated participant holds the button until the bar is full."
-HINT_VIEW_RUN = "The simulated participant tracks the asteroid; the robot hands the object over."
-
-
-def field_aspect(width: int, height: int) -> float:
-    """Physical height / width of a field of `width` x `height` cells."""
-    if width < 2 or height < 2:
-        return 0.6
-    return (height - 1) * CELL_ASPECT / (width - 1)
-
-
-def format_score(score: float) -> str:
-    """The score as the result screen shows it: +22, -10, +21.4."""
-    if abs(score - round(score)) < 0.05:
-        return f"{round(score):+d}"
-    return f"{score:+.1f}"
-
-
-class ResultSound:
-    """The result's sound: the terminal bell by default, a WAV file if an audio library is there.
-
-    `spec` is "bell", "off", or a path to a .wav file. The WAV plays through `sounddevice`
-    (imported only when a WAV is asked for); without it, or on any audio error, the bell rings.
-    """
-
-    def __init__(self, spec: str = "bell") -> None:
-        self.spec = spec
-        self.played: list[str] = []  # what was played, for tests and the log
-
-    def play(self, app: App, success: bool) -> str:
-        kind = self._play(app, success)
-        self.played.append(kind)
-        return kind
-
-    def _play(self, app: App, success: bool) -> str:
-        if self.spec == "off":
-            return "off"
-        if self.spec != "bell":
-            try:
-                self._play_wav(self.spec)
-                return "wav"
-            except Exception:
-                pass
-        app.bell()
-        return "bell"
-
-    @staticmethod
-    def _play_wav(path: str) -> None:
-        import wave
-
-        import numpy as np
-        import sounddevice  # optional; only needed for WAV sounds
-
-        with wave.open(path, "rb") as w:
-            frames = w.readframes(w.getnframes())
-            dtype = {1: np.uint8, 2: np.int16, 4: np.int32}[w.getsampwidth()]
-            data = np.frombuffer(frames, dtype=dtype).reshape(-1, w.getnchannels())
-            sounddevice.play(data, w.getframerate())
-
-
-class AsteroidField(Widget):
-    """The playing field: the asteroid, the tracking ring around it, the simulated pointer."""
-
-    DEFAULT_CSS = """
-    AsteroidField { height: 1fr; width: 1fr; background: $surface; }
-    """
-
-    def __init__(self, **kw: Any) -> None:
-        super().__init__(**kw)
-        self.asteroid: Point | None = None
-        self.tracking = False
-        self.radius = 0.08
-        self.ghost: Point | None = None  # the simulated human's pointer in view mode
-
-    def cell_of(self, p: Point) -> tuple[int, int]:
-        """The cell (column, row) of a normalised point."""
-        w, h = self.size.width, self.size.height
-        return (round(p[0] * (w - 1)), round(p[1] * (h - 1)))
-
-    def point_of(self, col: int, row: int) -> Point:
-        w, h = max(2, self.size.width), max(2, self.size.height)
-        return (col / (w - 1), row / (h - 1))
-
-    @property
-    def aspect(self) -> float:
-        return field_aspect(self.size.width, self.size.height)
-
-    def render(self) -> Text:
-        w, h = self.size.width, self.size.height
-        text = Text(no_wrap=True, overflow="crop")
-        if w < 2 or h < 2:
-            return text
-        aspect = self.aspect
-        a = self.asteroid
-        ring_style = "bold green" if self.tracking else "bold red"
-        body_style = "bold yellow" if self.tracking else "bold red"
-        half_w = 0.5 / (w - 1)  # half a cell, in field widths
-        half_h = 0.5 / (h - 1) * aspect
-        ghost = self.cell_of(self.ghost) if self.ghost is not None else None
-        for row in range(h):
-            dy = (row / (h - 1) - a[1]) * aspect if a is not None else 1.0
-            if a is None or abs(dy) > self.radius + 2 * half_h:
-                line = [" "] * w
-                if ghost is not None and ghost[1] == row and 0 <= ghost[0] < w:
-                    line[ghost[0]] = "+"
-                text.append("".join(line) + ("\n" if row < h - 1 else ""))
-                continue
-            for col in range(w):
-                dx = col / (w - 1) - a[0]
-                d = math.hypot(dx, dy)
-                # how far the circle may pass from the cell's centre and still cross the cell
-                tol = (abs(dx) * half_w + abs(dy) * half_h) / d if d > 0 else half_w
-                if ghost == (col, row):
-                    text.append("+", "bold cyan")
-                elif d <= BODY_RADIUS + 0.5 * tol:
-                    text.append("█", body_style)
-                elif abs(d - self.radius) <= tol:
-                    text.append("·", ring_style)
-                else:
-                    text.append(" ")
-            if row < h - 1:
-                text.append("\n")
-        return text
-
-
-class Bar(Static):
-    """A one-line bar: the loading bar (blue) or the episode countdown (red)."""
-
-    fraction: reactive[float] = reactive(0.0)
-    label: reactive[str] = reactive("")
-    colour: reactive[str] = reactive("blue")
-
-    def render(self) -> Text:
-        width = max(1, self.size.width)
-        filled = int(round(self.fraction * width))
-        label = f" {self.label} " if self.label else ""
-        cells = list(label.center(width)[:width])
-        text = Text(no_wrap=True)
-        for i, ch in enumerate(cells):
-            text.append(ch, f"bold white on {self.colour}" if i < filled else "white on grey23")
-        return text
+__all__ = [
+    "BODY_RADIUS",
+    "CELL_ASPECT",
+    "HINT_FAILED",
+    "HINT_HOLD",
+    "HINT_RUN",
+    "HINT_VIEW_HOLD",
+    "HINT_VIEW_RUN",
+    "HINT_WAIT",
+    "MOUSE",
+    "AsteroidField",
+    "Bar",
+    "GameApp",
+    "ResultSound",
+    "field_aspect",
+    "format_score",
+    "make_game_app",
+]
 
 
 class GameApp(App[None]):
     """The asteroid game on the participant's terminal."""
 
     TITLE = "colearn game"
-    CSS = """
-    Screen { layers: base overlay; }
-    #top { height: 1; background: $panel; }
-    #episode { width: 1fr; padding: 0 1; }
-    #cue { width: auto; padding: 0 1; text-style: bold; }
-    #cue.tracking { background: green; color: white; }
-    #cue.lost { background: red; color: white; }
-    #hint { height: 1; padding: 0 1; color: $text-muted; }
-    #bar { height: 1; }
-    #result { layer: overlay; width: 100%; height: 100%; display: none; background: $background 85%; }
-    #result.shown { display: block; }
-    #outcome { width: auto; text-style: bold; }
-    #score { width: auto; }
-    #after { width: auto; color: $text-muted; margin-top: 1; }
-    #score.success, #outcome.success { color: green; }
-    #score.failure, #outcome.failure { color: red; }
-    #notice { layer: overlay; dock: top; offset-y: 2; width: 100%; height: 3; display: none;
-              content-align: center middle; background: $warning 70%; color: $text; text-style: bold; }
-    #notice.shown { display: block; }
-    """
+    CSS = GAME_CSS
 
     def __init__(
         self,
@@ -244,23 +107,11 @@ class GameApp(App[None]):
         self.violations: list[Violation] = []
         self.result: tuple[str, float] | None = None
         self._view: dict[str, Any] = {}
+        self.painter = GamePainter(self)
 
     # -- layout ---------------------------------------------------------------------
     def compose(self) -> ComposeResult:
-        with Horizontal(id="top"):
-            yield Static("", id="episode")
-            yield Static("", id="cue")
-        yield AsteroidField(id="field")
-        yield Static("", id="hint")
-        yield Bar(id="bar")
-        with Middle(id="result"):
-            with Center():
-                yield Static("", id="outcome")
-            with Center():
-                yield Digits("", id="score")
-            with Center():
-                yield Static("", id="after")
-        yield Static("", id="notice")
+        yield from compose_game()
 
     def on_mount(self) -> None:
         self.set_interval(self.tick_s, self.step)
@@ -274,11 +125,6 @@ class GameApp(App[None]):
     @property
     def field(self) -> AsteroidField:
         return self.query_one("#field", AsteroidField)
-
-    @property
-    def hold_name(self) -> str:
-        key = self.settings.hold_key
-        return "the mouse button" if key == MOUSE else key.upper()
 
     # -- what the runner (or a feed) says -----------------------------------------------
     def begin_episode(self, episode: int, seed: int) -> None:
@@ -300,23 +146,7 @@ class GameApp(App[None]):
         if self.game is not None and episode == self.episode:
             self.game.finish(outcome, score)
         self.result = (outcome, score)
-        outcome_w = self.query_one("#outcome", Static)
-        score_w = self.query_one("#score", Digits)
-        for w in (outcome_w, score_w):
-            w.set_classes("success" if outcome == "success" else "failure")
-        if outcome == "aborted":
-            outcome_w.update("Episode aborted")
-            score_w.update("")
-        else:
-            outcome_w.update("Handover done!" if outcome == "success" else "Episode failed")
-            score_w.update(format_score(score))
-            self.sound.play(self, outcome == "success")
-        self.query_one("#after", Static).update(
-            "Press Enter for another practice round"
-            if self.practice
-            else "The next episode starts soon"
-        )
-        self.query_one("#result").add_class("shown")
+        self.painter.result_card(outcome, score)
         self.refresh_screen()
 
     def show_status(
@@ -478,125 +308,16 @@ class GameApp(App[None]):
             if ev.kind == wire.TASK_FAILED and self.practice and self.game is not None:
                 self.show_result(self.episode or 0, "failure", self.game.local_score(ev.t))
 
-    # -- drawing --------------------------------------------------------------------
+    # -- drawing (tui/game_paint.py) ----------------------------------------------------
     def _notice(self, text: str | None) -> None:
-        notice = self.query_one("#notice", Static)
-        if text:
-            notice.update(text)
-            notice.add_class("shown")
-        else:
-            notice.remove_class("shown")
+        self.painter.notice(text)
 
     def view_state(self) -> tuple[str, bool, float, float]:
         """(stage, tracking, hold fraction, seconds left) as the screen shows them now."""
-        task = self.game
-        t = self.clock()
-        if task is None:
-            return ("idle", False, 0.0, self.settings.episode_seconds)
-        if self.mode == VIEW and self._view and task.stage != DONE:
-            status: TaskStatus = self._view["status"]
-            hold = self._view.get("hold_fraction")
-            left = self._view.get("time_left")
-            if hold is None:
-                hold = 1.0 if status.stage != BUTTON else 0.0
-            if left is None:
-                left = self.settings.episode_seconds
-            elif status.stage == RUNNING and not status.failed:
-                # between two updates the red bar runs on (a simulated world reports at events)
-                left = max(0.0, left - (t - self._view["at"]))
-            stage = "failed" if status.failed else status.stage
-            return (stage, status.tracking, hold, left)
-        stage = "failed" if task.failed_at is not None and task.stage != DONE else task.stage
-        return (stage, task.judge.tracking, task.hold_fraction(t), task.time_left(t))
+        return self.painter.view_state()
 
     def refresh_screen(self) -> None:
-        if not self.is_mounted:
-            return
-        field = self.field
-        cue = self.query_one("#cue", Static)
-        hint = self.query_one("#hint", Static)
-        bar = self.query_one("#bar", Bar)
-        episode = self.query_one("#episode", Static)
-        stage, tracking, hold, left = self.view_state()
-        task = self.game
-        t = self.clock()
-        field.radius = self.settings.track_radius
-        if task is None:
-            field.asteroid = None
-            self._put(
-                episode,
-                "colearn · "
-                + ("watching a simulated participant" if self.mode == VIEW else "asteroid game"),
-            )
-            self._put(cue, "")
-            self._set_classes(cue, "")
-            self._put(hint, HINT_WAIT)
-            bar.colour, bar.fraction, bar.label = "grey23", 0.0, ""
-            field.refresh()
-            return
-        field.asteroid = task.asteroid(t)
-        field.tracking = tracking
-        field.ghost = self._ghost(t) if self.mode == VIEW else None
-        who = "Simulated participant · " if self.mode == VIEW else ""
-        self._put(episode, f"{who}Episode {self.episode}")
-        if stage == DONE:
-            self._put(cue, "")
-            self._set_classes(cue, "")
-        else:
-            lost = "" if tracking else self._lost_text(t)
-            self._put(cue, "● TRACKING" if tracking else f"○ NOT TRACKING{lost}")
-            self._set_classes(cue, "tracking" if tracking else "lost")
-        if stage == BUTTON:
-            self._put(
-                hint, HINT_VIEW_HOLD if self.mode == VIEW else HINT_HOLD.format(key=self.hold_name)
-            )
-            bar.colour, bar.fraction = "blue", hold
-            bar.label = "hold" if hold < 1.0 else "full: let go!"
-        elif stage in (RUNNING, "failed"):
-            running_hint = HINT_VIEW_RUN if self.mode == VIEW else HINT_RUN
-            self._put(hint, running_hint if stage == RUNNING else HINT_FAILED)
-            bar.colour, bar.fraction = "red", left / max(1e-9, self.settings.episode_seconds)
-            bar.label = f"{left:4.1f} s"
-        else:
-            self._put(
-                hint, "Press Enter for another practice round" if self.practice else HINT_WAIT
-            )
-            bar.colour, bar.fraction, bar.label = "grey23", 0.0, ""
-        field.refresh()
-
-    @staticmethod
-    def _put(widget: Static, text: str) -> None:
-        """Update a line only when it changes: an update costs a layout pass."""
-        if getattr(widget, "_shown", None) != text:
-            widget._shown = text  # type: ignore[attr-defined]
-            widget.update(text)
-
-    @staticmethod
-    def _set_classes(widget: Widget, classes: str) -> None:
-        if getattr(widget, "_shown_classes", None) != classes:
-            widget._shown_classes = classes  # type: ignore[attr-defined]
-            widget.set_classes(classes)
-
-    def _lost_text(self, t: float) -> str:
-        if self.mode == VIEW and self._view:
-            return f" {self._view['status'].lost_for_s:.1f} s"
-        task = self.game
-        if task is None:
-            return ""
-        return f" {task.status(t).lost_for_s:.1f} s"
-
-    def _ghost(self, t: float) -> Point | None:
-        """Where the simulated participant's pointer is drawn: on the asteroid while
-        tracking, drifting off it while not."""
-        if not self._view or self.game is None:
-            return None
-        status: TaskStatus = self._view["status"]
-        ax, ay = self.game.asteroid(t)
-        if status.tracking:
-            wobble = 0.3 * self.settings.track_radius
-            return (ax + wobble * math.sin(3.1 * t), ay + wobble * math.cos(2.3 * t))
-        off = self.settings.track_radius * (1.5 + 2.0 * status.lost_for_s)
-        return (min(1.0, max(0.0, ax + off)), min(1.0, max(0.0, ay + 0.5 * off)))
+        self.painter.refresh()
 
 
 def make_game_app(

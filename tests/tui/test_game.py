@@ -276,3 +276,13 @@ async def test_view_mode_shows_a_simulated_participants_status():
         app.show_result(4, "success", 25.0)
         await pilot.pause()
         assert app.query_one("#score").value == "+25"
+
+
+async def test_refreshing_the_screen_before_the_app_runs_or_after_it_exits_draws_nothing():
+    # the guard once asked App.is_mounted, a method (always true), so it never guarded
+    app = GameApp(TaskSettings(), clock=FakeClock(), tick_s=3600)
+    app.refresh_screen()
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+    app.step()
+    app.refresh_screen()
