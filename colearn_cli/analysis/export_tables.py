@@ -180,7 +180,7 @@ SET_MEASURE_COLUMNS = (
 
 def set_measure_rows(store: Store, pids: Sequence[str]) -> list[tuple]:
     episodes = [e for pid in pids for e in store.episodes_with_overrides(pid)]
-    scores = {
+    scores: dict[tuple[str, int | None], dict[str, float]] = {
         key: value for pid in pids for key, value in qs.questionnaire_scores(store, pid).items()
     }
     rows = []

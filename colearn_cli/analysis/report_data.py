@@ -51,7 +51,7 @@ def load_participant(store: Store, pid: str) -> ParticipantData:
     protocol = protocol_of(store, pid)
     n_sets = int(protocol.get("sets") or max((s["set_index"] for s in store.sets(pid)), default=0))
     episodes = store.episodes_with_overrides(pid)
-    per_set = {m.set_index: m for m in metrics.per_set(episodes)}
+    per_set = {m.set_index: m for m in metrics.per_set(episodes) if m.set_index is not None}
     perception = {s: scores for (_, s), scores in qs.questionnaire_scores(store, pid).items()}
 
     shape = layout_shape(row["layout"])

@@ -105,7 +105,7 @@ class EpisodeResult:
 
 
 class EpisodeListener(TypingProtocol):
-    def __call__(self, kind: str, payload: dict[str, Any]) -> None: ...
+    def __call__(self, kind: str, payload: dict[str, Any], /) -> None: ...
 
 
 @dataclass(frozen=True, slots=True)

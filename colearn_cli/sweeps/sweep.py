@@ -195,7 +195,7 @@ def plan_sweep(
         raise UsageError(f"--world {world!r} is not allowed; allowed: events, pybullet")
     factors, variants = parse_vary(vary, base)
     seed_list = list(range(first_seed, first_seed + seeds))
-    runs = []
+    runs: list[RunSpec] = []
     for v in variants:
         proto = base.with_overrides(v.as_dict(), origin="--vary") if v.overrides else base
         key = variant_key(proto, world)
@@ -331,7 +331,8 @@ def write_run(store: Store, result: RunResult) -> None:
             if table == "sessions":
                 for row in rows:
                     cur = conn.execute(sql, [row[i] for i in keep])
-                    sessions[row[cols.index("id")]] = int(cur.lastrowid)
+                    assert cur.lastrowid is not None
+                    sessions[row[cols.index("id")]] = cur.lastrowid
                 continue
             if sid is not None and sessions:
                 rows = [

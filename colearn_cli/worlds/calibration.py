@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from colearn_cli.worlds import rosmsg
 from colearn_cli.worlds.hardware import JOINT_STATE_TYPES, HardwareProfile, normalise_type
@@ -25,7 +26,7 @@ class CalibrationError(ValueError):
 
 
 def fit_transform(
-    tracker: Sequence[Sequence[float]], base: Sequence[Sequence[float]]
+    tracker: npt.ArrayLike, base: npt.ArrayLike
 ) -> tuple[np.ndarray, np.ndarray, float]:
     """The rotation R and translation t with base ~ R @ tracker + t (Kabsch), and the RMS error in m."""
     a = np.asarray(tracker, float)
@@ -49,7 +50,7 @@ def fit_transform(
 
 
 def workspace_box(
-    points: Sequence[Sequence[float]], margin_m: float = 0.0
+    points: npt.ArrayLike, margin_m: float = 0.0
 ) -> tuple[list[float], list[float]]:
     """The axis-aligned box around the swept positions (base frame), grown by `margin_m`."""
     p = np.asarray(points, float)

@@ -82,11 +82,11 @@ class _Reader:
         self.pos = end
         return out
 
-    def int(self) -> int:
+    def int32(self) -> int:
         return self.take(_INT)[0]
 
     def count(self, what: str, limit: int = 100_000) -> int:
-        n = self.int()
+        n = self.int32()
         if n < 0 or n > limit:
             raise NatNetError(f"implausible {what} count {n} at byte {self.pos - 4}")
         return n
@@ -113,11 +113,11 @@ def parse_frame(payload: bytes | memoryview, version: tuple[int, int]) -> Frame:
         1,
     )  # NatNet 4.1: every section's count is followed by its byte size
     r = _Reader(payload)
-    number = r.int()
+    number = r.int32()
     # marker sets: name, n markers x 3 floats
     n_sets = r.count("marker set")
     if sized:
-        size = r.int()
+        size = r.int32()
         r.skip(size)
     else:
         for _ in range(n_sets):
@@ -126,16 +126,16 @@ def parse_frame(payload: bytes | memoryview, version: tuple[int, int]) -> Frame:
     # unlabeled ("other") markers
     n_other = r.count("unlabeled marker")
     if sized:
-        r.skip(r.int())
+        r.skip(r.int32())
     else:
         r.skip(12 * n_other)
     # rigid bodies
     n_bodies = r.count("rigid body", 10_000)
     if sized:
-        r.int()  # byte size; the bodies are parsed, not skipped
+        r.int32()  # byte size; the bodies are parsed, not skipped
     bodies = []
     for _ in range(n_bodies):
-        rb_id = r.int()
+        rb_id = r.int32()
         pos = r.take(_VEC3)
         rot = r.take(_QUAT)
         if major < 3:
