@@ -174,7 +174,11 @@ def calibrate_command(
             feed.start_recording()
             _ask("  ... press Enter when done")
             sweep = feed.stop_recording()
-        base_pts = [to_base(profile, s.position, rotation, translation) for s in sweep if s.valid and s.position is not None]
+        base_pts = [
+            to_base(profile, s.position, rotation, translation)
+            for s in sweep
+            if s.valid and s.position is not None
+        ]
         lo, hi = workspace_box(base_pts, margin)
         typer.echo(f"  workspace box: lo {lo}  hi {hi}  ({len(base_pts)} tracked positions)")
         updates["calibration.workspace_lo"], updates["calibration.workspace_hi"] = lo, hi

@@ -77,9 +77,9 @@ def balanced_latin_square(n: int) -> list[list[int]]:
     return rows
 
 
-def carryover_counts(orders: Iterable[Sequence[Any]]) -> Counter:
+def carryover_counts(orders: Iterable[Sequence[Any]]) -> Counter[tuple[Any, Any]]:
     """How often each (previous, next) pair of conditions occurs in the orders."""
-    pairs: Counter = Counter()
+    pairs: Counter[tuple[Any, Any]] = Counter()
     for order in orders:
         pairs.update(zip(order, order[1:]))
     return pairs
@@ -170,7 +170,8 @@ class StudyDesign:
         if self.design == BETWEEN:
             sets = self.condition(order[0]).protocol.sets
             return [Block(1, order[0], 1, 1, 1, sets)]
-        out, s = [], 1
+        out: list[Block] = []
+        s = 1
         per, n = self.blocks.per_condition, self.blocks.sets
         for rep in range(1, per + 1):
             for pos, cond in enumerate(order, start=1):
@@ -180,7 +181,8 @@ class StudyDesign:
 
     def total_sets(self) -> int:
         if self.design == BETWEEN:
-            return max(c.protocol.sets for c in self.conditions)
+            longest: int = max(c.protocol.sets for c in self.conditions)
+            return longest
         return len(self.conditions) * self.blocks.per_condition * self.blocks.sets
 
     def block_protocol(self, block: Block, total_sets: int | None = None) -> Protocol:
@@ -212,9 +214,9 @@ class StudyDesign:
         if self.design == BETWEEN and self.order_scheme == RANDOM:
             k = len(names)
             cycle = (sequence - 1) // k
-            perm = np.random.default_rng([self.seed, cycle]).permutation(k)
+            shuffled = np.random.default_rng([self.seed, cycle]).permutation(k)
             in_cycle = Counter(a.order_index for a in existing if (a.sequence - 1) // k == cycle)
-            free = [int(i) for i in perm if in_cycle[int(i)] == 0]
+            free = [int(i) for i in shuffled if in_cycle[int(i)] == 0]
             index = free[0] if free else min(range(k), key=lambda i: (used[i], i))
             return Assignment(sequence, index, orders[index])
         index = min(range(len(orders)), key=lambda i: (used[i], i))

@@ -329,9 +329,11 @@ class EpisodeStepper:
         (measured on the episode clock) and hold_open_s (from reaching the handover pose)."""
         p = self.protocol
         if motion == GO_TO_HUMAN:
-            return max(0.0, self.t0 + p.set_off_s - t)
+            set_off: float = max(0.0, self.t0 + p.set_off_s - t)
+            return set_off
         if motion in (OPEN_PARTIAL, OPEN_FULL) and self.at_pose_t is not None:
-            return max(0.0, self.at_pose_t + p.hold_open_s - t)
+            hold_open: float = max(0.0, self.at_pose_t + p.hold_open_s - t)
+            return hold_open
         return 0.0
 
     def _ended(self, sig: Signals) -> bool:

@@ -49,9 +49,7 @@ def fit_transform(
     return r, t, rms
 
 
-def workspace_box(
-    points: npt.ArrayLike, margin_m: float = 0.0
-) -> tuple[list[float], list[float]]:
+def workspace_box(points: npt.ArrayLike, margin_m: float = 0.0) -> tuple[list[float], list[float]]:
     """The axis-aligned box around the swept positions (base frame), grown by `margin_m`."""
     p = np.asarray(points, float)
     if p.ndim != 2 or len(p) < 2:

@@ -46,4 +46,7 @@ def test_import_linter_contract_is_kept():
     root = Path(__file__).resolve().parents[2]
     out = subprocess.run([exe], capture_output=True, text=True, cwd=root)
     assert out.returncode == 0, out.stdout + out.stderr
-    assert " 0 broken" in out.stdout and "Layers: each imports only the layers below it (no circles) KEPT" in out.stdout
+    assert (
+        " 0 broken" in out.stdout
+        and "Layers: each imports only the layers below it (no circles) KEPT" in out.stdout
+    )
