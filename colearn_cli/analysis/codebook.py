@@ -50,7 +50,9 @@ FILES: dict[str, dict[str, Column]] = {
         "note": Column("text", "experimenter's note at enrolment", free_text=True),
     },
     "protocol_values.csv": {
-        "key": Column("code", "protocol key (protocols/*.toml, docs of core/protocol_schema.py SCHEMA)"),
+        "key": Column(
+            "code", "protocol key (protocols/*.toml, docs of core/protocol_schema.py SCHEMA)"
+        ),
         "section": Column("code", "protocol section the key belongs to"),
         "value": Column("mixed", "the value the participant ran with (lists as JSON)"),
         "unit": Column("code", "unit of the value"),

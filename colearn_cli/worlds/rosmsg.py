@@ -1,7 +1,7 @@
 """ROS message dictionaries (rosbridge JSON) for the arm, the hand and the glove, and the iiwa kinematics.
 
 rosbridge carries messages as JSON objects shaped like the ROS message definitions. This module
-builds and reads the few types colearn speaks (hardware.py lists them by role), ROS 1 and ROS 2
+builds and reads the few types colearn speaks (hardware_schema.py lists them by role), ROS 1 and ROS 2
 spellings alike, and holds the small amount of geometry the ROS world needs: quaternions,
 rotation, the KUKA LBR iiwa 7 R800 forward kinematics (for joint-state drivers).
 """
