@@ -387,13 +387,12 @@ def load_study(name_or_path: str | Path) -> StudyDesign:
         raise StudyError(
             f"{origin}: blocks.learner = {learner!r} is not allowed; allowed: fresh, carry"
         )
-    if learner == CARRY:
-        layouts = {(c.protocol.decomposition, c.protocol.initial_rows) for c in conditions}
-        if len(layouts) > 1:
-            raise StudyError(
-                f"{origin}: blocks.learner = 'carry' needs one Q-table layout in every condition "
-                "(decomposition and initial_rows alike)"
-            )
+    layouts = {(c.protocol.decomposition, c.protocol.initial_rows) for c in conditions}
+    if len(layouts) > 1:
+        raise StudyError(
+            f"{origin}: the conditions need one Q-table layout (decomposition and initial_rows "
+            "alike in every condition), so that blocks can be compared and carried over"
+        )
     fixed: tuple[tuple[str, ...], ...] = ()
     if "orders" in data:
         if scheme != FIXED:

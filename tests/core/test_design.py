@@ -191,7 +191,7 @@ def test_two_blocks_per_condition_walk_the_order_twice(tmp_path):
             "within",
             "[blocks]\nlearner = 'carry'",
             "[conditions.d]\ndecomposition = false",
-            "needs one Q-table layout in every condition",
+            "the conditions need one Q-table layout",
         ),
     ],
 )
