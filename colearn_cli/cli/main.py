@@ -34,6 +34,7 @@ COMMANDS: tuple[str, ...] = (
     "calibrate",
     "doctor",
     "snapshot",
+    "study",
 )
 
 for _name in COMMANDS:

@@ -53,6 +53,13 @@ def add_command(
         typer.Option("--note", help="One line for the experimenter (no names or contact data)."),
     ] = None,
     protocol: ProtocolOption = "thesis",
+    study: Annotated[
+        str | None,
+        typer.Option(
+            "--study",
+            help="Enrol into a study (studies/NAME.toml or a path): assigns the next order or group.",
+        ),
+    ] = None,
     db: DbOption = None,
 ) -> None:
     """Enrol a live participant and print the ID.
@@ -66,15 +73,43 @@ def add_command(
 
         colearn participant add --condition shared-reward
         colearn participant add P-7K3Q --note "left-handed"
+        colearn participant add --study personalities   # the next order of its Latin square
     """
     from colearn_cli.core.protocol import load_protocol
     from colearn_cli.live.participants import enrol
     from colearn_cli.store import Store
 
+    if study is not None:
+        _add_to_study(study, participant_id, condition, protocol, note, db)
+        return
     proto = load_protocol(protocol)
     with Store(db) as store:
         pid = enrol(store, proto, participant_id, condition=condition, note=note)
     typer.echo(pid)
+
+
+def _add_to_study(
+    study: str, pid: str | None, condition: str | None, protocol: str, note: str | None, db
+) -> None:
+    from colearn_cli.core.design import load_study
+    from colearn_cli.errors import UsageError
+    from colearn_cli.live.participants import enrol_in_study
+    from colearn_cli.store import Store
+
+    if condition is not None or protocol != "thesis":
+        raise UsageError(
+            "--study assigns the conditions and their protocols; leave out --condition and --protocol"
+        )
+    design = load_study(study)
+    with Store(db) as store:
+        pid, a = enrol_in_study(store, design, pid, note=note)
+    what = "group" if design.design == "between" else "order"
+    number = "random" if a.order_index < 0 else str(a.order_index + 1)
+    typer.echo(pid)
+    typer.echo(
+        f"study {design.name}, participant {a.sequence}, {what} {number}: {' > '.join(a.order)}",
+        err=True,
+    )
 
 
 @participant_app.command("list")
@@ -134,6 +169,17 @@ def show_command(
     )
     if p["note"]:
         typer.echo(f"  note: {p['note']}")
+    if d["assignment"]:
+        a = d["assignment"]
+        number = "random" if a["order_index"] < 0 else a["order_index"] + 1
+        typer.echo(
+            f"  study {a['study']} ({a['design']}), participant {a['sequence']}, "
+            f"order {number}: {' > '.join(a['order'])}"
+        )
+        for b in d["blocks"]:
+            typer.echo(
+                f"  block {b.index}: {b.condition} (position {b.position}), sets {b.first_set}-{b.last_set}"
+            )
     for s in d["sets"]:
         m = s["measures"]
         liab = m.liability

@@ -51,8 +51,9 @@ _BLOCK_KEYS = ("per_condition", "sets", "questionnaire", "learner")
 _CONDITION_KEYS = ("extends", "description")
 
 
-class StudyError(ValueError):
-    """A study file is wrong; the message is one line naming file, key and what is allowed."""
+class StudyError(ProtocolError):
+    """A study file is wrong; the message is one line naming file, key and what is allowed.
+    (A protocol error too: a study's conditions are protocols.)"""
 
 
 def balanced_latin_square(n: int) -> list[list[int]]:

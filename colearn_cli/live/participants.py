@@ -11,6 +11,7 @@ import secrets
 from dataclasses import dataclass
 from typing import Any, Final
 
+from colearn_cli.core.design import Assignment, StudyDesign
 from colearn_cli.core.protocol import Protocol
 from colearn_cli.errors import UsageError
 from colearn_cli.store import Store, StoreError
@@ -102,6 +103,26 @@ def enrol(
     return pid
 
 
+def enrol_in_study(
+    store: Store, design: StudyDesign, pid: str | None = None, *, note: str | None = None
+) -> tuple[str, Assignment]:
+    """Add a live participant to a study with the next order (or group) of its design."""
+    import numpy as np
+
+    from colearn_cli.core.agent import make_agent
+    from colearn_cli.store.assignments import enrol_in_study as store_enrol
+    from colearn_cli.wiring import layout_name
+
+    note = _check_text("--note", note)
+    if pid is None:
+        pid = new_participant_id({p["id"] for p in store.participants()})
+    else:
+        check_participant_id(pid)
+    layout = layout_name(make_agent(design.conditions[0].protocol, np.random.default_rng(0)))
+    assignment, _ = store_enrol(store, design, pid, layout=layout, kind="live", note=note)
+    return pid, assignment
+
+
 def summaries(store: Store, *, kind: str | None = None) -> list[ParticipantSummary]:
     sets_done = dict(
         store.conn.execute(
@@ -152,8 +173,12 @@ def details(store: Store, pid: str) -> dict[str, Any]:
     for s in store.sets(pid):
         m = measures([r for r in rows if r["set_index"] == s["set_index"]], pid, s["set_index"])
         per_set.append({**s, "measures": m})
+    from colearn_cli.store.assignments import assignment_of, blocks_of
+
     return {
         "participant": row,
+        "assignment": assignment_of(store, pid),
+        "blocks": [b.block for b in blocks_of(store, pid)],
         "sets": per_set,
         "overall": measures(rows, pid, None),
         "sessions": list(

@@ -220,3 +220,50 @@ def enrol_in_study(
             },
         )
     return nxt, planned
+
+
+@dataclass(frozen=True)
+class EnrolledParticipant:
+    """A study's participant as `colearn study status` counts them."""
+
+    participant_id: str
+    kind: str
+    status: str
+    sequence: int
+    order_index: int
+    order: tuple[str, ...]
+    blocks_done: tuple[str, ...]  # conditions of the blocks whose every set is finished
+
+
+def study_participants(
+    store: Store, study: str, kind: str | None = None
+) -> list[EnrolledParticipant]:
+    sql = (
+        "SELECT a.participant_id, p.kind, p.status, a.sequence, a.order_index, a.order_json"
+        " FROM assignments a JOIN participants p ON p.id = a.participant_id WHERE a.study = ?"
+    )
+    args: list[Any] = [study]
+    if kind is not None:
+        sql += " AND p.kind = ?"
+        args.append(kind)
+    out = []
+    for pid, k, status, seq, idx, order in store.conn.execute(sql + " ORDER BY a.sequence", args):
+        done = store.conn.execute(
+            "SELECT b.condition FROM blocks b WHERE b.participant_id = ? AND ("
+            " SELECT COUNT(*) FROM sets s WHERE s.participant_id = b.participant_id"
+            " AND s.set_index BETWEEN b.first_set AND b.last_set AND s.status = 'finished'"
+            ") = b.last_set - b.first_set + 1 ORDER BY b.block",
+            (pid,),
+        ).fetchall()
+        out.append(
+            EnrolledParticipant(
+                pid,
+                k,
+                status,
+                int(seq),
+                int(idx),
+                tuple(json.loads(order)),
+                tuple(r[0] for r in done),
+            )
+        )
+    return out

@@ -437,6 +437,18 @@ class SweepOutcome:
 Progress = Callable[[int], None]
 
 
+def check_executor(executor: str, scheduler: str | None, workers: int) -> None:
+    """The executor options, each refused in one line."""
+    if executor not in EXECUTORS:
+        raise UsageError(f"--executor {executor!r} is not allowed; allowed: {', '.join(EXECUTORS)}")
+    if executor == DASK and not scheduler:
+        raise UsageError("--executor dask needs --scheduler ADDRESS (e.g. tcp://10.0.0.5:8786)")
+    if executor == LOCAL and scheduler:
+        raise UsageError("--scheduler is only for --executor dask")
+    if workers < 1:
+        raise UsageError(f"--workers {workers} is not allowed; allowed: 1 or more")
+
+
 def run_sweep(
     store: Store,
     plan: SweepPlan,
@@ -449,14 +461,7 @@ def run_sweep(
     on_run: Progress | None = None,
 ) -> SweepOutcome:
     """Record the plan, skip finished runs, compute the rest and write each as it arrives."""
-    if executor not in EXECUTORS:
-        raise UsageError(f"--executor {executor!r} is not allowed; allowed: {', '.join(EXECUTORS)}")
-    if executor == DASK and not scheduler:
-        raise UsageError("--executor dask needs --scheduler ADDRESS (e.g. tcp://10.0.0.5:8786)")
-    if executor == LOCAL and scheduler:
-        raise UsageError("--scheduler is only for --executor dask")
-    if workers < 1:
-        raise UsageError(f"--workers {workers} is not allowed; allowed: 1 or more")
+    check_executor(executor, scheduler, workers)
     record_plan(store, plan, command)
     done = finished_runs(store, plan)
     todo = [r for r in plan.runs if r.participant_id not in done]
@@ -464,12 +469,7 @@ def run_sweep(
         on_start(len(plan.runs), len(done))
     t0 = time.perf_counter()
     compute = 0.0
-    if executor == DASK:
-        results = _dask_results(todo, scheduler or "", workers)
-    elif workers == 1 or len(todo) <= 1:
-        results = (compute_run(r) for r in todo)
-    else:
-        results = _process_results(todo, workers)
+    results = execute(todo, compute_run, workers=workers, executor=executor, scheduler=scheduler)
     n = 0
     for res in results:  # in plan order: same rows (row order, session ids) whatever the executor
         write_run(store, res)
@@ -480,7 +480,27 @@ def run_sweep(
     return SweepOutcome(len(plan.runs), len(done), n, time.perf_counter() - t0, compute)
 
 
-def _process_results(todo: Sequence[RunSpec], workers: int) -> Iterator[RunResult]:
+def execute(
+    todo: Sequence[Any],
+    fn: Callable[[Any], Any],
+    *,
+    workers: int = 1,
+    executor: str = LOCAL,
+    scheduler: str | None = None,
+) -> Iterator[Any]:
+    """`fn` over the specs on the sweep executor (in this process, a process pool or Dask),
+    results in the order of `todo` (each spec and result has a `position`). `fn` must be a
+    module-level function so that workers can import it."""
+    if executor == DASK:
+        return _dask_results(todo, scheduler or "", workers, fn)
+    if workers == 1 or len(todo) <= 1:
+        return (fn(r) for r in todo)
+    return _process_results(todo, workers, fn)
+
+
+def _process_results(
+    todo: Sequence[Any], workers: int, fn: Callable[[Any], Any] = compute_run
+) -> Iterator[Any]:
     import multiprocessing
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
@@ -492,18 +512,20 @@ def _process_results(todo: Sequence[RunSpec], workers: int) -> Iterator[RunResul
         queue = iter(todo)
         running = set()
         for spec in itertools.islice(queue, limit):
-            running.add(pool.submit(compute_run, spec))
+            running.add(pool.submit(fn, spec))
         while running:
             finished, running = wait(running, return_when=FIRST_COMPLETED)
             for fut in finished:
                 yield from window.push(fut.result())
             for spec in itertools.islice(queue, max(0, limit - len(running) - window.held())):
-                running.add(pool.submit(compute_run, spec))
+                running.add(pool.submit(fn, spec))
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _dask_results(todo: Sequence[RunSpec], scheduler: str, workers: int) -> Iterator[RunResult]:
+def _dask_results(
+    todo: Sequence[Any], scheduler: str, workers: int, fn: Callable[[Any], Any] = compute_run
+) -> Iterator[Any]:
     try:
         from distributed import Client, as_completed
     except ImportError as exc:  # an optional dependency
@@ -521,16 +543,14 @@ def _dask_results(todo: Sequence[RunSpec], scheduler: str, workers: int) -> Iter
         n_workers = max(1, len(client.scheduler_info().get("workers", {})))
         limit = 4 * max(workers, n_workers)
         queue = iter(todo)
-        futures = [
-            client.submit(compute_run, spec, pure=False) for spec in itertools.islice(queue, limit)
-        ]
+        futures = [client.submit(fn, spec, pure=False) for spec in itertools.islice(queue, limit)]
         pending = as_completed(futures, loop=client.loop)
         for fut in pending:
             res = fut.result()
             fut.release()
             yield from window.push(res)
             for spec in itertools.islice(queue, max(0, limit - pending.count() - window.held())):
-                pending.add(client.submit(compute_run, spec, pure=False))
+                pending.add(client.submit(fn, spec, pure=False))
     finally:
         client.close()
 
@@ -538,12 +558,12 @@ def _dask_results(todo: Sequence[RunSpec], scheduler: str, workers: int) -> Iter
 class _Ordered:
     """A reorder buffer: results in, results out in the order of `todo`."""
 
-    def __init__(self, todo: Sequence[RunSpec]) -> None:
+    def __init__(self, todo: Sequence[Any]) -> None:
         self.order = [r.position for r in todo]
         self.next = 0
-        self.buffer: dict[int, RunResult] = {}
+        self.buffer: dict[int, Any] = {}
 
-    def push(self, res: RunResult) -> Iterator[RunResult]:
+    def push(self, res: Any) -> Iterator[Any]:
         self.buffer[res.position] = res
         while self.next < len(self.order) and self.order[self.next] in self.buffer:
             yield self.buffer.pop(self.order[self.next])

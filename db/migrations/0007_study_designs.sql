@@ -28,3 +28,19 @@ CREATE TABLE blocks (
     protocol_json TEXT NOT NULL,         -- every protocol value of the block
     PRIMARY KEY (participant_id, block)
 );
+
+-- power by simulation (colearn study power): one simulated participant of one replication of
+-- a design, with the measures of each of its blocks, kept so that a later run with more
+-- replications or larger N reuses what it has. design_key hashes everything that makes the
+-- runs (every condition's protocol, the blocks, the order scheme, the profile mix, the world).
+CREATE TABLE power_runs (
+    design_key TEXT NOT NULL,
+    study TEXT NOT NULL,
+    replication INTEGER NOT NULL,        -- from 1
+    slot INTEGER NOT NULL,               -- the participant's place in the replication's cohort, from 1
+    profile TEXT NOT NULL,
+    order_json TEXT NOT NULL,
+    blocks_json TEXT NOT NULL,           -- per block: condition, position, block, measures
+    seconds REAL NOT NULL,               -- compute time of the run
+    PRIMARY KEY (design_key, replication, slot)
+);
