@@ -351,14 +351,21 @@ def power_figure(
     import matplotlib.pyplot as plt
 
     labels = list(dict.fromkeys(r.comparison for r in rows))
-    fig, ax = plt.subplots(figsize=(8, 5), dpi=110)
+    ns = sorted({r.n for r in rows})
+    # comparisons side by side around each N, so that equal values do not hide each other
+    step = 0.012 * (max(ns) - min(ns) or max(ns))
+    fig, ax = plt.subplots(figsize=(10, 5), dpi=110)
     for i, label in enumerate(labels):
         mine = [r for r in rows if r.comparison == label]
         omnibus = label.startswith("any")
+        dodge = (i - (len(labels) - 1) / 2) * step
         ax.errorbar(
-            [r.n for r in mine],
+            [r.n + dodge for r in mine],
             [r.power for r in mine],
-            yerr=[1.96 * r.mc_error for r in mine],
+            yerr=[  # 1.96 Monte-Carlo errors, cut at 0 and 1 where a probability ends
+                [min(1.96 * r.mc_error, r.power) for r in mine],
+                [min(1.96 * r.mc_error, 1 - r.power) for r in mine],
+            ],
             label=label,
             marker="o",
             capsize=3,
@@ -378,12 +385,14 @@ def power_figure(
         va="bottom",
     )
     ax.set_ylim(-0.02, 1.02)
-    ax.set_xticks(sorted({r.n for r in rows}))
+    ax.set_xticks(ns)
     ax.set_xlabel("participants (N)")
     ax.set_ylabel(f"probability of detecting the difference (p < {alpha:g})")
     reps = rows[0].replications if rows else 0
     ax.set_title(f"{title}: power by simulation, {measure}, {reps} replications", fontsize=10)
-    ax.legend(fontsize=8, loc="lower right", ncol=2)
+    ax.legend(
+        fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), title="b - a", title_fontsize=8
+    )
     ax.grid(alpha=0.3)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
