@@ -90,7 +90,7 @@ def plan_power(
     if world not in ("events", "pybullet"):
         raise UsageError(f"--world {world!r} is not allowed; allowed: events, pybullet")
     key = design_key(design, mix, world)
-    runs = []
+    runs: list[PowerRun] = []
     for r in range(1, replications + 1):
         seed = replication_seed(design, r)
         d = replace(design, seed=seed)  # a random order scheme draws anew each replication
