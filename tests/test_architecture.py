@@ -19,7 +19,6 @@ MAX_MODULE_LINES = 500
 
 #: Still being split (issue 15). Each entry goes when its split lands; nothing is ever added.
 OVER_LONG_MODULES = {
-    "colearn_cli/core/episode.py",
     "colearn_cli/game/link.py",
     "colearn_cli/live/runner.py",
     "colearn_cli/store/store.py",
