@@ -139,9 +139,18 @@ def write_csv(path: Path, header: Iterable[str], rows: Iterable[tuple]) -> int:
 def export(
     store: Store, out: Path, participant: str | None = None, *, include_free_text: bool = False
 ) -> dict[str, int]:
-    """Write the tidy CSV files into `out`, and codebook.csv describing them; returns rows written per file."""
+    """Write the tidy CSV files into `out`, and codebook.csv describing them; returns rows written
+    per file. Every file is read from one snapshot of the database (Store.snapshot), so the
+    files agree with each other even while a run writes."""
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out {out}: exists and is not a folder")
+    with store.snapshot():
+        return _export(store, out, participant, include_free_text=include_free_text)
+
+
+def _export(
+    store: Store, out: Path, participant: str | None, *, include_free_text: bool
+) -> dict[str, int]:
     parts = _participants(store, participant)
     pids = [p["id"] for p in parts]
     out.mkdir(parents=True, exist_ok=True)

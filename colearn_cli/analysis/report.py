@@ -98,14 +98,17 @@ def make_report(store: Store, out: Path, participants: Sequence[str] | None = No
     """Figures per participant (out/<participant>/) and, for several, per study (out/); summary.md."""
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out {out}: exists and is not a folder")
-    pids = (
-        list(participants) if participants is not None else [p["id"] for p in store.participants()]
-    )
-    if not pids:
-        raise UsageError(
-            f"no participants in {store.where}; run `colearn simulate` or `colearn run` first"
+    with store.snapshot():  # every figure and the summary from one state of the file
+        pids = (
+            list(participants)
+            if participants is not None
+            else [p["id"] for p in store.participants()]
         )
-    data = [load_participant(store, pid) for pid in pids]
+        if not pids:
+            raise UsageError(
+                f"no participants in {store.where}; run `colearn simulate` or `colearn run` first"
+            )
+        data = [load_participant(store, pid) for pid in pids]
     out.mkdir(parents=True, exist_ok=True)
     figures: list[Path] = []
     sections = []

@@ -8,6 +8,10 @@ import typer
 
 from colearn_cli.cli.common import DbOption, ProtocolOption, handle_errors
 
+#: the largest seed the study file can hold (SQLite's INTEGER is 64-bit signed)
+MAX_SEED = 2**63 - 1
+MAX_PARTICIPANTS = 10_000
+
 
 def register(app: typer.Typer) -> None:
     app.command("simulate")(simulate_command)
@@ -73,6 +77,7 @@ def simulate_command(
     """
     from colearn_cli.core.humans import PROFILES
     from colearn_cli.core.protocol import load_protocol
+    from colearn_cli.errors import check_number
 
     if list_profiles:
         width = max(len(n) for n in PROFILES)
@@ -86,6 +91,9 @@ def simulate_command(
     from colearn_cli.store import Store
     from colearn_cli.sweeps.simulate import plan, simulate
 
+    check_number("--seed", seed, 0, MAX_SEED, allowed=f"a whole number from 0 to {MAX_SEED}")
+    if participants is not None:
+        check_number("--participants", participants, 1, MAX_PARTICIPANTS)
     proto = load_protocol(protocol)
     if override:
         proto = proto.with_overrides(_parse_overrides(override), origin="--set")

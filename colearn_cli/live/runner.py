@@ -31,7 +31,7 @@ from colearn_cli.core.clock import Clock, RealClock, ScaledClock
 from colearn_cli.core.episode import ABORTED, EpisodeResult
 from colearn_cli.core.protocol import Protocol, load_protocol, protocol_from_dict
 from colearn_cli.core.world import World, WorldError
-from colearn_cli.errors import UsageError
+from colearn_cli.errors import UsageError, check_number
 from colearn_cli.store import EpisodeRow, Store, StoreError, default_db_path
 from colearn_cli.study import PER_EPISODE, Study, StudyControl, WorldClock
 from colearn_cli.wiring import (
@@ -99,60 +99,79 @@ class ParticipantLock:
         self._fd: int | None = None
 
     def acquire(self) -> None:
-        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            holder = os.read(fd, 64).decode(errors="replace").strip() or "another process"
+        while True:
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                holder = os.read(fd, 64).decode(errors="replace").strip() or "another process"
+                os.close(fd)
+                raise StoreError(
+                    f"participant {self.pid} is busy: another `colearn run` (process {holder}) holds {self.path}"
+                ) from None
+            # the holder before us removes the file when it lets go (release): lock the file
+            # that is at the path now, not one that has just been unlinked
+            try:
+                same = os.fstat(fd).st_ino == os.stat(self.path).st_ino
+            except FileNotFoundError:
+                same = False
+            if same:
+                break
             os.close(fd)
-            raise StoreError(
-                f"participant {self.pid} is busy: another `colearn run` (process {holder}) holds {self.path}"
-            ) from None
         os.ftruncate(fd, 0)
         os.write(fd, str(os.getpid()).encode())
         self._fd = fd
 
     def release(self) -> None:
+        """Let go and remove the file (it names the participant: nothing of a withdrawn
+        participant, or of a refused run, stays beside the database)."""
         if self._fd is not None:
+            try:
+                os.unlink(self.path)
+            except FileNotFoundError:
+                pass
             os.close(self._fd)
             self._fd = None
 
 
-def _protocol_for(store: Store, participant: dict[str, Any], name: str | None) -> Protocol:
+def _protocol_for(
+    store: Store, participant: dict[str, Any], name: str | None
+) -> tuple[Protocol, bool]:
     """The values the participant was enrolled with; --protocol may change them only before
-    the first set has begun."""
+    the first set has begun. (protocol, changed): a change is stored by `_store_protocol`
+    once every other check has passed."""
     stored = protocol_from_dict(
         json.loads(participant["protocol_json"]), name=participant["protocol_name"]
     )
     if name is None:
-        return stored
+        return stored, False
     proto = load_protocol(name)
     if proto.as_dict() == stored.as_dict():
-        return stored
+        return stored, False
     pid = participant["id"]
     if store.sets(pid):
         raise UsageError(
             f"--protocol {name}: participant {pid} has begun with protocol {participant['protocol_name']}; "
             "its values cannot change now (leave --protocol out)"
         )
-    with store.atomic():
-        store.conn.execute(
-            "UPDATE participants SET protocol_name = ?, protocol_json = ? WHERE id = ?",
-            (proto.name, json.dumps(proto.as_dict(), sort_keys=True), pid),
-        )
-        store.audit(
-            pid, "protocol_changed", {"from": participant["protocol_name"], "to": proto.name}
-        )
-    return proto
+    return proto, True
 
 
-def _participant_seed(store: Store, participant: dict[str, Any]) -> int:
-    """The seed of the participant's random streams, drawn and stored at the first run."""
+def _store_protocol(store: Store, participant: dict[str, Any], proto: Protocol) -> None:
+    pid = participant["id"]
+    store.conn.execute(
+        "UPDATE participants SET protocol_name = ?, protocol_json = ? WHERE id = ?",
+        (proto.name, json.dumps(proto.as_dict(), sort_keys=True), pid),
+    )
+    store.audit(pid, "protocol_changed", {"from": participant["protocol_name"], "to": proto.name})
+
+
+def _participant_seed(participant: dict[str, Any]) -> tuple[int, bool]:
+    """The seed of the participant's random streams, drawn at the first run: (seed, fresh);
+    a fresh one is stored once the run has been built."""
     if participant["seed"] is not None:
-        return int(participant["seed"])
-    seed = secrets.randbits(31)
-    store.conn.execute("UPDATE participants SET seed = ? WHERE id = ?", (seed, participant["id"]))
-    return seed
+        return int(participant["seed"]), False
+    return secrets.randbits(31), True
 
 
 def _clock(speed: float | None, world: World) -> Clock:
@@ -169,12 +188,7 @@ def _build_world(
     """(world, human model or None, protocol as run, clock)."""
     from colearn_cli.worlds.paced import PacedWorld
 
-    if opts.world not in WORLDS:
-        raise UsageError(f"--world {opts.world!r} is not allowed; allowed: {', '.join(WORLDS)}")
-    if opts.speed is not None and opts.speed <= 0:
-        raise UsageError(
-            f"--speed {opts.speed} is not allowed; allowed: a number > 0 (0 in the CLI: as fast as possible)"
-        )
+    check_request(opts)
     if opts.world == "ros":
         if opts.human is not None:
             raise UsageError("--human is for simulated worlds; --world ros senses the real person")
@@ -230,8 +244,33 @@ def _build_world(
     return PacedWorld(inner, clock, opts.speed), human, protocol, clock
 
 
+#: the fastest a paced simulated world may run (--speed); 0 in the CLI is "as fast as possible"
+MAX_SPEED: Final = 1000.0
+
+
+def check_request(opts: RunOptions) -> None:
+    """What can be checked of the request alone, before any file is touched (UsageError)."""
+    from colearn_cli.live.participants import check_known_id
+
+    check_known_id(opts.participant)
+    if opts.world not in WORLDS:
+        raise UsageError(f"--world {opts.world!r} is not allowed; allowed: {', '.join(WORLDS)}")
+    if opts.speed is not None:
+        check_number(
+            "--speed",
+            opts.speed,
+            1e-3,
+            MAX_SPEED,
+            allowed=f"0 (as fast as possible) or a number from 0.001 to {MAX_SPEED:g}",
+        )
+    if opts.set_index is not None and opts.set_index < 1:
+        raise UsageError(f"--set {opts.set_index} is out of range; allowed: 1 or more")
+
+
 def open_run(opts: RunOptions, listener: Listener | None = None) -> LiveRun:
-    """Check the request, lock the participant, and build the run; raises one-line errors."""
+    """Check the request, lock the participant, and build the run; raises one-line errors.
+    A request refused here writes nothing: no lock file, no seed, no protocol change."""
+    check_request(opts)
     path = default_db_path(opts.db)
     if not path.exists():
         raise StoreError(
@@ -250,7 +289,7 @@ def open_run(opts: RunOptions, listener: Listener | None = None) -> LiveRun:
         pid = participant["id"]
         if participant["status"] == "finished":
             raise StoreError(f"participant {pid} has finished every set; nothing to run")
-        protocol = _protocol_for(store, participant, opts.protocol)
+        protocol, protocol_changed = _protocol_for(store, participant, opts.protocol)
         n = protocol.sets
         if opts.set_index is not None and not 1 <= opts.set_index <= n:
             raise UsageError(f"--set {opts.set_index} is out of range; allowed: 1..{n}")
@@ -268,9 +307,15 @@ def open_run(opts: RunOptions, listener: Listener | None = None) -> LiveRun:
                 f"participant {pid} has begun (sets so far: {len(sets)}); continue with --resume, "
                 "or start a given set with --set N"
             )
-        seed = _participant_seed(store, participant)
+        seed, fresh_seed = _participant_seed(participant)
         world, human, run_protocol, clock = _build_world(opts, protocol, seed)
         agent = make_agent(run_protocol, streams(seed, 0).agent)
+        # everything checked and built: only now does the request write
+        with store.atomic():
+            if protocol_changed:
+                _store_protocol(store, participant, protocol)
+            if fresh_seed:
+                store.conn.execute("UPDATE participants SET seed = ? WHERE id = ?", (seed, pid))
         ops = Store(
             path
         )  # the console's writes (notes, overrides, pauses, answers) on their own connection

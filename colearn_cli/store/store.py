@@ -27,11 +27,18 @@ class StoreError(RuntimeError):
 
 
 def default_db_path(explicit: str | os.PathLike[str] | None = None) -> Path:
-    """--db PATH, else $COLEARN_DB, else colearn.db in the working directory."""
-    if explicit:
-        return Path(explicit)
-    env = os.environ.get(ENV_DB)
-    return Path(env) if env else Path(DEFAULT_DB)
+    """--db PATH, else $COLEARN_DB, else colearn.db in the working directory. A path that is
+    empty or names a folder is refused (StoreError) before anything touches it."""
+    if explicit is not None:
+        where, text = "--db", os.fspath(explicit)
+    else:
+        where, text = f"${ENV_DB}", os.environ.get(ENV_DB) or DEFAULT_DB
+    if not str(text).strip() or str(text) == ".":
+        raise StoreError(f"{where} {str(text)!r}: names no file; allowed: a path to a SQLite file")
+    path = Path(text)
+    if path.is_dir():
+        raise StoreError(f"{where} {path}: is a folder; allowed: a path to a SQLite file")
+    return path
 
 
 def _split_sql(script: str) -> list[str]:
@@ -254,6 +261,24 @@ class Store:
         """One transaction: everything inside is written whole or not at all."""
         with self.db.atomic():
             yield self
+
+    @contextmanager
+    def snapshot(self) -> Iterator[Store]:
+        """One read transaction: every read inside sees the file as it was when it began,
+        whatever other connections commit meanwhile (an export's files agree with each other).
+        Inside a transaction already, that one is the snapshot."""
+        conn = self.conn
+        if conn.in_transaction:
+            yield self
+            return
+        conn.execute("BEGIN")
+        try:
+            # a deferred BEGIN takes its snapshot at the first read: take it now
+            conn.execute("SELECT COUNT(*) FROM sqlite_master").fetchone()
+            yield self
+        finally:
+            if conn.in_transaction:
+                conn.execute("ROLLBACK")
 
     # -- participants ---------------------------------------------------------------------
     def add_participant(
