@@ -16,9 +16,7 @@ PID = "P-ABCD"
 
 
 def _folder(path: Path) -> dict[str, str]:
-    return {
-        p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(path.iterdir())
-    }
+    return {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(path.iterdir())}
 
 
 @pytest.fixture(scope="module")
