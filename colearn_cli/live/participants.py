@@ -6,7 +6,6 @@ between a person and an ID stays on the experimenter's paper list.
 
 from __future__ import annotations
 
-import re
 import secrets
 from dataclasses import dataclass
 from typing import Any, Final
@@ -14,17 +13,17 @@ from typing import Any, Final
 from colearn_cli.core.design import Assignment, StudyDesign
 from colearn_cli.core.protocol import Protocol
 from colearn_cli.errors import UsageError
+from colearn_cli.live.ids import (  # noqa: F401 - the ID rules, re-exported
+    ID_PATTERN,
+    SIM_ID_PATTERN,
+    check_known_id,
+    check_participant_id,
+)
 from colearn_cli.store import Store, StoreError
 
 #: digits and capitals without the look-alikes 0/O, 1/I/L, 2/Z, 5/S, 8/B, U/V
 ALPHABET: Final = "34679ACDEFGHJKMNPQRTWXY"
 ID_LENGTH: Final = 4
-#: what a participant ID may look like (generated ones are P- plus 4 letters of ALPHABET)
-ID_PATTERN: Final = r"P-[A-Z0-9]{3,8}"
-_ID_RE: Final = re.compile(ID_PATTERN)
-#: the IDs `colearn simulate` gives (sweeps/simulate.participant_id): sim-SEED-NNN-PROFILE
-SIM_ID_PATTERN: Final = r"sim-[0-9]{1,20}-[0-9]{3,6}-[A-Za-z0-9_-]{1,64}"
-_SIM_ID_RE: Final = re.compile(SIM_ID_PATTERN)
 MAX_TEXT: Final = 500
 
 
@@ -35,29 +34,6 @@ def new_participant_id(taken: set[str] | frozenset[str] = frozenset()) -> str:
         if pid not in taken:
             return pid
     raise StoreError("no free participant ID left; give one explicitly")
-
-
-def check_participant_id(pid: str) -> str:
-    """The ID as given if it matches ID_PATTERN; else a UsageError naming the pattern."""
-    if not _ID_RE.fullmatch(pid):
-        raise UsageError(
-            f"participant ID {pid!r} is not allowed; allowed: {ID_PATTERN} (P-, then 3 to 8 capitals "
-            "or digits, e.g. P-7K3Q); IDs are pseudonyms, never names"
-        )
-    return pid
-
-
-def check_known_id(pid: str) -> str:
-    """An ID a command may look up: a participant's (ID_PATTERN) or a simulated one's
-    (SIM_ID_PATTERN), matched in full; checked before any file is touched (it names lock
-    files), so a path, a newline or 10 KB never reach the file system or the database."""
-    if _ID_RE.fullmatch(pid) or _SIM_ID_RE.fullmatch(pid):
-        return pid
-    shown = repr(pid) if len(pid) <= 40 else f"{pid[:40]!r}... ({len(pid)} characters)"
-    raise UsageError(
-        f"participant ID {shown} is not allowed; allowed: {ID_PATTERN} (e.g. P-7K3Q) or a "
-        f"simulated participant's {SIM_ID_PATTERN}"
-    )
 
 
 def _check_text(what: str, text: str | None) -> str | None:

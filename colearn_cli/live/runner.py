@@ -250,7 +250,7 @@ MAX_SPEED: Final = 1000.0
 
 def check_request(opts: RunOptions) -> None:
     """What can be checked of the request alone, before any file is touched (UsageError)."""
-    from colearn_cli.live.participants import check_known_id
+    from colearn_cli.live.ids import check_known_id
 
     check_known_id(opts.participant)
     if opts.world not in WORLDS:
