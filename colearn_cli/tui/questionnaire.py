@@ -89,10 +89,8 @@ class ItemRow(Vertical):
         self.post_message(self.Answered(self.item.id, event.button.value))
 
 
-class QuestionnaireScreen(Screen[Answers | None]):
-    """The questionnaire for one participant and set; dismisses with the confirmed answers."""
-
-    DEFAULT_CSS = """
+#: the form's style sheet: one item at a time (layout-item) or all on one page (layout-page)
+QUESTIONNAIRE_CSS = """
     QuestionnaireScreen { align: center top; }
     #q-header { height: auto; padding: 0 1; background: $boost; }
     #q-instructions { height: auto; padding: 0 1; color: $text-muted; }
@@ -115,6 +113,12 @@ class QuestionnaireScreen(Screen[Answers | None]):
     #q-error { height: auto; padding: 0 1; color: $error; }
     #q-confirm { margin: 1 0 0 0; }
     """
+
+
+class QuestionnaireScreen(Screen[Answers | None]):
+    """The questionnaire for one participant and set; dismisses with the confirmed answers."""
+
+    DEFAULT_CSS = QUESTIONNAIRE_CSS
 
     BINDINGS: ClassVar[list[BindingType]] = [
         *(Binding(str(n), f"answer({n})", show=False) for n in range(1, 10)),
