@@ -215,3 +215,17 @@ def test_every_path_the_map_names_exists(doc: str):
     assert len(named) >= (20 if doc == "ARCHITECTURE.md" else 3), named
     missing = sorted(p for p in named if not (ROOT / p.rstrip("/")).exists())
     assert not missing, f"{doc} names paths that do not exist: {missing}"
+
+
+#: test folders that follow a whole command or a property across the package, not one room
+CROSS_CUTTING = {"e2e", "reliability"}
+
+
+def test_the_test_tree_mirrors_the_package():
+    rooms = {p.name for p in PACKAGE.iterdir() if (p / "__init__.py").exists()}
+    folders = {
+        p.name for p in (ROOT / "tests").iterdir() if p.is_dir() and not p.name.startswith("__")
+    }
+    assert {"core", "store", "worlds", "tui", "cli"} <= folders
+    strays = sorted(folders - rooms - CROSS_CUTTING)
+    assert not strays, f"tests/ folders that match no colearn_cli/ subpackage: {strays}"
