@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from colearn_cli.core.protocol import Protocol
+from colearn_cli.core.records import fast_init
 from colearn_cli.core.spaces import (
     APPROACH,
     DROP,
@@ -29,6 +30,7 @@ TEXT_RULE = "text"
 AS_PRINTED_RULE = "as_printed"
 
 
+@fast_init
 @dataclass(frozen=True, slots=True)
 class Choice:
     """One decision: the action taken and whether it was an exploratory draw."""

@@ -12,6 +12,7 @@ from typing import Any, Final
 from typing import Protocol as TypingProtocol
 
 from colearn_cli.core.protocol import Protocol
+from colearn_cli.core.records import fast_init
 from colearn_cli.core.signals import Detection
 from colearn_cli.core.spaces import OPEN_FULL, Observation
 
@@ -31,6 +32,7 @@ TIMEOUT: Final = "timeout"
 SECONDARY_TASK: Final = "secondary_task"
 
 
+@fast_init
 @dataclass(frozen=True, slots=True)
 class Step:
     """One decision and its consequence: (phase, state, action, reward, next phase, next state)."""

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Final
 
+from colearn_cli.core.records import fast_init
 from colearn_cli.core.spaces import Observation, observation
 
 Vec3 = tuple[float, float, float]
@@ -29,6 +30,7 @@ RESTING: Final = "resting"  # lies in the open robot hand or on the table, nobod
 ON_FLOOR: Final = "on_floor"
 
 
+@fast_init
 @dataclass(frozen=True, slots=True)
 class TaskStatus:
     """The secondary task as the game (or the simulated human) reports it."""
@@ -39,6 +41,7 @@ class TaskStatus:
     failed: bool = False  # lost for longer than the grace period
 
 
+@fast_init
 @dataclass(frozen=True, slots=True)
 class Signals:
     """What the sensors say at one instant; no interpretation yet.

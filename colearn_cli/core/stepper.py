@@ -23,6 +23,7 @@ from colearn_cli.core.outcome import (
     label_strategy,
 )
 from colearn_cli.core.protocol import Protocol
+from colearn_cli.core.records import fast_init
 from colearn_cli.core.signals import (
     BUTTON,
     HELD_BY_HUMAN,
@@ -143,6 +144,7 @@ class _Watch:
 _ENDS: Final = frozenset({HELD_BY_HUMAN, ON_FLOOR})
 
 
+@fast_init
 @dataclass(frozen=True, slots=True)
 class Transition:
     """What one action led to (the agent-free half of a Step)."""
@@ -213,17 +215,18 @@ class EpisodeStepper:
         self.seconds_left = 0.0
         self.went_to_human = False
         self.at_pose_t: float | None = None  # world time the robot reached the handover pose
+        # read at every decision: plain attributes, not the protocol's dictionary lookups
+        self._decision_timeout_s: float = protocol.decision_timeout_s
+        self._set_off_s: float = protocol.set_off_s
+        self._hold_open_s: float = protocol.hold_open_s
 
     def _hold_before(self, motion: str, t: float) -> float:
         """Seconds the robot keeps still before `motion` may begin: the protocol's set_off_s
         (measured on the episode clock) and hold_open_s (from reaching the handover pose)."""
-        p = self.protocol
         if motion == GO_TO_HUMAN:
-            set_off: float = max(0.0, self.t0 + p.set_off_s - t)
-            return set_off
+            return max(0.0, self.t0 + self._set_off_s - t)
         if motion in (OPEN_PARTIAL, OPEN_FULL) and self.at_pose_t is not None:
-            hold_open: float = max(0.0, self.at_pose_t + p.hold_open_s - t)
-            return hold_open
+            return max(0.0, self.at_pose_t + self._hold_open_s - t)
         return 0.0
 
     def _ended(self, sig: Signals) -> bool:
@@ -308,7 +311,7 @@ class EpisodeStepper:
                 world.start(motion)
                 watch.mode = "wait" if motion == WAIT else ("release" if nxt is None else "motion")
                 left = max(0.0, self.deadline - sig.t)
-                timeout = min(self.protocol.decision_timeout_s, left) if motion == WAIT else left
+                timeout = min(self._decision_timeout_s, left) if motion == WAIT else left
                 sig = world.advance(watch, timeout)
         except WorldError as exc:
             self._abort(exc.cause, self.t0, world.now())

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import sqlite3
 import time
@@ -143,6 +144,31 @@ _INSERT_STEP = (
     f"INSERT INTO steps ({', '.join(_STEP_COLS)}) VALUES ({', '.join('?' * len(_STEP_COLS))})"
 )
 _INSERT_Q = "INSERT INTO qtables (participant_id, episode, q_json) VALUES (?, ?, ?)"
+
+
+#: round(x, 12) and its JSON text per Q-value seen: an episode changes a handful of a table's
+#: entries, so the rest are the texts of the episode before (cleared when it grows large)
+_Q_TEXT: dict[float, str] = {}
+
+
+def q_json(q: Sequence[float]) -> str:
+    """json.dumps([round(float(x), 12) for x in q]), byte for byte, in a fraction of the time."""
+    texts = _Q_TEXT
+    out = []
+    for x in q:
+        if x == 0.0:  # not a key: -0.0 == 0.0, and json writes them apart
+            out.append("-0.0" if math.copysign(1.0, x) < 0 else "0.0")
+            continue
+        t = texts.get(x)
+        if t is None:
+            x = float(x)
+            if x != x or x in (math.inf, -math.inf):  # json's NaN and Infinity
+                return json.dumps([round(float(v), 12) for v in q])
+            if len(texts) > 100_000:
+                texts.clear()
+            t = texts[x] = repr(round(x, 12))
+        out.append(t)
+    return "[" + ", ".join(out) + "]"
 
 
 def _episode_values(row: EpisodeRow) -> tuple[Any, ...]:
@@ -432,7 +458,7 @@ class Store:
         conn.executemany(
             _INSERT_Q,
             [
-                (r.participant_id, r.episode, json.dumps([round(float(x), 12) for x in r.q_after]))
+                (r.participant_id, r.episode, q_json(r.q_after))
                 for r in rows
                 if r.result.outcome != "aborted"
             ],
