@@ -33,7 +33,6 @@ OVER_LONG_CLASSES = {
     "colearn_cli/live/runner.py::LiveRun",
     "colearn_cli/store/store.py::Store",
     "colearn_cli/tui/console.py::ConsoleApp",
-    "colearn_cli/worlds/events.py::EventWorld",
     "colearn_cli/worlds/pybullet.py::PyBulletWorld",
     "colearn_cli/worlds/ros.py::RosWorld",
 }

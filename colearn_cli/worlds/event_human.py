@@ -1,0 +1,107 @@
+"""The event-level world's simulated human: what they perceive, and their intents as events.
+
+`SimulatedHand._consult` asks the HumanModel what it wants now (hand in or out of the
+workspace, palm up or down, grasp, pull, tracking the asteroid) and schedules the changes after
+sampled durations; worlds/events.py handles those events when they fall due.
+"""
+
+from __future__ import annotations
+
+from colearn_cli.core.humans import AT_HUMAN, Perception
+from colearn_cli.core.signals import (
+    RUNNING,
+)
+from colearn_cli.worlds.event_state import (
+    _OBJECT_STATE,
+    BOTH,
+    FALLING,
+    IN_ROBOT,
+    RESTING,
+    EventState,
+)
+
+
+class SimulatedHand(EventState):
+    """The human's side of the event world: perception in, scheduled hand events out."""
+
+    def _perception(self) -> Perception:
+        running = self.stage == RUNNING
+        t = self.t - self.t0 if running else -1.0
+        return Perception(
+            t=t,
+            time_left=max(0.0, self.protocol.episode_seconds - t)
+            if running
+            else self.protocol.episode_seconds,
+            robot_location=self.loc,
+            robot_orientation=self.orient,
+            closure=self.closure,
+            object_state=_OBJECT_STATE[self.obj],
+            object_falling=self.obj == FALLING,
+            hand_in_ws=self.hand_in,
+            palm_up=self.palm_up,
+            grasping=self.grasping,
+            pulling=self.pulling,
+            task_stage=self.stage,
+        )
+
+    def _can_touch(self) -> bool:
+        return self.hand_in and self.loc == AT_HUMAN and self.obj in (IN_ROBOT, RESTING, BOTH)
+
+    def _apply_pull(self) -> None:
+        if self.pulling and self.obj == BOTH:
+            self._schedule(self._sample(self.d.pull_build), "pull_on")
+
+    def _consult(self) -> None:
+        intent = self.human.act(
+            self._perception(), self.t - self.t0 if self.stage == RUNNING else -1.0
+        )
+        self.intent = intent
+        d = self.d
+        if self.stage != RUNNING:
+            return
+        if intent.hand_in_ws and not self.hand_in:
+            self._cancel("hand_out")
+            if not self._pending("hand_in"):
+                self._schedule(self._sample(d.hand_enter), "hand_in")
+        elif not intent.hand_in_ws and self.hand_in:
+            self._cancel("hand_in")
+            if not self._pending("hand_out"):
+                self._schedule(self._sample(d.hand_leave), "hand_out")
+        else:
+            self._cancel("hand_in" if self.hand_in else "hand_out")
+        if intent.palm_up != self.palm_up:
+            if not self._pending("palm"):
+                self._schedule(self._sample(d.palm_turn), "palm")
+        else:
+            self._cancel("palm")
+        if intent.grasp and not self.grasping:
+            if self._can_touch() and not self._pending("grasp_on"):
+                self._schedule(self._sample(d.grasp), "grasp_on")
+        elif not intent.grasp and self.grasping:
+            self.grasping = False
+            self.pulling = False
+            self.displacement = 0.0
+            if self.obj == BOTH:
+                self.obj = IN_ROBOT
+            self._sig = None
+        was_pulling = self.pulling
+        self.pulling = intent.pull and (self.grasping or intent.grasp)
+        if self.pulling and not was_pulling and self.grasping:
+            self._apply_pull()
+        if not self.pulling and self.displacement:
+            self.displacement = 0.0
+            self._sig = None
+        if intent.tracking != self.tracking:
+            self.tracking = intent.tracking
+            if not intent.tracking:
+                self.lost_since = self.t
+                self._schedule(self.protocol.track_grace_seconds + 1e-6, "track_fail")
+            else:
+                self.lost_since = None
+                self._cancel("track_fail")
+            self._sig = None
+        if intent.reconsider_after is not None:
+            when = self.t + max(intent.reconsider_after, 1e-3)
+            if when < self._consult_at:
+                self._consult_at = when
+                self._schedule(when - self.t, "consult")

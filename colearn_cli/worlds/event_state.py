@@ -1,0 +1,154 @@
+"""The event-level world's state and its event queue (worlds/events.py builds on these).
+
+`EventState` holds where the robot, the object and the human's hand are, and a heap of timed
+events; a newer event of the same key makes an older one stale. Durations are sampled from the
+world's random stream, reactions from the human's, so a seed gives the same events.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from colearn_cli.core.humans import HOME, HumanModel, Intent
+from colearn_cli.core.protocol import Protocol
+from colearn_cli.core.signals import (
+    BUTTON,
+    FLOOR,
+    HUMAN_HAND,
+    ROBOT_HAND,
+    Signals,
+)
+
+# where the object is
+IN_ROBOT = "robot"
+BOTH = "both"
+WITH_HUMAN = "human"
+FALLING = "falling"
+RESTING = "resting"
+ON_FLOOR = "floor"
+
+_CONTACTS = {
+    IN_ROBOT: frozenset({ROBOT_HAND}),
+    BOTH: frozenset({ROBOT_HAND, HUMAN_HAND}),
+    WITH_HUMAN: frozenset({HUMAN_HAND}),
+    FALLING: frozenset(),
+    RESTING: frozenset({ROBOT_HAND}),
+    ON_FLOOR: frozenset({FLOOR}),
+}
+_OBJECT_STATE = {
+    IN_ROBOT: "held_by_robot",
+    BOTH: "held_by_both",
+    WITH_HUMAN: "held_by_human",
+    FALLING: "in_air",
+    RESTING: "resting",
+    ON_FLOOR: "on_floor",
+}
+UP = (0.0, 0.0, 1.0)
+DOWN = (0.0, 0.0, -1.0)
+
+
+@dataclass(frozen=True, slots=True)
+class Durations:
+    """Mean and spread (s) of every timed change; sampled from a normal, clipped at 30 % of the mean."""
+
+    go_to_human: tuple[float, float] = (0.6, 0.1)  # leaves home; the orientation is chosen en route
+    orient_and_arrive: tuple[float, float] = (1.4, 0.2)  # drop / serve: reaches the handover pose
+    orient_at_home: tuple[float, float] = (0.8, 0.1)  # flat learner: turning without moving
+    open_partial: tuple[float, float] = (0.4, 0.05)
+    open_full: tuple[float, float] = (0.5, 0.05)
+    hand_enter: tuple[float, float] = (0.6, 0.15)
+    hand_leave: tuple[float, float] = (0.4, 0.1)
+    palm_turn: tuple[float, float] = (0.3, 0.05)
+    grasp: tuple[float, float] = (0.25, 0.05)
+    pull_build: tuple[float, float] = (0.25, 0.05)  # until the end effector is displaced
+    slide_out: tuple[float, float] = (0.35, 0.08)  # pulled out of a partly open hand
+    fall: float = 0.45  # from the hand to the floor, about 1 m
+    catch_fall: float = 0.15  # from the hand into a palm beneath it
+    slip_mean: float = 4.0  # a partly open hand, palm down, loses the object after ~this
+    roll_off_mean: float = 2.0  # an object left on the open palm (serve) rolls off after ~this
+
+
+class EventState:
+    """The world's state and its queue of timed events, in simulated time."""
+
+    def __init__(
+        self,
+        protocol: Protocol,
+        human: HumanModel,
+        rng: np.random.Generator,
+        human_rng: np.random.Generator,
+        durations: Durations | None = None,
+    ) -> None:
+        self.protocol = protocol
+        self.human = human
+        self.rng = rng
+        self.human_rng = human_rng
+        self.d = durations or Durations()
+        lo, hi = protocol.workspace_lo, protocol.workspace_hi
+        self._in_pos = tuple((a + b) / 2 for a, b in zip(lo, hi))
+        self._out_pos = (lo[0] - 0.3, hi[1] + 0.3, lo[2])
+        self.partial = protocol.partial_closure
+        self.displaced_m = protocol.displacement_m + 0.02
+        self.speed = protocol.motion_speed  # the robot's motions take 1/speed as long
+        self.t = 0.0
+        self._reset_state()
+
+    # -- state ------------------------------------------------------------------------
+    def _reset_state(self) -> None:
+        self.loc = HOME
+        self.orient: str | None = None
+        self.closure = 1.0
+        self.motion_done = True
+        self.obj = IN_ROBOT
+        self.displacement = 0.0
+        self.hand_in = False
+        self.palm_up = True
+        self.grasping = False
+        self.pulling = False
+        self.intent = Intent(hand_in_ws=False, hold_button=True)
+        self.stage = BUTTON
+        self.tracking = True
+        self.lost_since: float | None = None
+        self.task_failed = False
+        self.t0 = math.inf  # episode clock start
+        self.catch_ok = False
+        self._heap: list[tuple[float, int, str, str, int]] = []
+        self._seq = 0
+        self._gen: dict[str, int] = {}
+        self._consult_at = math.inf
+        self._sig: Signals | None = None
+
+    def _sample(self, spec: tuple[float, float]) -> float:
+        mean, sd = spec
+        return max(0.3 * mean, mean + sd * float(self.rng.standard_normal()))
+
+    def _motion(self, spec: tuple[float, float]) -> float:
+        """A robot motion's duration at the protocol's motion_speed."""
+        return self._sample(spec) / self.speed
+
+    def _schedule(self, dt: float, kind: str, key: str | None = None) -> None:
+        """Schedule an event; a newer event of the same key makes the older one stale."""
+        key = key or kind
+        gen = self._gen.get(key, 0) + 1
+        self._gen[key] = gen
+        self._seq += 1
+        heapq.heappush(self._heap, (self.t + dt, self._seq, kind, key, gen))
+
+    def _cancel(self, key: str) -> None:
+        self._gen[key] = self._gen.get(key, 0) + 1
+
+    def _pending(self, key: str) -> bool:
+        gen = self._gen.get(key)
+        return gen is not None and any(k == key and g == gen for _, _, _, k, g in self._heap)
+
+    def _changed(self) -> None:
+        """Something the human can perceive changed: they respond after their reaction time."""
+        self._sig = None
+        when = self.t + self.human.reaction_time(self.human_rng)
+        if when < self._consult_at or self._consult_at <= self.t:
+            self._consult_at = when
+            self._schedule(when - self.t, "consult")
