@@ -29,6 +29,16 @@ def report_command(
             "--all", help="Every participant (the default), with study figures of one panel each."
         ),
     ] = False,
+    study: Annotated[
+        str | None,
+        typer.Option(
+            "--study",
+            help="A study (studies/NAME.toml): per-condition figures and within-subject statistics.",
+        ),
+    ] = None,
+    simulated: Annotated[
+        bool, typer.Option("--simulated", help="With --study: the simulated cohort, not people.")
+    ] = False,
     db: DbOption = None,
 ) -> None:
     """Draw the thesis' figures (PNG) and write summary.md with the per-set table and R1..R5 indicators.
@@ -43,6 +53,11 @@ def report_command(
     Example:
 
         colearn report --db colearn.db --out report/ --all
+        colearn report --study personalities --out report/   # by condition, with statistics
+
+    With --study, OUT/ gets conditions_*.png (performance, fluency subscales, strategy and
+    liability shares, performance by order position) and study_summary.md (paired
+    differences with CIs, Friedman, a mixed model with order position).
     """
     from colearn_cli.analysis.report import make_report
     from colearn_cli.errors import UsageError
@@ -55,6 +70,9 @@ def report_command(
     path = default_db_path(db)
     if not path.exists():
         raise UsageError(f"--db {path}: no such database file")
+    if study is not None:
+        _study_report(study, simulated, participant, path, out)
+        return
     with Store(path) as store:
         result = make_report(store, out, [participant] if participant else None)
     for figure in result.figures:
@@ -62,3 +80,21 @@ def report_command(
     typer.echo(
         f"{result.summary} ({len(result.participants)} participant(s), {len(result.figures)} figures)"
     )
+
+
+def _study_report(
+    study: str, simulated: bool, participant: str | None, path: Path, out: Path
+) -> None:
+    from colearn_cli.analysis.conditions import condition_report
+    from colearn_cli.core.design import load_study
+    from colearn_cli.errors import UsageError
+    from colearn_cli.store import Store
+
+    if participant is not None:
+        raise UsageError("--study reports the whole study; leave out --participant")
+    design = load_study(study)
+    with Store(path) as store:
+        result = condition_report(store, design, out, kind="simulated" if simulated else "live")
+    for figure in result.figures:
+        typer.echo(str(figure))
+    typer.echo(f"{result.summary} ({result.participants} participant(s) of {design.name})")

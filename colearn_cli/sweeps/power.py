@@ -167,21 +167,18 @@ def compute_power_run(spec: PowerRun) -> PowerResult:
 
 def block_measures(episodes: Sequence[dict[str, Any]]) -> dict[str, float | None]:
     """Performance (% of finished episodes that succeeded), the robot's share of the failures,
-    the strategies' shares of the successes, and the number of finished episodes."""
-    done = [e for e in episodes if e["outcome"] != "aborted"]
-    wins = [e for e in done if e["outcome"] == "success"]
-    fails = [e for e in done if e["outcome"] == "failure"]
+    the strategies' shares of the successes, and the number of finished episodes
+    (core.metrics, as the report computes them)."""
+    from colearn_cli.core.metrics import measures
 
-    def share(rows: Sequence[dict[str, Any]], key: str, value: str) -> float | None:
-        return sum(r[key] == value for r in rows) / len(rows) if rows else None
-
+    m = measures(episodes, "", None)
     return {
-        "performance": 100.0 * len(wins) / len(done) if done else None,
-        "robot_liability": share(fails, "liability", "robot"),
-        "s1": share(wins, "strategy", "S1"),
-        "s2": share(wins, "strategy", "S2"),
-        "s3": share(wins, "strategy", "S3"),
-        "episodes": float(len(done)),
+        "performance": m.performance_rate,
+        "robot_liability": m.liability_shares.get("robot"),
+        "s1": m.strategy_shares.get("S1"),
+        "s2": m.strategy_shares.get("S2"),
+        "s3": m.strategy_shares.get("S3"),
+        "episodes": float(m.episodes),
     }
 
 
