@@ -102,6 +102,7 @@ class ConditionReport:
     summary: Path
     participants: int
     tests: dict[str, WithinTests]
+    table: Path  # study_blocks.csv
 
 
 def condition_report(
@@ -132,9 +133,26 @@ def condition_report(
         _shares_figure(rows, names, out / "conditions_strategies_liability.png", design.name),
         _order_figure(rows, names, out / "conditions_order.png", design.name),
     ]
+    long_table = _write_long(rows, subscales, out / "study_blocks.csv")
     summary = out / "study_summary.md"
-    summary.write_text(_summary(design, rows, tests, figures), encoding="utf-8")
-    return ConditionReport(figures, summary, len({r.participant for r in rows}), tests)
+    summary.write_text(_summary(design, rows, tests, [*figures, long_table]), encoding="utf-8")
+    return ConditionReport(figures, summary, len({r.participant for r in rows}), tests, long_table)
+
+
+def _write_long(rows: Sequence[BlockRow], subscales: Sequence[str], path: Path) -> Path:
+    """One row per participant and block with every measure: what R's lme4 or afex reads."""
+    import csv
+
+    keys = [m for m, _, _ in MEASURES] + list(subscales)
+    with path.open("w", newline="", encoding="utf-8") as f:
+        w = csv.writer(f)
+        w.writerow(["participant", "block", "condition", "position", "repetition", *keys])
+        for r in rows:
+            w.writerow(
+                [r.participant, r.block, r.condition, r.position, r.repetition]
+                + ["" if r.values.get(k) is None else r.values[k] for k in keys]
+            )
+    return path
 
 
 # -- figures ---------------------------------------------------------------------------
@@ -348,7 +366,7 @@ def _summary(
         "model is value ~ condition + position with a random intercept per participant "
         f"(REML), the first condition ({design.condition_names[0]}) as reference.",
         "",
-        "Figures: " + ", ".join(f"[{p.name}]({p.name})" for p in figures),
+        "Figures and the long table: " + ", ".join(f"[{p.name}]({p.name})" for p in figures),
     ]
     for key, label, unit in MEASURES:
         t = tests.get(key)

@@ -56,8 +56,9 @@ def report_command(
         colearn report --study personalities --out report/   # by condition, with statistics
 
     With --study, OUT/ gets conditions_*.png (performance, fluency subscales, strategy and
-    liability shares, performance by order position) and study_summary.md (paired
-    differences with CIs, Friedman, a mixed model with order position).
+    liability shares, performance by order position), study_blocks.csv (one row per
+    participant and block, every measure) and study_summary.md (paired differences with CIs,
+    Friedman, a mixed model with order position).
     """
     from colearn_cli.analysis.report import make_report
     from colearn_cli.errors import UsageError
@@ -97,4 +98,5 @@ def _study_report(
         result = condition_report(store, design, out, kind="simulated" if simulated else "live")
     for figure in result.figures:
         typer.echo(str(figure))
+    typer.echo(str(result.table))
     typer.echo(f"{result.summary} ({result.participants} participant(s) of {design.name})")

@@ -82,6 +82,9 @@ def test_the_study_report_draws_the_figures_and_tests_the_differences(cohort, tm
     assert (perf.a, perf.b, perf.n) == ("open", "closed", 4) and perf.mean < -20
     (flu,) = rep.tests["overall_fluency"].pairs
     assert flu.mean < -2 and flu.p < 0.05
+    lines = rep.table.read_text().splitlines()
+    assert lines[0].startswith("participant,block,condition,position,repetition,performance,")
+    assert len(lines) == 1 + 8 and "perception_of_shared_goal" in lines[0]
     text = rep.summary.read_text()
     assert "| closed - open | 4 |" in text and "mixed model term" in text and "position" in text
     res = subprocess.run(
