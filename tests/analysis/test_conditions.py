@@ -102,3 +102,25 @@ def test_the_study_report_draws_the_figures_and_tests_the_differences(cohort, tm
         text=True,
     )
     assert res.returncode == 2 and "no participants with a block run yet" in res.stderr
+
+
+def test_the_export_has_one_blocks_row_per_block_with_condition_and_order_position(
+    cohort, tmp_path
+):
+    import csv
+
+    from colearn_cli.analysis.export import export
+
+    design, db, runs, _ = cohort
+    with Store(db) as store:
+        export(store, tmp_path / "ex")
+    with (tmp_path / "ex" / "blocks.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 8
+    first = runs[1]  # the second participant got the second order: closed, then open
+    mine = [r for r in rows if r["participant"] == first.participant_id]
+    assert [(r["block"], r["condition"], r["position"], r["first_set"]) for r in mine] == [
+        ("1", "closed", "1", "1"),
+        ("2", "open", "2", "2"),
+    ]
+    assert mine[0]["order"] == "closed>open" and mine[0]["sequence"] == "2"
