@@ -209,39 +209,6 @@ def set_measure_rows(store: Store, pids: Sequence[str]) -> list[tuple]:
     return rows
 
 
-BLOCK_COLUMNS = (
-    "participant",
-    "study",
-    "design",
-    "sequence",
-    "order",
-    "block",
-    "condition",
-    "position",
-    "repetition",
-    "first_set",
-    "last_set",
-    "protocol",
-)
-
-
-def block_table_rows(store: Store, pids: Sequence[str]) -> list[tuple]:
-    """A study's participants: one row per block, in the participant's order (blocks.csv)."""
-    rows = []
-    for r in _query(
-        store,
-        "SELECT b.participant_id, a.study, a.design, a.sequence, a.order_json, b.block, b.condition,"
-        " b.position, b.repetition, b.first_set, b.last_set, b.protocol_name FROM blocks b"
-        " JOIN assignments a ON a.participant_id = b.participant_id"
-        " WHERE b.participant_id = :pid ORDER BY b.participant_id, b.block",
-        pids,
-    ):
-        values = list(r.values())
-        values[4] = ">".join(json.loads(values[4]))
-        rows.append(tuple(values))
-    return rows
-
-
 EPSILON_COLUMNS = ("participant", "set", "episode", "epsilon_before", "epsilon_after", "outcome")
 PAUSE_COLUMNS = (
     "participant",
@@ -419,6 +386,8 @@ def write_tables(
         ],
     )
     write("set_measures.csv", SET_MEASURE_COLUMNS, set_measure_rows(store, pids))
+    from colearn_cli.store.assignments import BLOCK_COLUMNS, block_table_rows
+
     blocks = block_table_rows(store, pids)
     if blocks:  # participants enrolled in a study (participant add --study)
         write("blocks.csv", BLOCK_COLUMNS, blocks)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -267,3 +268,36 @@ def study_participants(
             )
         )
     return out
+
+
+BLOCK_COLUMNS = (
+    "participant",
+    "study",
+    "design",
+    "sequence",
+    "order",
+    "block",
+    "condition",
+    "position",
+    "repetition",
+    "first_set",
+    "last_set",
+    "protocol",
+)
+
+
+def block_table_rows(store: Store, pids: Sequence[str]) -> list[tuple[Any, ...]]:
+    """A study's participants: one row per block, in the participant's order (blocks.csv)."""
+    rows = []
+    for pid in pids:  # one query a participant: a sweep's IDs would exceed SQLite's variables
+        for r in store.conn.execute(
+            "SELECT b.participant_id, a.study, a.design, a.sequence, a.order_json, b.block,"
+            " b.condition, b.position, b.repetition, b.first_set, b.last_set, b.protocol_name"
+            " FROM blocks b JOIN assignments a ON a.participant_id = b.participant_id"
+            " WHERE b.participant_id = ? ORDER BY b.block",
+            (pid,),
+        ):
+            values = list(r)
+            values[4] = ">".join(json.loads(values[4]))
+            rows.append(tuple(values))
+    return rows
