@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import importlib
 import sys
 from dataclasses import dataclass
@@ -20,6 +21,7 @@ from colearn_cli.study import PER_EPISODE, PER_SET, Emit, Study, StudyControl, W
 WORLDS = ("events", "pybullet", "ros")
 
 
+@functools.cache  # package metadata is read from disk: once a process, not once a participant
 def colearn_version() -> str:
     try:
         return version("colearn")

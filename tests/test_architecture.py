@@ -23,7 +23,6 @@ OVER_LONG_MODULES = {
     "colearn_cli/live/runner.py",
     "colearn_cli/store/store.py",
     "colearn_cli/sweeps/report.py",
-    "colearn_cli/sweeps/sweep.py",
     "colearn_cli/tui/console.py",
     "colearn_cli/worlds/pybullet.py",
     "colearn_cli/worlds/ros.py",

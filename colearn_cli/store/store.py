@@ -374,6 +374,11 @@ class Store:
 
     def participant_tables(self) -> list[str]:
         """Every table holding rows of a participant (children first), audit log excluded."""
+        # asked for every run of a sweep: remembered while the schema stays as it is
+        version = self.conn.execute("PRAGMA schema_version").fetchone()[0]
+        cached = getattr(self, "_participant_tables", None)
+        if cached is not None and cached[0] == version:
+            return list(cached[1])
         names = []
         for t in self.db.table_names():
             if t in ("audit_log", "participants") or t.startswith("_"):
@@ -382,6 +387,7 @@ class Store:
                 names.append(t)
         order = {"steps": 0, "qtables": 0, "liability_overrides": 1, "episodes": 2}
         names.sort(key=lambda n: order.get(n, 1))
+        self._participant_tables = (version, [*names, "participants"])
         return names + ["participants"]
 
     # -- sessions and sets --------------------------------------------------------------

@@ -1,10 +1,10 @@
 """Sweeps: simulated participants over protocol variants x human profiles x seeds, in parallel.
 
-Each run is one simulated participant. Workers (separate processes, or a Dask cluster)
-compute a run into a private in-memory Store and return its rows; the parent is the only
-writer of the database and writes each run in one transaction, in plan order, so a sweep is
-resumable (finished participants are skipped) and two sweeps with the same grid write the
-same rows whatever the number of workers.
+Each run is one simulated participant. Workers (separate processes, or a Dask cluster;
+colearn_cli/sweeps/executor.py) compute a run into a private in-memory Store and return its
+rows; the parent is the only writer of the database and writes each run whole, in plan order,
+a batch of runs to a transaction, so a sweep is resumable (finished participants are skipped)
+and two sweeps with the same grid write the same rows whatever the number of workers.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import json
 import threading
 import time
 import zlib
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -24,12 +24,12 @@ from colearn_cli.core.protocol import SCHEMA, Protocol
 from colearn_cli.errors import UsageError
 from colearn_cli.store import Store
 from colearn_cli.study import PER_SET
+from colearn_cli.sweeps.executor import DASK as DASK
+from colearn_cli.sweeps.executor import EXECUTORS as EXECUTORS
+from colearn_cli.sweeps.executor import LOCAL, Progress, check_executor, execute, write_batched
 from colearn_cli.sweeps.measures import MEASURES, run_measures
 from colearn_cli.wiring import WORLDS, load_human, simulated_participant
 
-LOCAL = "local"
-DASK = "dask"
-EXECUTORS = (LOCAL, DASK)
 BASE_LABEL = "base"
 
 #: parents before children when a run's rows are copied into the database (others: 5)
@@ -335,10 +335,7 @@ def write_run(store: Store, result: RunResult) -> None:
                     sessions[row[cols.index("id")]] = cur.lastrowid
                 continue
             if sid is not None and sessions:
-                rows = [
-                    tuple(sessions.get(v, v) if i == sid else v for i, v in enumerate(r))
-                    for r in rows
-                ]
+                rows = [(*r[:sid], sessions.get(r[sid], r[sid]), *r[sid + 1 :]) for r in rows]
             conn.executemany(sql, [[r[i] for i in keep] for r in rows] if renumbered else rows)
         write_measures(store, pid, result.measures)
 
@@ -434,21 +431,6 @@ class SweepOutcome:
         self.runs_per_second = self.ran / self.seconds if self.seconds > 0 else 0.0
 
 
-Progress = Callable[[int], None]
-
-
-def check_executor(executor: str, scheduler: str | None, workers: int) -> None:
-    """The executor options, each refused in one line."""
-    if executor not in EXECUTORS:
-        raise UsageError(f"--executor {executor!r} is not allowed; allowed: {', '.join(EXECUTORS)}")
-    if executor == DASK and not scheduler:
-        raise UsageError("--executor dask needs --scheduler ADDRESS (e.g. tcp://10.0.0.5:8786)")
-    if executor == LOCAL and scheduler:
-        raise UsageError("--scheduler is only for --executor dask")
-    if workers < 1:
-        raise UsageError(f"--workers {workers} is not allowed; allowed: 1 or more")
-
-
 def run_sweep(
     store: Store,
     plan: SweepPlan,
@@ -460,7 +442,9 @@ def run_sweep(
     on_start: Callable[[int, int], None] | None = None,
     on_run: Progress | None = None,
 ) -> SweepOutcome:
-    """Record the plan, skip finished runs, compute the rest and write each as it arrives."""
+    """Record the plan, skip finished runs, compute the rest and write each as it arrives
+    (committed in batches of about a second: a crash loses at most that, which a resume
+    recomputes from the seeds)."""
     check_executor(executor, scheduler, workers)
     record_plan(store, plan, command)
     done = finished_runs(store, plan)
@@ -471,103 +455,9 @@ def run_sweep(
     compute = 0.0
     results = execute(todo, compute_run, workers=workers, executor=executor, scheduler=scheduler)
     n = 0
-    for res in results:  # in plan order: same rows (row order, session ids) whatever the executor
-        write_run(store, res)
+    # in plan order: the same rows (row order, session ids) whatever the executor; a batch of
+    # runs to a transaction, each run whole (a savepoint)
+    for res in write_batched(store, results, write_run, on_run):
         compute += res.seconds
         n += 1
-        if on_run:
-            on_run(1)
     return SweepOutcome(len(plan.runs), len(done), n, time.perf_counter() - t0, compute)
-
-
-def execute(
-    todo: Sequence[Any],
-    fn: Callable[[Any], Any],
-    *,
-    workers: int = 1,
-    executor: str = LOCAL,
-    scheduler: str | None = None,
-) -> Iterator[Any]:
-    """`fn` over the specs on the sweep executor (in this process, a process pool or Dask),
-    results in the order of `todo` (each spec and result has a `position`). `fn` must be a
-    module-level function so that workers can import it."""
-    if executor == DASK:
-        return _dask_results(todo, scheduler or "", workers, fn)
-    if workers == 1 or len(todo) <= 1:
-        return (fn(r) for r in todo)
-    return _process_results(todo, workers, fn)
-
-
-def _process_results(
-    todo: Sequence[Any], workers: int, fn: Callable[[Any], Any] = compute_run
-) -> Iterator[Any]:
-    import multiprocessing
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-
-    window = _Ordered(todo)
-    limit = 4 * workers
-    ctx = multiprocessing.get_context("spawn")
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
-    try:
-        queue = iter(todo)
-        running = set()
-        for spec in itertools.islice(queue, limit):
-            running.add(pool.submit(fn, spec))
-        while running:
-            finished, running = wait(running, return_when=FIRST_COMPLETED)
-            for fut in finished:
-                yield from window.push(fut.result())
-            for spec in itertools.islice(queue, max(0, limit - len(running) - window.held())):
-                running.add(pool.submit(fn, spec))
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
-
-
-def _dask_results(
-    todo: Sequence[Any], scheduler: str, workers: int, fn: Callable[[Any], Any] = compute_run
-) -> Iterator[Any]:
-    try:
-        from distributed import Client, as_completed
-    except ImportError as exc:  # an optional dependency
-        raise UsageError(
-            f"--executor dask needs dask.distributed ({exc}); pip install 'dask[distributed]'"
-        ) from None
-    try:
-        client = Client(scheduler, timeout="10s", set_as_default=False)
-    except (OSError, TimeoutError) as exc:
-        raise UsageError(
-            f"--scheduler {scheduler}: cannot reach the Dask scheduler ({exc})"
-        ) from None
-    window = _Ordered(todo)
-    try:
-        n_workers = max(1, len(client.scheduler_info().get("workers", {})))
-        limit = 4 * max(workers, n_workers)
-        queue = iter(todo)
-        futures = [client.submit(fn, spec, pure=False) for spec in itertools.islice(queue, limit)]
-        pending = as_completed(futures, loop=client.loop)
-        for fut in pending:
-            res = fut.result()
-            fut.release()
-            yield from window.push(res)
-            for spec in itertools.islice(queue, max(0, limit - pending.count() - window.held())):
-                pending.add(client.submit(fn, spec, pure=False))
-    finally:
-        client.close()
-
-
-class _Ordered:
-    """A reorder buffer: results in, results out in the order of `todo`."""
-
-    def __init__(self, todo: Sequence[Any]) -> None:
-        self.order = [r.position for r in todo]
-        self.next = 0
-        self.buffer: dict[int, Any] = {}
-
-    def push(self, res: Any) -> Iterator[Any]:
-        self.buffer[res.position] = res
-        while self.next < len(self.order) and self.order[self.next] in self.buffer:
-            yield self.buffer.pop(self.order[self.next])
-            self.next += 1
-
-    def held(self) -> int:
-        return len(self.buffer)

@@ -124,14 +124,18 @@ def test_resume_skips_finished_runs(serial, tmp_path):
     }
 
 
-def test_two_worker_processes_write_what_one_process_writes(serial, tmp_path):
-    path = tmp_path / "d.db"
-    out = sweep(path, workers=2)
-    assert out.ran == 12
-    assert content(path) == content(serial)
+@pytest.fixture(scope="module")
+def pooled(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("pooled") / "d.db"
+    assert sweep(path, workers=2).ran == 12
+    return path
 
 
-def test_dask_on_a_local_cluster_writes_what_local_workers_write(serial, tmp_path):
+def test_two_worker_processes_write_what_one_process_writes(serial, pooled):
+    assert content(pooled) == content(serial)
+
+
+def test_dask_on_a_local_cluster_writes_what_the_process_pool_writes(serial, pooled, tmp_path):
     distributed = pytest.importorskip("distributed")
     path = tmp_path / "e.db"
     with distributed.LocalCluster(
@@ -144,7 +148,7 @@ def test_dask_on_a_local_cluster_writes_what_local_workers_write(serial, tmp_pat
     ) as cluster:
         out = sweep(path, executor="dask", scheduler=cluster.scheduler_address)
     assert out.ran == 12
-    assert content(path) == content(serial)
+    assert content(path) == content(pooled) == content(serial)
 
 
 def test_vary_values_are_validated_through_the_protocol():
