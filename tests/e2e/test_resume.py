@@ -10,32 +10,21 @@ from pathlib import Path
 
 import pytest
 
-from colearn_cli.core.protocol import load_protocol
-from colearn_cli.live.participants import enrol
 from colearn_cli.live.runner import INTERRUPTED, RunOptions, open_run
 from colearn_cli.store import Store
+from tests.conftest import TINY
 
-TINY = """name = "tiny"
-extends = "thesis"
-[study]
-sets = 2
-set_seconds = 40.0
-reset_seconds = 1.0
-"""
+TINY40 = TINY.replace("set_seconds = 30.0", "set_seconds = 40.0")
 
 
 class Crash(Exception):
     pass
 
 
-def _enrol(tmp_path: Path, name: str) -> Path:
-    proto = tmp_path / "tiny.toml"
-    proto.write_text(TINY)
-    db = tmp_path / f"{name}.db"
-    with Store(db) as store:
-        enrol(store, load_protocol(proto), "P-RES7")
-        store.conn.execute("UPDATE participants SET seed = 5 WHERE id = 'P-RES7'")
-    return db
+@pytest.fixture
+def enrol(enrolled):  # noqa: ANN001, ANN201
+    """enrol(name) -> the database of P-RES7 on two 40 s sets, seed 5."""
+    return lambda name: enrolled("P-RES7", name=name, protocol=TINY40, seed=5)
 
 
 def _opts(db: Path, **kw) -> RunOptions:
@@ -50,14 +39,14 @@ def _outcomes(db: Path) -> list[tuple]:
         ]
 
 
-def test_resume_after_a_crash_continues_exactly_as_committed(tmp_path: Path) -> None:
-    whole = _enrol(tmp_path, "whole")
+def test_resume_after_a_crash_continues_exactly_as_committed(enrol) -> None:  # noqa: ANN001
+    whole = enrol("whole")
     run = open_run(_opts(whole))
     run.run()
     run.close()
     reference = _outcomes(whole)
 
-    crashed = _enrol(tmp_path, "crashed")
+    crashed = enrol("crashed")
     run = open_run(_opts(crashed))
 
     def crash_at_episode_4(kind: str, payload: dict) -> None:
@@ -99,8 +88,8 @@ def test_resume_after_a_crash_continues_exactly_as_committed(tmp_path: Path) -> 
     assert resumed[:3] + resumed[4:] == reference
 
 
-def test_a_mark_of_an_episode_that_was_stored_is_dropped(tmp_path: Path) -> None:
-    db = _enrol(tmp_path, "late")
+def test_a_mark_of_an_episode_that_was_stored_is_dropped(enrol) -> None:  # noqa: ANN001
+    db = enrol("late")
     run = open_run(_opts(db))
 
     def crash_after_3(kind: str, payload: dict) -> None:

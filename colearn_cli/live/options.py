@@ -1,0 +1,29 @@
+"""What `colearn run` was asked to do, as one frozen record."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from typing import Final
+
+KEYBOARD: Final = "keyboard"
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """What `colearn run` was asked to do."""
+
+    participant: str
+    db: str | os.PathLike | None = None
+    protocol: str | None = None  # None: the values the participant was enrolled with
+    world: str = "events"
+    human: str | None = None  # keyboard | PROFILE | module:Class (simulated worlds); None: keyboard
+    set_index: int | None = None
+    resume: bool = False
+    speed: float | None = 1.0  # real-time factor of a simulated world; None: as fast as it runs
+    hardware: str | None = None  # --world ros
+    gui: bool = False  # pybullet window
+    game: bool = (
+        False  # --world ros: the participant plays the asteroid game (colearn game --connect)
+    )
+    autostart: bool = False  # start each set at once (headless); else wait for start()
