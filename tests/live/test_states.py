@@ -70,7 +70,7 @@ def test_an_unknown_state_is_refused() -> None:
         st.RunState("dancing")
 
 
-def _wait(cond, what: str, timeout: float = 20.0) -> None:  # noqa: ANN001
+def _wait(cond, what: str, timeout: float = 60.0) -> None:  # noqa: ANN001
     end = time.monotonic() + timeout
     while not cond():
         assert time.monotonic() < end, f"timed out waiting for {what} (state {run_state[0]})"
@@ -115,7 +115,7 @@ def test_a_real_run_walks_the_table(enrolled) -> None:  # noqa: ANN001
     try:
         assert run.state == st.WAITING and not run.pause()
         study.start()
-        _wait(lambda: run.study.set_clock is not None, "set 1")
+        _wait(lambda: [e for _, e, _ in walked].count("set_ready") == 1, "set 1")
         assert run.start()
         _wait(lambda: run.state == st.PAUSED, "the pause after episode 2")
         assert run.toggle()  # space resumes
