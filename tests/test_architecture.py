@@ -20,7 +20,6 @@ MAX_MODULE_LINES = 500
 #: Still being split (issue 15). Each entry goes when its split lands; nothing is ever added.
 OVER_LONG_MODULES = {
     "colearn_cli/game/link.py",
-    "colearn_cli/live/runner.py",
     "colearn_cli/store/store.py",
     "colearn_cli/sweeps/report.py",
     "colearn_cli/tui/console.py",
@@ -29,7 +28,6 @@ OVER_LONG_MODULES = {
 }
 OVER_LONG_CLASSES = {
     "colearn_cli/game/link.py::GameLink",
-    "colearn_cli/live/runner.py::LiveRun",
     "colearn_cli/store/store.py::Store",
     "colearn_cli/tui/console.py::ConsoleApp",
     "colearn_cli/worlds/pybullet.py::PyBulletWorld",

@@ -33,7 +33,9 @@ class StudyEvents:
                 # the set clock runs only once the experimenter starts the set
                 if not run.control.running.is_set():
                     sc = run.study.set_clock
+                    assert sc is not None  # the Study makes the set's clock before set_start
                     sc.pause()
+                    assert sc.paused_at is not None
                     # the Study made the clock before writing the set row; that write is not set time
                     elapsed0 = run.start_elapsed if payload["set"] == run.start_set else 0.0
                     sc.deadline = sc.paused_at + sc.length_s - elapsed0

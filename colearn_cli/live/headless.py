@@ -33,7 +33,7 @@ def run_headless(run: LiveRun, out: Callable[[str], None] = print) -> None:
     if run.recovered is not None:
         out(f"recovered {run.recovered} aborted (interrupted)")
     run.run()
-    finished = run.store.participant(run.pid)["status"] == "finished"
+    finished = run.finished()
     if run.watchdog_cause is not None and not finished:
         # nobody at a console to resume: the run ends; --resume is the experimenter's decision
         out(

@@ -116,6 +116,11 @@ class LiveRun:
         """What the run is doing (states.py), as the console shows it."""
         return self.machine.state
 
+    def finished(self) -> bool:
+        """Whether the participant has finished every set (as stored)."""
+        row = self.store.participant(self.pid)
+        return row is not None and row["status"] == "finished"
+
     # -- running (the study thread) ----------------------------------------------------------
     def run(self) -> None:
         """Run the sets from the start point to the end (or until quit); in the calling thread."""
@@ -140,7 +145,7 @@ class LiveRun:
                 self._run_sets()
         finally:
             with self.mutex:
-                finished = self.store.participant(self.pid)["status"] == "finished"
+                finished = self.finished()
                 self.records.close_pause()
                 if finished:
                     self.machine.fire("finish")
@@ -161,7 +166,7 @@ class LiveRun:
                 break
         done = {s["set_index"] for s in self.store.sets(self.pid) if s["status"] == "finished"}
         all_done = done >= set(range(1, n + 1))
-        if all_done != (self.store.participant(self.pid)["status"] == "finished"):
+        if all_done != self.finished():
             self.store.set_status(self.pid, "finished" if all_done else "running")
 
     def forward(self, kind: str, payload: dict[str, Any]) -> None:

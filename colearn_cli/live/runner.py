@@ -20,6 +20,7 @@ from typing import Any, Final
 
 from colearn_cli.core.agent import make_agent
 from colearn_cli.core.clock import Clock, RealClock, ScaledClock
+from colearn_cli.core.humans import HumanModel
 from colearn_cli.core.protocol import Protocol, load_protocol, protocol_from_dict
 from colearn_cli.core.world import World, WorldError
 from colearn_cli.errors import UsageError, check_number
@@ -168,6 +169,7 @@ def _build_world(
             "--game is for --world ros; a simulated human plays its own secondary task"
         )
     spec = opts.human or KEYBOARD
+    human: HumanModel
     if spec == KEYBOARD:
         from colearn_cli.live.keyboard_human import KeyboardHuman
 

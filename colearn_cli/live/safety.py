@@ -140,7 +140,7 @@ class RunSafety:
         with run.mutex:
             ok = callable(mark) and run.in_episode and run.stage == "running"
             episode = run.episode
-        if not ok:
+        if not ok or mark is None:
             return False
         mark(outcome)
         run.ops.audit(run.pid, "operator_mark", {"episode": episode, "mark": outcome})
