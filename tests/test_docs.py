@@ -47,3 +47,80 @@ def test_every_command_has_help_with_an_example():
 
     walk(group, [])
     assert not missing, f"commands without help or an Example: {missing}"
+
+
+# --- the docs stand alone: every link and path resolves inside the repository -----------------
+
+import re  # noqa: E402
+
+DOC_FILES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))] + [
+    p for p in (ROOT / "ARCHITECTURE.md", ROOT / "CONTRIBUTING.md") if p.exists()
+]
+LINK = re.compile(r"\[[^\]]*\]\(([^)\s]+)\)")
+#: a path outside the repository: absolute into a machine's folders, climbing out of it, or
+#: into the folders beside it where the project was written (the thesis' text, the team's notes)
+OUTSIDE = re.compile(
+    r"(?<![\w.:/])/(?:tmp|work|home|usr|opt|root|Users|var|mnt)/[^\s`)]*|\.\./[^\s`)]+"
+    r"|(?<![\w/.-])(?:seeds|shared)/[^\s`)]+"
+)
+#: the repository's own folders (a path into one of them must exist; outputs and a lab's own
+#: files, like report/summary.md or protocols/hardware/mylab.toml, are not checked)
+OWN = "colearn_cli|tests|bench|db|docs|studies|core|worlds|store|live|analysis|sweeps|tui|cli|game"
+#: a file the docs cite: a path into the repository's folders, or a capitalised page (METHOD.md)
+CITED = re.compile(
+    rf"(?<![\w/.-])((?:{OWN})/(?:[\w.-]+/)*[\w.-]+\.(?:md|py|toml|sql|png)|[A-Z][A-Z_]+\.md)\b"
+)
+
+
+def _resolves(target: str, doc: Path) -> bool:
+    """Inside the repository and there, relative to the page or to the repository's root."""
+    path = target.split("#", 1)[0]
+    if not path:
+        return True  # a link to a heading of the same page
+    for base in (doc.parent, ROOT):
+        candidate = (base / path).resolve()
+        if candidate.is_relative_to(ROOT) and candidate.exists():
+            return True
+    return False
+
+
+def doc_problems(doc: Path, text: str) -> list[str]:
+    """Every link, path or cited file of one page that does not resolve inside the repository."""
+    bad = []
+    name = doc.relative_to(ROOT) if doc.is_relative_to(ROOT) else doc.name
+    for n, line in enumerate(text.splitlines(), 1):
+        for target in LINK.findall(line):
+            if re.match(r"^[a-z]+://|^mailto:", target):
+                continue
+            if not _resolves(target, doc):
+                bad.append(f"{name}:{n}: link {target} does not resolve inside the repository")
+        for hit in OUTSIDE.findall(line):
+            bad.append(f"{name}:{n}: path outside the repository: {hit}")
+        for cited in CITED.findall(line):
+            if "NAME" in cited or "*" in cited or re.search(r"\bN\b|NNNN", cited):
+                continue  # a pattern, not a file (protocols/NAME.toml, db/migrations/NNNN_*.sql)
+            if not _resolves(cited, doc) and not any(
+                (ROOT / top / cited).exists() for top in ("colearn_cli", "tests")
+            ):
+                bad.append(f"{name}:{n}: {cited} is not a file of the repository")
+    return bad
+
+
+def test_every_link_and_path_in_the_docs_resolves_inside_the_repository() -> None:
+    problems = [p for doc in DOC_FILES for p in doc_problems(doc, doc.read_text("utf-8"))]
+    assert not problems, "\n".join(problems)
+
+
+def test_the_docs_check_catches_what_a_clone_would_not_have() -> None:
+    doc = ROOT / "docs" / "example.md"
+    assert doc_problems(doc, "The method is `../shared/METHOD.md`.") == [
+        "docs/example.md:1: path outside the repository: ../shared/METHOD.md"
+    ]
+    assert doc_problems(doc, "see [the method](../../shared/METHOD.md)")
+    assert doc_problems(doc, "run `/tmp/venv/bin/python bench/x.py`")
+    assert doc_problems(doc, "(METHOD.md section 3)")
+    assert doc_problems(doc, "the thesis in `seeds/000_6c06255d4edc41ac.txt`")
+    assert (
+        doc_problems(doc, "see [the worlds](worlds.md#events) and docs/method.md section 3") == []
+    )
+    assert doc_problems(doc, "[missing](nowhere.md)")

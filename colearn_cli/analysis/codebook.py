@@ -94,9 +94,9 @@ FILES: dict[str, dict[str, Column]] = {
         "successes": Column("count", "successful handovers"),
         "failures": Column("count", "failed handovers"),
         "aborted": Column("count", "episodes aborted by the experimenter (in no rate)"),
-        "performance_rate": Column("%", "successes / episodes x 100 (METHOD.md 7)"),
+        "performance_rate": Column("%", "successes / episodes x 100 (docs/method.md section 7)"),
         "s1_share": Column(
-            "1", "share of the successes with strategy S1 (robot lets go; METHOD.md 4)"
+            "1", "share of the successes with strategy S1 (robot lets go; docs/method.md section 4)"
         ),
         "s2_share": Column(
             "1", "share of the successes with strategy S2 (human pulls, robot lets go)"
@@ -130,9 +130,9 @@ FILES: dict[str, dict[str, Column]] = {
             "points", "shared score both saw: 10 + seconds left on success, -10 on failure"
         ),
         "seconds_left": Column("s", "episode clock left at the end"),
-        "strategy": Column("code", "S1, S2 or S3 for a success (METHOD.md 4); empty otherwise"),
+        "strategy": Column("code", "S1, S2 or S3 for a success (docs/method.md section 4); empty otherwise"),
         "liability": Column(
-            "code", "robot or human for a failure, as labelled automatically (METHOD.md 4)"
+            "code", "robot or human for a failure, as labelled automatically (docs/method.md section 4)"
         ),
         "liability_override": Column(
             "code", "robot or human if the experimenter overrode the label; else empty"
@@ -161,8 +161,8 @@ FILES: dict[str, dict[str, Column]] = {
     },
     "steps.csv": {
         "step": Column("index", "decision number within the episode, from 1"),
-        "phase": Column("code", "start, approach or transfer (flat: flat) (METHOD.md 3)"),
-        "state": Column("code", "the robot's state in that phase (METHOD.md 3)"),
+        "phase": Column("code", "start, approach or transfer (flat: flat) (docs/method.md section 3)"),
+        "state": Column("code", "the robot's state in that phase (docs/method.md section 3)"),
         "action": Column("code", "wait, go_to_human, drop, serve, open_partial or open_full"),
         "reward": Column("points", "step penalty, plus the terminal reward on the last step"),
         "next_phase": Column("code", "phase reached; final at the end"),
@@ -170,7 +170,7 @@ FILES: dict[str, dict[str, Column]] = {
         "done": Column("flag", "1 on the episode's last step"),
         "explored": Column("flag", "1 if the action was drawn at random (epsilon-greedy)"),
         "epsilon": Column("1", "exploration rate at the decision"),
-        "delta": Column("points", "temporal-difference error of the update (METHOD.md 5)"),
+        "delta": Column("points", "temporal-difference error of the update (docs/method.md section 5)"),
         "t_start": Column("s", "episode clock at the decision"),
         "t_end": Column("s", "episode clock when the action ended"),
     },
@@ -182,7 +182,7 @@ FILES: dict[str, dict[str, Column]] = {
     },
     "epsilon.csv": {
         "epsilon_before": Column("1", "exploration rate during the episode"),
-        "epsilon_after": Column("1", "exploration rate after the episode (METHOD.md 5)"),
+        "epsilon_after": Column("1", "exploration rate after the episode (docs/method.md section 5)"),
         "outcome": Column("code", "success, failure or aborted: what drove the update"),
     },
     "pauses.csv": {
@@ -204,7 +204,7 @@ FILES: dict[str, dict[str, Column]] = {
         "payload": Column("json", "the message's content as JSON"),
     },
     "questionnaire_items.csv": {
-        "item": Column("index", "item number 1..15 (METHOD.md 6)"),
+        "item": Column("index", "item number 1..15 (docs/method.md section 6)"),
         "raw": Column("score 1..7", "as answered: 1 strongly disagree .. 7 strongly agree"),
         "scored": Column("score 1..7", "8 - raw for reversed items, else raw"),
         "reversed": Column("flag", "1 if the item is reverse-scored"),
@@ -224,7 +224,7 @@ FILES: dict[str, dict[str, Column]] = {
         "overall": Column("score 1..7", "overall perception: mean of the six subscale scores"),
     },
     "interviews.csv": {
-        "question": Column("code", "Q1, Q2 or Q3 (METHOD.md 6)"),
+        "question": Column("code", "Q1, Q2 or Q3 (docs/method.md section 6)"),
         "question_text": Column("text", "the question as asked"),
         "interview_version": Column("code", "version of the interview questions"),
         "source": Column("code", "screen (typed during the interview) or file (--from-file)"),

@@ -17,7 +17,7 @@ the method's.
   marks the valid ones. Invalid-action convention: an index the phase does not have is taken
   modulo the phase's action count (approach: 2 -> drop) and `info["invalid_action"]` is True.
 - reward: the method's reward, `step_penalty` per action plus +success_reward + seconds left
-  (binary reward: without the seconds) or failure_reward at the end (METHOD.md section 5).
+  (binary reward: without the seconds) or failure_reward at the end (docs/method.md section 5).
 - the human: a learning profile (core/humans.py) who keeps learning from the shared score
   across episodes, like a participant. `reset(seed=...)` starts a new participant (a fresh
   human and fresh random streams); `reset()` without a seed continues with the same one.
