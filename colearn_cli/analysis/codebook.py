@@ -130,9 +130,12 @@ FILES: dict[str, dict[str, Column]] = {
             "points", "shared score both saw: 10 + seconds left on success, -10 on failure"
         ),
         "seconds_left": Column("s", "episode clock left at the end"),
-        "strategy": Column("code", "S1, S2 or S3 for a success (docs/method.md section 4); empty otherwise"),
+        "strategy": Column(
+            "code", "S1, S2 or S3 for a success (docs/method.md section 4); empty otherwise"
+        ),
         "liability": Column(
-            "code", "robot or human for a failure, as labelled automatically (docs/method.md section 4)"
+            "code",
+            "robot or human for a failure, as labelled automatically (docs/method.md section 4)",
         ),
         "liability_override": Column(
             "code", "robot or human if the experimenter overrode the label; else empty"
@@ -161,7 +164,9 @@ FILES: dict[str, dict[str, Column]] = {
     },
     "steps.csv": {
         "step": Column("index", "decision number within the episode, from 1"),
-        "phase": Column("code", "start, approach or transfer (flat: flat) (docs/method.md section 3)"),
+        "phase": Column(
+            "code", "start, approach or transfer (flat: flat) (docs/method.md section 3)"
+        ),
         "state": Column("code", "the robot's state in that phase (docs/method.md section 3)"),
         "action": Column("code", "wait, go_to_human, drop, serve, open_partial or open_full"),
         "reward": Column("points", "step penalty, plus the terminal reward on the last step"),
@@ -170,7 +175,9 @@ FILES: dict[str, dict[str, Column]] = {
         "done": Column("flag", "1 on the episode's last step"),
         "explored": Column("flag", "1 if the action was drawn at random (epsilon-greedy)"),
         "epsilon": Column("1", "exploration rate at the decision"),
-        "delta": Column("points", "temporal-difference error of the update (docs/method.md section 5)"),
+        "delta": Column(
+            "points", "temporal-difference error of the update (docs/method.md section 5)"
+        ),
         "t_start": Column("s", "episode clock at the decision"),
         "t_end": Column("s", "episode clock when the action ended"),
     },
@@ -182,7 +189,9 @@ FILES: dict[str, dict[str, Column]] = {
     },
     "epsilon.csv": {
         "epsilon_before": Column("1", "exploration rate during the episode"),
-        "epsilon_after": Column("1", "exploration rate after the episode (docs/method.md section 5)"),
+        "epsilon_after": Column(
+            "1", "exploration rate after the episode (docs/method.md section 5)"
+        ),
         "outcome": Column("code", "success, failure or aborted: what drove the update"),
     },
     "pauses.csv": {
