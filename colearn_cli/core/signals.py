@@ -139,24 +139,65 @@ def detect(sig: Signals, rules: DetectRules) -> Detection:
     Every world (events, pybullet, ros) is judged by these same rules. A hand that is not
     tracked is outside the workspace and counts as palm down: the robot cannot see it.
     """
-    if sig.hand_position is None:
-        in_ws = False
-    else:
-        in_ws = rules.workspace.contains(sig.hand_position)
-    palm_up = sig.palm_normal is not None and sig.palm_normal[2] > 0.0
-    displaced = sig.ee_displacement_m > rules.displacement_m
-    if rules.force_n is not None and sig.ee_force_n > rules.force_n:
+    hand, palm, disp, force = (
+        sig.hand_position,
+        sig.palm_normal,
+        sig.ee_displacement_m,
+        sig.ee_force_n,
+    )
+    closure, contacts = sig.closure, sig.object_contacts
+    last = _last
+    # A world reports the same (immutable) objects for what did not move, and only the time
+    # differs from one instant to the next: then the detection is the last one, unchanged.
+    if (
+        hand is last[0]
+        and palm is last[1]
+        and disp is last[2]
+        and force is last[3]
+        and closure is last[4]
+        and contacts is last[5]
+        and rules is last[6]
+    ):
+        return last[7]
+    in_ws = hand is not None and rules.workspace.contains(hand)
+    palm_up = palm is not None and palm[2] > 0.0
+    displaced = disp > rules.displacement_m
+    if rules.force_n is not None and force > rules.force_n:
         displaced = True
-    partly_open = sig.closure <= rules.closed_above
+    partly_open = closure <= rules.closed_above
     key = (in_ws, palm_up, displaced, partly_open, object_state(sig, rules))
     det = _DETECTIONS.get(key)
     if det is None:  # at most 16 x 6 of them: one shared (frozen) instance each
         det = _DETECTIONS[key] = Detection(
             bool(in_ws), bool(palm_up), bool(displaced), bool(partly_open), key[4]
         )
+    if (
+        _immutable(hand)
+        and _immutable(palm)
+        and type(contacts) is frozenset
+        and type(disp) in _NUMBERS
+        and type(force) in _NUMBERS
+        and type(closure) in _NUMBERS
+    ):
+        _remember(hand, palm, disp, force, closure, contacts, rules, det)
     return det
 
 
+_NUMBERS: Final = (float, int)
+
+
+def _immutable(v: object) -> bool:
+    return v is None or (type(v) is tuple and all(type(x) in _NUMBERS for x in v))
+
+
+def _remember(*entry: Any) -> None:
+    global _last
+    _last = entry
+
+
+#: the last detection and what it was made of (only immutable values: a tuple, a frozenset,
+#: numbers), so that an identical object means an identical value
+_last: tuple[Any, ...] = (object(),) * 7 + (None,)
 _DETECTIONS: dict[tuple[bool, bool, bool, bool, str], Detection] = {}
 
 

@@ -172,3 +172,18 @@ def test_shared_detections_and_observations_equal_fresh_ones():
         True, False, False, False, True
     )
     assert set(PROFILES)  # the profiles the episode test above draws on exist
+
+
+def test_detect_remembers_only_what_cannot_change_under_it():
+    inside = list(np.mean([P.workspace_lo, P.workspace_hi], axis=0))
+    sig = Signals(1.0, inside, (0.0, 0.0, 1.0), 0.0, 1.0, frozenset({"robot_hand"}), False, True)
+    assert detect(sig, RULES).hand_in_ws
+    inside[0] += 5.0  # a world that moves its list in place: the next look must see it
+    assert not detect(dataclasses.replace(sig, t=2.0), RULES).hand_in_ws
+    hand = tuple(np.mean([P.workspace_lo, P.workspace_hi], axis=0).tolist())
+    still = Signals(3.0, hand, (0.0, 0.0, 1.0), 0.0, 1.0, frozenset({"robot_hand"}), False, True)
+    assert detect(still, RULES).hand_in_ws
+    assert detect(dataclasses.replace(still, t=4.0), RULES).hand_in_ws  # the same objects
+    tight = dataclasses.replace(RULES, closed_above=1.5)  # other rules, other answer
+    assert detect(dataclasses.replace(still, t=5.0), tight).partly_open
+    assert not detect(dataclasses.replace(still, t=6.0), RULES).partly_open
