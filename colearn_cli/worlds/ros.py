@@ -714,6 +714,8 @@ class RosWorld(World):
 
     def _stream_tick(self) -> None:
         now = self.clock()
+        # the guard's lock before (never inside) the world's: the guard takes them in that order
+        stale = self._stale_streams(now)
         with self.lock:
             motion = self.motion
             if (
@@ -724,7 +726,7 @@ class RosWorld(World):
                 or not self.bridge.connected
             ):
                 return
-            if self._stale_streams(now):
+            if stale:
                 self.paused_ticks += 1
                 return
             allowed = self.pacer.allowance(now)
