@@ -1,0 +1,40 @@
+"""Which topic goes to which adapter: the ROS world's subscriptions and publishers on the bridge."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from colearn_cli.worlds.hardware import HardwareProfile
+from colearn_cli.worlds.ros.arm import Arm
+from colearn_cli.worlds.ros.bridge import Bridge, Publish
+from colearn_cli.worlds.ros.glove import Glove
+from colearn_cli.worlds.ros.hand import Hand
+
+
+def connect_topics(
+    b: Bridge, hw: HardwareProfile, arm: Arm, hand: Hand, glove: Glove, natnet_receiver: Any
+) -> tuple[Publish | None, Any]:
+    """Advertise the command topics, subscribe the state topics; returns the action announcer
+    (None without bridge.action_topic) and the NatNet receiver (None for a ROS glove)."""
+    # one second of set-points: a publisher queue of 1 drops one whenever two meet (a double step)
+    arm.publish = b.publisher(
+        hw["arm.command_topic"], hw["arm.command_type"], queue_size=max(10, int(arm.rate_hz))
+    )
+    hand.publish = b.publisher(hw["hand.command_topic"], hw["hand.command_type"])
+    string_type = "std_msgs/msg/String" if "/msg/" in hw["arm.state_type"] else "std_msgs/String"
+    announce = (
+        b.publisher(hw["bridge.action_topic"], string_type) if hw["bridge.action_topic"] else None
+    )
+    b.subscribe(hw["arm.state_topic"], hw["arm.state_type"], arm.on_state)
+    if hw["arm.wrench_topic"]:
+        b.subscribe(hw["arm.wrench_topic"], hw["arm.wrench_type"], arm.on_wrench)
+    if hw["hand.state_topic"]:
+        b.subscribe(hw["hand.state_topic"], hw["hand.state_type"], hand.on_state)
+    if hw["glove.grasp_topic"]:
+        b.subscribe(hw["glove.grasp_topic"], hw["glove.grasp_type"], glove.on_grasp)
+    natnet = None
+    if hw["glove.source"] == "ros":
+        b.subscribe(hw["glove.pose_topic"], hw["glove.pose_type"], glove.on_msg)
+    else:
+        natnet = natnet_receiver if natnet_receiver is not None else glove.open_natnet()
+    return announce, natnet
