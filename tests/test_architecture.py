@@ -24,14 +24,12 @@ OVER_LONG_MODULES = {
     "colearn_cli/sweeps/report.py",
     "colearn_cli/tui/console.py",
     "colearn_cli/worlds/pybullet.py",
-    "colearn_cli/worlds/ros.py",
 }
 OVER_LONG_CLASSES = {
     "colearn_cli/game/link.py::GameLink",
     "colearn_cli/store/store.py::Store",
     "colearn_cli/tui/console.py::ConsoleApp",
     "colearn_cli/worlds/pybullet.py::PyBulletWorld",
-    "colearn_cli/worlds/ros.py::RosWorld",
 }
 
 

@@ -138,7 +138,7 @@ SCHEMA: dict[str, Key] = {
     "arm.setpoint_ttl_s": _k(
         "arm",
         "float",
-        0.1,
+        0.2,
         "a set-point not on the wire this long after it was made is dropped; a driver-side check "
         "drops one whose header stamp is older than this",
         lo=0.005,

@@ -10,7 +10,7 @@ import time
 import numpy as np
 import pytest
 
-from colearn_cli.worlds.ros import Pacer
+from colearn_cli.worlds.ros import Bridge, Pacer
 from tests.worlds.rosbridge_server import Lab
 
 SPEED = 0.25  # m/s, the thesis' laboratory limit
@@ -79,3 +79,74 @@ def test_with_a_jittery_clock_the_commanded_speed_over_100_ms_stays_within_the_l
         assert max(_commanded_speeds(times, points, WINDOW)) <= SPEED * (1 + 1e-6)
     finally:
         lab.close()
+
+
+class HeldBridge(Bridge):
+    """A bridge that holds every published message until the test writes (or drops) it."""
+
+    def __init__(self) -> None:
+        self.pending: list[tuple[dict, object]] = []
+        self.written: list[dict] = []
+
+    @property
+    def connected(self) -> bool:
+        return True
+
+    def subscribe(self, topic, msg_type, callback) -> None:
+        return None
+
+    def publisher(self, topic, msg_type, queue_size=10):
+        return lambda msg, valid=None: self.pending.append((msg, valid))
+
+    def on_close(self, callback) -> None:
+        return None
+
+    def write(self) -> None:
+        for msg, valid in self.pending:
+            if valid is None or valid():
+                self.written.append(msg)
+        self.pending.clear()
+
+    def close(self) -> None:
+        return None
+
+
+def test_a_last_set_point_dropped_as_too_late_goes_out_again():
+    """A motion's final set-point that waited past its TTL is not written; the streamer sends
+    the latest set-point again, so the arm is not left short of its goal."""
+    from colearn_cli.core.protocol import load_protocol
+    from colearn_cli.worlds.hardware import default_profile
+    from colearn_cli.worlds.ros import RosWorld
+
+    hw = default_profile().with_values({"arm.setpoint_ttl_s": 0.01})
+    bridge = HeldBridge()
+    w = RosWorld(load_protocol("thesis"), hw, bridge=bridge)
+    try:
+        w.arm.streamer.close()  # the test ticks by hand
+        home = tuple(hw["poses.home_position"])
+        w.arm.position, w.arm.orientation = np.array(home), tuple(hw["poses.home_orientation"])
+        goal = (home[0] + 0.012, home[1], home[2])  # 12 mm: three ticks at 0.25 m/s, 50 Hz
+        w.stops.arm()
+        w.arm.move_to(goal)
+
+        def fresh() -> None:
+            for name in w.watchdog.streams:
+                w.watchdog.streams[name].last_fresh = w.clock()
+
+        while w.arm.motion is not None and not w.arm.motion.finished:
+            fresh()
+            w.arm.tick()
+            if not w.arm.motion.finished:
+                bridge.write()
+            time.sleep(1.0 / RATE)
+        time.sleep(0.02)  # the last one waited past its TTL
+        bridge.write()
+        pos = [[m["pose"]["position"][k] for k in "xyz"] for m in bridge.written]
+        assert not np.allclose(pos[-1], goal)  # it was dropped
+        fresh()
+        w.arm.tick()
+        bridge.write()
+        pos = [[m["pose"]["position"][k] for k in "xyz"] for m in bridge.written]
+        assert np.allclose(pos[-1], goal)
+    finally:
+        w.close()

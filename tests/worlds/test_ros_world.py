@@ -26,6 +26,11 @@ def done(s):
     return s.motion_done
 
 
+def _in_order_within(received: list, made: list) -> bool:
+    it = iter(made)
+    return all(any(r == m for m in it) for r in received)
+
+
 def test_reset_goes_home_with_the_hand_closed_and_the_clock_running(lab):
     sig = lab.world.reset()
     assert sig.motion_done
@@ -51,14 +56,15 @@ def test_go_to_human_sets_off_towards_the_handover_point_within_the_speed_limit(
     assert np.allclose(
         lab.robot.actual_ee(), home + lab.hw["poses.en_route"] * (there - home), atol=0.01
     )
-    points = [
-        np.array([m["pose"]["position"][k] for k in "xyz"])
-        for _, m in lab.server.messages(lab.hw["arm.command_topic"])
-    ]
+    msgs = [m for _, m in lab.server.messages(lab.hw["arm.command_topic"])]
+    points = [np.array([m["pose"]["position"][k] for k in "xyz"]) for m in msgs]
+    seqs = [m["header"]["seq"] for m in msgs]
     assert len(points) >= 2
+    assert seqs == sorted(set(seqs))  # numbered, in order, none twice
     max_step = lab.hw["limits.max_speed_m_s"] / lab.hw["arm.command_rate_hz"]
-    steps = [float(np.linalg.norm(b - a)) for a, b in zip(points, points[1:])]
-    assert max(steps) <= max_step + 1e-9
+    # one step per set-point; a gap in the numbers (a late one not sent) is as many steps
+    for a, b, sa, sb in zip(points, points[1:], seqs, seqs[1:]):
+        assert float(np.linalg.norm(b - a)) <= max_step * (sb - sa) + 1e-9
 
 
 def test_drop_and_serve_arrive_turned_palm_down_or_up(lab):
@@ -206,12 +212,13 @@ def test_ros2_joint_position_driver_reaches_the_same_poses():
             np.array(lab.hw["poses.handover_joints"]),
         )
         assert np.allclose(lab.robot.q, home + lab.hw["poses.en_route"] * (there - home), atol=1e-9)
-        cmds = [
-            np.array(m["joint_position"])
-            for _, m in lab.server.messages(lab.hw["arm.command_topic"])
-        ]
+        cmds = [m["joint_position"] for _, m in lab.server.messages(lab.hw["arm.command_topic"])]
+        made = [m["joint_position"] for _, k, m in w.commands if k == "setpoint"]
         max_step = lab.hw["limits.max_joint_speed_rad_s"] / lab.hw["arm.command_rate_hz"]
-        assert max(float(np.max(np.abs(b - a))) for a, b in zip(cmds, cmds[1:])) <= max_step + 1e-9
+        made_steps = [np.max(np.abs(np.subtract(b, a))) for a, b in zip(made, made[1:])]
+        assert max(made_steps) <= max_step + 1e-9
+        # what reached the driver is what was made, in order (a late one dropped, none invented)
+        assert _in_order_within(cmds, made)
         w.start("serve")
         w.advance(done, timeout=10)
         # once the last set-point has arrived, measured (forward kinematics) and commanded agree

@@ -23,6 +23,9 @@ if TYPE_CHECKING:
 class Streamer:
     def __init__(self, arm: Arm) -> None:
         self.arm = arm
+        #: a set-point was dropped as too late: the latest one goes out again at the next tick (a
+        #: motion's last set-point must arrive, or the arm stops short of its goal)
+        self.resend = False
         self._halt = threading.Event()
         self._thread = threading.Thread(target=self._stream, name="colearn-setpoints", daemon=True)
 
@@ -61,7 +64,16 @@ class Streamer:
             arm.publish(msg)
         else:
             epoch, made, ttl = arm.epoch, time.monotonic(), arm.setpoint_ttl_s
-            arm.publish(msg, valid=lambda: arm.epoch == epoch and time.monotonic() - made <= ttl)
+
+            def valid() -> bool:
+                if arm.epoch != epoch:
+                    return False  # a stop came: never written
+                if time.monotonic() - made > ttl:
+                    self.resend = True  # too late: dropped, and the latest set-point goes again
+                    return False
+                return True
+
+            arm.publish(msg, valid=valid)
         arm.commands.append((t, kind, msg))
 
     def start(self) -> None:
@@ -100,7 +112,14 @@ class Streamer:
         tripped = arm.feed.watchdog.trip is not None
         with arm.lock:
             motion = arm.motion
-            if motion is None or motion.finished or arm.halted or tripped or not arm.connected():
+            if arm.halted or tripped or not arm.connected():
+                return
+            if motion is None or motion.finished:
+                if self.resend and not stale and arm.setpoint is not None:
+                    self.resend = False
+                    self.publish(arm.setpoint, arm.setpoint_q, "setpoint", t=now)
+                    if motion is not None:
+                        motion.finished_at = now  # the arm has its time to arrive from now
                 return
             if stale:
                 arm.paused_ticks += 1
@@ -112,6 +131,7 @@ class Streamer:
             p, q = motion.advance(allowed)
             arm.pacer.spent(now, motion.elapsed_s - before)
             arm.setpoint, arm.setpoint_q = p, (q if q is not None else arm.setpoint_q)
+            self.resend = False  # this one supersedes a dropped one
             self.publish(p, arm.setpoint_q, "setpoint", t=now)
             if motion.finished:
                 motion.finished_at = now
