@@ -19,14 +19,12 @@ MAX_MODULE_LINES = 500
 
 #: Still being split (issue 15). Each entry goes when its split lands; nothing is ever added.
 OVER_LONG_MODULES = {
-    "colearn_cli/game/link.py",
     "colearn_cli/store/store.py",
     "colearn_cli/sweeps/report.py",
     "colearn_cli/tui/console.py",
     "colearn_cli/worlds/pybullet.py",
 }
 OVER_LONG_CLASSES = {
-    "colearn_cli/game/link.py::GameLink",
     "colearn_cli/store/store.py::Store",
     "colearn_cli/tui/console.py::ConsoleApp",
     "colearn_cli/worlds/pybullet.py::PyBulletWorld",

@@ -12,6 +12,7 @@ import pytest
 from colearn_cli.core.asteroid import TaskSettings
 from colearn_cli.core.signals import BUTTON, DONE, RUNNING
 from colearn_cli.core.world import WorldError
+from colearn_cli.game.events import SAMPLE
 from colearn_cli.game.link import (
     EVENT_COLUMNS,
     GAME_DISCONNECTED,
@@ -355,5 +356,10 @@ async def test_a_stream_of_garbage_never_takes_the_link_down(link):
     game.send("button_held", episode=1)
     await until(lambda: "button_held" in types(link.events))
     assert link.connected and link.status().stage == BUTTON
-    assert types(link.events).count("invalid") >= 250
+    # the first SAMPLE refused lines are logged in full, the rest counted in one row
+    assert types(link.events).count("invalid") == SAMPLE
     await game.close()
+    await until(lambda: "suppressed" in types(link.events))
+    row = next(e for e in link.events if e["type"] == "suppressed")
+    counts = json.loads(row["payload"])["counts"]
+    assert sum(counts.values()) == 300 - SAMPLE
