@@ -233,7 +233,8 @@ def report_command(
     console.print(table)
     if effects:
         et = Table(
-            title=f"effect sizes against {sweep.reference} (Hedges' g; CIs and Cohen's d in effects.csv)"
+            title=f"effect sizes against {sweep.reference}, paired by seed (d_z; the mean "
+            "differences, their CIs and p, and the unpaired Hedges' g in effects.csv)"
         )
         et.add_column("variant", no_wrap=True)
         et.add_column("profile", no_wrap=True)
@@ -247,7 +248,7 @@ def report_command(
                 row = [v, p]
                 for m in shown:
                     e = ecells[(v, p, m)]
-                    row.append("-" if e.hedges_g is None else f"{e.hedges_g:+.2f}")
+                    row.append("-" if e.dz is None else f"{e.dz:+.2f}")
                 et.add_row(*row)
         console.print(et)
     elif len(sweep.variants) == 1:

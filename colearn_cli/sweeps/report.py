@@ -20,70 +20,14 @@ from colearn_cli.sweeps.measures import MEASURES
 LEVEL = 0.95
 
 
-# -- statistics (no scipy: the t quantile from the regularized incomplete beta) ------------
-def _betacf(a: float, b: float, x: float) -> float:
-    """Continued fraction of the incomplete beta function (modified Lentz)."""
-    tiny, eps = 1e-300, 3e-16
-    qab, qap, qam = a + b, a + 1.0, a - 1.0
-    c, d = 1.0, 1.0 - qab * x / qap
-    d = 1.0 / (d if abs(d) > tiny else tiny)
-    h = d
-    for m in range(1, 400):
-        m2 = 2 * m
-        aa = m * (b - m) * x / ((qam + m2) * (a + m2))
-        d = 1.0 + aa * d
-        d = 1.0 / (d if abs(d) > tiny else tiny)
-        c = 1.0 + aa / c
-        c = c if abs(c) > tiny else tiny
-        h *= d * c
-        aa = -(a + m) * (qab + m) * x / ((a + m2) * (qap + m2))
-        d = 1.0 + aa * d
-        d = 1.0 / (d if abs(d) > tiny else tiny)
-        c = 1.0 + aa / c
-        c = c if abs(c) > tiny else tiny
-        delta = d * c
-        h *= delta
-        if abs(delta - 1.0) < eps:
-            break
-    return h
-
-
-def betainc(a: float, b: float, x: float) -> float:
-    """The regularized incomplete beta function I_x(a, b)."""
-    if x <= 0.0:
-        return 0.0
-    if x >= 1.0:
-        return 1.0
-    ln = math.lgamma(a + b) - math.lgamma(a) - math.lgamma(b) + a * math.log(x) + b * math.log1p(-x)
-    front = math.exp(ln)
-    if x < (a + 1.0) / (a + b + 2.0):
-        return front * _betacf(a, b, x) / a
-    return 1.0 - front * _betacf(b, a, 1.0 - x) / b
-
-
-def t_cdf(t: float, df: float) -> float:
-    tail = 0.5 * betainc(df / 2.0, 0.5, df / (df + t * t))
-    return 1.0 - tail if t > 0 else tail
-
-
+# -- statistics (scipy.stats) -------------------------------------------------------------
 def t_quantile(p: float, df: float) -> float:
-    """The p-quantile of Student's t with df degrees of freedom (bisection, |error| < 1e-10)."""
+    """The p-quantile of Student's t with df degrees of freedom (scipy.stats.t)."""
+    from scipy import stats
+
     if not 0.0 < p < 1.0 or df <= 0:
         raise ValueError(f"t_quantile needs 0 < p < 1 and df > 0, not p={p}, df={df}")
-    if p < 0.5:
-        return -t_quantile(1.0 - p, df)
-    lo, hi = 0.0, 1.0
-    while t_cdf(hi, df) < p:
-        hi *= 2.0
-    for _ in range(200):
-        mid = (lo + hi) / 2.0
-        if t_cdf(mid, df) < p:
-            lo = mid
-        else:
-            hi = mid
-        if hi - lo < 1e-12:
-            break
-    return (lo + hi) / 2.0
+    return float(stats.t.ppf(p, df))
 
 
 @dataclass(frozen=True)
@@ -167,6 +111,13 @@ class Effect:
     hedges_g: float | None
     g_lo: float | None  # approximate 95 % interval (normal, Hedges & Olkin variance)
     g_hi: float | None
+    # runs of the same seed meet the same random draws in every variant: paired by seed
+    n_pairs: int = 0
+    mean_difference: float | None = None  # variant - reference, over the seeds both have
+    diff_lo: float | None = None  # 95 % t interval of the mean difference (scipy ttest_rel)
+    diff_hi: float | None = None
+    p_paired: float | None = None
+    dz: float | None = None  # paired effect size: mean difference / SD of the differences
 
 
 def hedges_g(
@@ -188,6 +139,27 @@ def hedges_g(
     se = math.sqrt((na + nb) / (na * nb) + g * g / (2.0 * (na + nb)))
     z = 1.959963984540054
     return d, g, g - z * se, g + z * se
+
+
+def paired_effect(
+    a: dict[int, float], b: dict[int, float]
+) -> tuple[int, float | None, float | None, float | None, float | None, float | None]:
+    """(pairs, mean difference b - a, CI low, CI high, p, d_z) over the seeds both have
+    (scipy.stats.ttest_rel)."""
+    from scipy import stats
+
+    seeds = sorted(set(a) & set(b))
+    n = len(seeds)
+    if n < 2:
+        return n, None, None, None, None, None
+    diffs = [b[s] - a[s] for s in seeds]
+    mean = sum(diffs) / n
+    sd = math.sqrt(sum((d - mean) ** 2 for d in diffs) / (n - 1))
+    if sd == 0:
+        return n, mean, mean, mean, (1.0 if mean == 0 else 0.0), (0.0 if mean == 0 else None)
+    res = stats.ttest_rel([b[s] for s in seeds], [a[s] for s in seeds])
+    ci = res.confidence_interval(confidence_level=LEVEL)
+    return n, mean, float(ci.low), float(ci.high), float(res.pvalue), mean / sd
 
 
 # -- the sweep as stored ----------------------------------------------------------------------
@@ -292,6 +264,10 @@ def effects(sweep: SweepRuns) -> list[Effect]:
                 a = [r["measures"][m] for r in ref if r["measures"].get(m) is not None]
                 b = [r["measures"][m] for r in cell if r["measures"].get(m) is not None]
                 d, g, lo, hi = hedges_g(a, b)
+                pairs = paired_effect(
+                    {r["seed"]: r["measures"][m] for r in ref if r["measures"].get(m) is not None},
+                    {r["seed"]: r["measures"][m] for r in cell if r["measures"].get(m) is not None},
+                )
                 out.append(
                     Effect(
                         v,
@@ -305,6 +281,7 @@ def effects(sweep: SweepRuns) -> list[Effect]:
                         g,
                         lo,
                         hi,
+                        *pairs,
                     )
                 )
     return out

@@ -95,3 +95,18 @@ def test_switch_uptake_counts_post_switch_episodes_until_s2_is_the_majority():
     assert switch_uptake(r, 31) == 18
     assert switch_uptake(rows("s" * 60), 31) is None
     assert switch_uptake(r, None) is None
+
+
+def test_sweep_effects_pair_the_runs_of_one_seed_like_rs_paired_t_test():
+    from colearn_cli.sweeps.report import paired_effect
+
+    # R's sleep data as ten seeds of two variants (t.test(..., paired = TRUE): p = 0.002833,
+    # 95 % CI of the mean difference -2.4598858 .. -0.7001142)
+    a = dict(enumerate([1.9, 0.8, 1.1, 0.1, -0.1, 4.4, 5.5, 1.6, 4.6, 3.4]))
+    b = dict(enumerate([0.7, -1.6, -0.2, -1.2, -0.1, 3.4, 3.7, 0.8, 0.0, 2.0]))
+    b[99] = 50.0  # a seed only one variant has is no pair
+    n, mean, lo, hi, p, dz = paired_effect(a, b)
+    assert n == 10 and mean == pytest.approx(-1.58)
+    assert (lo, hi) == pytest.approx((-2.4598858, -0.7001142), abs=1e-7)
+    assert p == pytest.approx(0.002833, abs=1e-6)
+    assert dz == pytest.approx(-1.58 / 1.2299955, abs=1e-6)
