@@ -108,18 +108,27 @@ class QLearner:
         # several times faster than numpy scalars for a table of 27 entries, and everyone else
         # sees (and may write) numpy arrays. The arithmetic is the same IEEE double arithmetic.
         n = len(self.entries)
-        self._qb = array("d", [float(hyper.q_init)]) * n
+        self._qb = array("d", [0.0]) * n
         self._eb = array("d", [0.0]) * n
         self._q = np.frombuffer(self._qb, dtype=np.float64)
         self._e = np.frombuffer(self._eb, dtype=np.float64)
+        # the entries whose trace may be non-zero (set this episode); every other trace is 0
+        self._traced: list[int] = []
+        self.restart(hyper)
+
+    def restart(self, hyper: Hyper) -> None:
+        """Start over without experience under `hyper` (a study's fresh block): the initial
+        Q-values, no traces, the first epsilon; the random stream runs on."""
+        self.hyper = hyper
+        self._q[:] = float(hyper.q_init)
+        self._e[:] = 0.0
         if hyper.initial_preference:
             # the orientation choice (approach phase; every flat row): P_s starts at the value
             half = hyper.initial_preference / 2
             for i, (p, _, a) in enumerate(self.entries):
                 if p in (APPROACH, FLAT) and a in (DROP, SERVE):
                     self._q[i] += half if a == DROP else -half
-        # the entries whose trace may be non-zero (set this episode); every other trace is 0
-        self._traced: list[int] = []
+        self._traced = []
         self.epsilon = hyper.epsilon_start
         self.episodes_learned = 0
 

@@ -6,6 +6,7 @@ from abc import ABC, abstractmethod
 from collections.abc import Callable
 from typing import Any
 
+from colearn_cli.core.protocol import Protocol
 from colearn_cli.core.signals import Signals
 
 #: a stop condition for advance(): True ends the advance at that instant
@@ -65,6 +66,10 @@ class World(ABC):
     def close(self) -> None:
         """Release the world's resources (a physics server, a bridge connection)."""
 
+    def use_protocol(self, protocol: Protocol) -> None:
+        """From the next episode on, behave as `protocol` says (a study's next block: another
+        condition's motion_speed, partial_closure, ...). Called between episodes only."""
+
     # Resume support: a simulated world's random streams (and its human) as plain data.
     def state_dict(self) -> dict[str, Any]:
         return {}
@@ -110,6 +115,9 @@ class WorldWrapper(World):
 
     def close(self) -> None:
         self.inner.close()
+
+    def use_protocol(self, protocol: Protocol) -> None:
+        self.inner.use_protocol(protocol)
 
     def state_dict(self) -> dict[str, Any]:
         return self.inner.state_dict()

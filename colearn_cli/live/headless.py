@@ -24,6 +24,8 @@ def run_headless(run: LiveRun, out: Callable[[str], None] = print) -> None:
             out(
                 f"set_end {payload['set']} episodes {payload['episodes']} successes {payload['successes']}"
             )
+        elif kind == "block_start":
+            out(f"block {payload['block']}: {payload['condition']} from set {payload['set']}")
         elif kind == "between_sets":
             out(
                 f"questionnaire {payload['set']}: `colearn questionnaire --participant {run.pid} --set {payload['set']}`"

@@ -20,6 +20,7 @@ from colearn_cli.core.protocol import Protocol
 from colearn_cli.core.world import World
 from colearn_cli.live import recovery
 from colearn_cli.live import states as st
+from colearn_cli.live.blocks import BlockWalk
 from colearn_cli.live.events import StudyEvents
 from colearn_cli.live.game_coupling import GameCoupling
 from colearn_cli.live.lock import ParticipantLock
@@ -95,6 +96,7 @@ class LiveRun:
         self.start_set, self.start_elapsed, self.recovered = recovery.start_point(
             store, self.study, protocol, agent, opts
         )
+        self.blocks = BlockWalk(self)  # a study participant's blocks (none otherwise)
         self.session_id = store.begin_session(
             self.pid,
             world=opts.world,
@@ -161,6 +163,7 @@ class LiveRun:
             if set_index in done and set_index != self.start_set:
                 continue
             elapsed = self.start_elapsed if set_index == self.start_set else 0.0
+            self.blocks.enter(set_index)
             self.study.run(set_index, elapsed, last_set=set_index)
             if self.control.stop_after_episode:
                 break

@@ -27,7 +27,7 @@ from colearn_cli.errors import UsageError
 from colearn_cli.store import Store
 from colearn_cli.store.assignments import block_protocols
 from colearn_cli.sweeps.cohort import Mix, layout_of, run_blocks
-from colearn_cli.sweeps.sweep import LOCAL, check_executor, execute
+from colearn_cli.sweeps.executor import LOCAL, check_executor, execute
 
 #: the per-block measures a power run keeps (docs/designs.md)
 MEASURES = ("performance", "robot_liability", "s1", "s2", "s3", "episodes")

@@ -83,19 +83,23 @@ class EventState:
         human_rng: np.random.Generator,
         durations: Durations | None = None,
     ) -> None:
-        self.protocol = protocol
         self.human = human
         self.rng = rng
         self.human_rng = human_rng
         self.d = durations or Durations()
+        self.use_protocol(protocol)
+        self.t = 0.0
+        self._reset_state()
+
+    def use_protocol(self, protocol: Protocol) -> None:
+        """The values the world takes from the protocol (a study's next block may change them)."""
+        self.protocol = protocol
         lo, hi = protocol.workspace_lo, protocol.workspace_hi
         self._in_pos = tuple((a + b) / 2 for a, b in zip(lo, hi))
         self._out_pos = (lo[0] - 0.3, hi[1] + 0.3, lo[2])
         self.partial = protocol.partial_closure
         self.displaced_m = protocol.displacement_m + 0.02
         self.speed = protocol.motion_speed  # the robot's motions take 1/speed as long
-        self.t = 0.0
-        self._reset_state()
 
     # -- state ------------------------------------------------------------------------
     def _reset_state(self) -> None:

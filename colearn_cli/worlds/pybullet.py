@@ -1075,6 +1075,10 @@ class PyBulletWorld(World):
         self._motion_done = True
         self._sig = None
 
+    def use_protocol(self, protocol: Protocol) -> None:
+        """A study's next block: motion_speed, partial_closure, ... are read from it at use."""
+        self.protocol = protocol
+
     def close(self) -> None:
         for c in (self.cid, self._ik_cid):
             try:

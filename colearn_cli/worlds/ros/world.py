@@ -251,6 +251,14 @@ class RosWorld(World):
     def _tcps(self) -> tuple[object, object]:
         return self.glove.state().position, self.arm.position
 
+    def use_protocol(self, protocol: Any) -> None:
+        """A study's next block: its hand opening and speed (the workspace stays the run's)."""
+        self.protocol = protocol
+        # the protocol's motion_speed (<= 1) only ever slows the hardware profile's limits
+        speed = min(1.0, float(getattr(protocol, "motion_speed", 1.0)))
+        self.arm.speed = self.hand.speed = speed
+        self.actions.partial_closure = float(protocol.partial_closure)
+
     def end_episode(self, score: float) -> None:
         return None
 
