@@ -188,12 +188,13 @@ class StudyDesign:
 
     def block_protocol(self, block: Block, total_sets: int | None = None) -> Protocol:
         """The protocol a block runs: its condition's, with `sets` the participant's total so
-        that set numbers run on across blocks."""
+        that set numbers run on across blocks, and the study's questionnaire and interview."""
         p = self.condition(block.condition).protocol
-        if self.design == BETWEEN:
-            return p
-        sets = total_sets if total_sets is not None else block.last_set
-        return p.with_overrides({"sets": sets}, origin=f"study {self.name}")
+        after = {"questionnaire": self.questionnaire, "interview": self.interview}
+        if self.design == WITHIN:
+            after["sets"] = total_sets if total_sets is not None else block.last_set
+        v = p.with_overrides(after, origin=f"study {self.name}")
+        return Protocol(p.name, p.path, v.values, v.sources)
 
     def assign(self, existing: Sequence[Assignment]) -> Assignment:
         """The next participant's order or group: deterministic given those already enrolled.

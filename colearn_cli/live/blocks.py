@@ -33,6 +33,7 @@ class BlockWalk:
         self.blocks: list[StoredBlock] = blocks_of(run.store, run.pid)
         a = assignment_of(run.store, run.pid)
         self.learner = a["learner"] if a else FRESH
+        self.questionnaire_after = a["questionnaire_after"] if a else "set"
         self.current: int | None = None  # the block the run is in
 
     def block_of(self, set_index: int) -> StoredBlock | None:
@@ -40,6 +41,14 @@ class BlockWalk:
             if b.block.first_set <= set_index <= b.block.last_set:
                 return b
         return None
+
+    def asks_questionnaire(self, set_index: int) -> bool:
+        """Whether the questionnaire follows this set: after every set, or (a study's
+        `blocks.questionnaire = true`) after a block's last set only."""
+        b = self.block_of(set_index)
+        if b is None or self.questionnaire_after != "block":
+            return True
+        return set_index == b.block.last_set
 
     def enter(self, set_index: int) -> StoredBlock | None:
         """Before `set_index` runs: the block's protocol (and learner)."""

@@ -26,7 +26,7 @@ def run_headless(run: LiveRun, out: Callable[[str], None] = print) -> None:
             )
         elif kind == "block_start":
             out(f"block {payload['block']}: {payload['condition']} from set {payload['set']}")
-        elif kind == "between_sets":
+        elif kind == "between_sets" and run.questionnaire_due(payload["set"]):
             out(
                 f"questionnaire {payload['set']}: `colearn questionnaire --participant {run.pid} --set {payload['set']}`"
             )

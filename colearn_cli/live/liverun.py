@@ -235,7 +235,9 @@ class LiveRun:
         self.records.override_liability(episode, override, reason)
 
     def questionnaire_due(self, set_index: int) -> bool:
-        return self.records.questionnaire_due(set_index)
+        return self.blocks.asks_questionnaire(set_index) and self.records.questionnaire_due(
+            set_index
+        )
 
     def interview_due(self) -> bool:
         return self.records.interview_due()

@@ -120,3 +120,30 @@ def test_a_resumed_study_run_continues_exactly_as_one_that_never_stopped(enrol, 
         assert ep["end_cause"] == INTERRUPTED
         assert store.participant(PID)["status"] == "finished"
     assert resumed[: crash_episode - 1] + resumed[crash_episode:] == reference
+
+
+def test_the_questionnaire_follows_each_block_not_each_of_its_sets(tmp_path: Path) -> None:
+    (tmp_path / "tiny.toml").write_text(BASE)
+    (tmp_path / "b2.toml").write_text(
+        STUDY.replace("sets = 1", "sets = 2\nquestionnaire = true").replace('"blocks"', '"b2"')
+        + "\n"
+    )
+    design = load_study(tmp_path / "b2.toml")
+    db = tmp_path / "b2.db"
+    with Store(db) as store:
+        enrol_in_study(store, design, PID, layout="phase27")
+    lines: list[str] = []
+    from colearn_cli.live.headless import run_headless
+
+    run = open_run(_opts(db))
+    try:
+        run_headless(run, lines.append)
+        due = [s for s in range(1, 5) if run.questionnaire_due(s)]
+    finally:
+        run.close()
+    assert due == [2, 4]  # the last set of each block
+    assert [l.split(":")[0] for l in lines if l.startswith("questionnaire")] == [
+        "questionnaire 2",
+        "questionnaire 4",
+    ]
+    assert "block 2: closed from set 3" in lines
