@@ -158,7 +158,8 @@ def detect(sig: Signals, rules: DetectRules) -> Detection:
         and contacts is last[5]
         and rules is last[6]
     ):
-        return last[7]
+        again: Detection = last[7]
+        return again
     in_ws = hand is not None and rules.workspace.contains(hand)
     palm_up = palm is not None and palm[2] > 0.0
     displaced = disp > rules.displacement_m
