@@ -20,7 +20,6 @@ MAX_MODULE_LINES = 500
 #: Still being split (issue 15). Each entry goes when its split lands; nothing is ever added.
 OVER_LONG_MODULES = {
     "colearn_cli/store/store.py",
-    "colearn_cli/sweeps/report.py",
     "colearn_cli/tui/console.py",
     "colearn_cli/worlds/pybullet.py",
 }
