@@ -174,7 +174,18 @@ def _check_relations(values: dict[str, Any], origin: str) -> None:
             f"watchdog.quiet_limit_s = {values['watchdog.quiet_limit_s']:g}; allowed: a pause "
             "shorter than the quiet limit (the set-points pause before the watchdog trips)"
         )
-    if normalise_type(values["arm.command_type"]) in JOINT_COMMAND_TYPES:
+    command = normalise_type(values["arm.command_type"])
+    if (
+        values["arm.driver"] == "iiwa_stack"
+        and command not in JOINT_COMMAND_TYPES
+        and command != "geometry_msgs/PoseStamped"
+    ):
+        raise HardwareError(
+            f"{origin}: arm.command_type = {values['arm.command_type']!r} but iiwa_stack's "
+            "Cartesian command topic has always been geometry_msgs/PoseStamped (its state and "
+            "wrench changed type in 2019, not the command); allowed: geometry_msgs/PoseStamped"
+        )
+    if command in JOINT_COMMAND_TYPES:
         if values["poses.follow_hand"]:
             raise HardwareError(
                 f"{origin}: poses.follow_hand = true but arm.command_type = {values['arm.command_type']!r} "

@@ -157,7 +157,12 @@ def read_pose(msg: dict, msg_type: str) -> PoseReading:
     """geometry_msgs/PoseStamped or iiwa_msgs/CartesianPose -> position, orientation, stamp."""
     t = normalise_type(msg_type)
     if t == "iiwa_msgs/CartesianPose":
-        msg = msg.get("poseStamped", {})
+        # iiwa_msgs/CartesianPose: `geometry_msgs/PoseStamped poseStamped` (one revision names
+        # it `pose`) plus the redundancy information
+        inner = msg.get("poseStamped")
+        if not isinstance(inner, dict):
+            inner = msg.get("pose")
+        msg = inner if isinstance(inner, dict) else {}
     if not isinstance(msg, dict) or not isinstance(msg.get("pose"), dict):
         raise MessageError(f"{msg_type} without a pose")
     pose = msg["pose"]
@@ -197,8 +202,14 @@ def read_joints(msg: dict, msg_type: str, names: Sequence[str]) -> JointReading:
     return JointReading(values, stamp_v)
 
 
-def read_force(msg: dict) -> tuple[float, float | None]:
-    """geometry_msgs/WrenchStamped -> |force| in N, stamp."""
+def read_force(
+    msg: dict, msg_type: str = "geometry_msgs/WrenchStamped"
+) -> tuple[float, float | None]:
+    """geometry_msgs/WrenchStamped or iiwa_msgs/CartesianWrench (which holds one, `wrench`)
+    -> |force| in N, stamp."""
+    if normalise_type(msg_type) == "iiwa_msgs/CartesianWrench":
+        inner = msg.get("wrench")
+        msg = inner if isinstance(inner, dict) else {}
     w = msg.get("wrench")
     if not isinstance(w, dict):
         raise MessageError("WrenchStamped without a wrench")

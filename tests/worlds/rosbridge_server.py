@@ -409,17 +409,16 @@ class KinematicLab:
                 msg = rosmsg.pose_command(hw["arm.state_type"], ee, ee_q, hw["arm.frame_id"], now)
             self.server.publish(hw["arm.state_topic"], msg, hw["arm.state_type"])
             if hw["arm.wrench_topic"]:
-                self.server.publish(
-                    hw["arm.wrench_topic"],
-                    {
-                        "header": rosmsg.header("", now, ros2),
-                        "wrench": {
-                            "force": {"x": self.force_n, "y": 0.0, "z": 0.0},
-                            "torque": {"x": 0.0, "y": 0.0, "z": 0.0},
-                        },
+                wrench = {
+                    "header": rosmsg.header("", now, ros2),
+                    "wrench": {
+                        "force": {"x": self.force_n, "y": 0.0, "z": 0.0},
+                        "torque": {"x": 0.0, "y": 0.0, "z": 0.0},
                     },
-                    hw["arm.wrench_type"],
-                )
+                }
+                if normalise_type(hw["arm.wrench_type"]) == "iiwa_msgs/CartesianWrench":
+                    wrench = {"wrench": wrench}  # iiwa_msgs/CartesianWrench: WrenchStamped wrench
+                self.server.publish(hw["arm.wrench_topic"], wrench, hw["arm.wrench_type"])
         if hw["hand.state_topic"] and not hand_silent:
             self.server.publish(
                 hw["hand.state_topic"],

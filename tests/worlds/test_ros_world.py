@@ -273,13 +273,15 @@ def test_the_world_takes_the_studys_clock():
         lab.close()
 
 
-def test_newer_iiwa_stack_cartesian_pose_messages_work_the_same():
-    lab = Lab(
-        updates={
-            "arm.command_type": "iiwa_msgs/CartesianPose",
-            "arm.state_type": "iiwa_msgs/CartesianPose",
-        }
-    )
+def test_the_current_iiwa_stack_state_and_wrench_types_work_the_same():
+    """Since 2019 iiwa_stack publishes its state as iiwa_msgs/CartesianPose and its wrench as
+    iiwa_msgs/CartesianWrench; the command stays geometry_msgs/PoseStamped (the shipped
+    iiwa_stack profile is that era)."""
+    hw = load_hardware("iiwa_stack")
+    assert hw["arm.command_type"] == "geometry_msgs/PoseStamped"
+    assert hw["arm.state_type"] == "iiwa_msgs/CartesianPose"
+    assert hw["arm.wrench_type"] == "iiwa_msgs/CartesianWrench"
+    lab = Lab(profile=hw)
     try:
         w = lab.world
         w.reset()
@@ -289,9 +291,28 @@ def test_newer_iiwa_stack_cartesian_pose_messages_work_the_same():
         w.advance(done, timeout=10)
         assert np.allclose(lab.robot.actual_ee(), lab.hw["poses.handover_position"], atol=0.01)
         _, msg = lab.server.messages(lab.hw["arm.command_topic"])[-1]
-        assert set(msg) == {"poseStamped", "redundancy"}
+        assert set(msg) == {"header", "pose"}  # a PoseStamped
+        lab.robot.force_n = 12.5
+        sig = w.advance(lambda s: s.ee_force_n > 12.0, timeout=2)
+        assert sig.ee_force_n == pytest.approx(12.5)
     finally:
         lab.close()
+
+
+def test_the_2018_iiwa_stack_profile_reads_pose_stamped_state_and_wrench_stamped():
+    hw = load_hardware("iiwa_stack_2018")
+    assert hw["arm.state_type"] == "geometry_msgs/PoseStamped"
+    assert hw["arm.wrench_type"] == "geometry_msgs/WrenchStamped"
+    assert hw["arm.command_type"] == "geometry_msgs/PoseStamped"
+
+
+def test_an_iiwa_stack_cartesian_command_of_another_type_is_refused_in_one_line():
+    from colearn_cli.worlds.hardware import HardwareError
+
+    with pytest.raises(
+        HardwareError, match=r"arm.command_type .* always been geometry_msgs/PoseStamped"
+    ):
+        load_hardware("iiwa_stack").with_values({"arm.command_type": "iiwa_msgs/CartesianPose"})
 
 
 def test_closing_in_the_middle_of_a_motion_holds_the_arm():

@@ -103,7 +103,7 @@ class Arm:
 
     def on_wrench(self, msg: dict) -> None:
         try:
-            force, _ = rosmsg.read_force(msg)
+            force, _ = rosmsg.read_force(msg, self.hw["arm.wrench_type"])
         except rosmsg.MessageError:
             return
         if math.isfinite(force):
