@@ -320,6 +320,15 @@ SCHEMA: dict[str, Key] = {
         lo=0.005,
         hi=5,
     ),
+    "watchdog.follow_within_s": _k(
+        "watchdog",
+        "float",
+        1.0,
+        "an arm whose state does not confirm its last set-point this long after it went out has "
+        "not followed (a fault: the driver takes no commands)",
+        lo=0.1,
+        hi=30,
+    ),
     "watchdog.stop_within_s": _k(
         "watchdog", "float", 0.05, "the stop is commanded within this after a trip", lo=0.005, hi=1
     ),

@@ -48,6 +48,13 @@ class RosbridgeServer:
             "/rosapi/subscribers": self._rosapi_subscribers,
         }
         self.drivers: dict[str, str] = {}  # topic -> the node that subscribes it server-side
+        #: topic -> the type the ROS graph has for it (its driver's): a client's advertise,
+        #: publish or subscribe of another type is refused as rosbridge refuses it
+        self.established: dict[str, str] = {}
+        self.log: list[str] = []  # what rosbridge would log (its refusals)
+        self.queue_sizes: dict[str, int] = {}
+        self._levels: dict[Any, str] = {}
+        self._refused: set[tuple[Any, str]] = set()
         self.refuse = False
         self.hung = False  # stopped (SIGSTOP): reads nothing, forwards nothing, sockets stay open
         self._running: asyncio.Event | None = None
@@ -90,19 +97,55 @@ class RosbridgeServer:
             for subs in self._subs.values():
                 subs.discard(ws)
 
+    async def _refuse(self, ws: Any, op: str, m: dict, established: str) -> None:
+        """rosbridge's answer to a type conflict: its TypeConflictException's text, logged as
+        "[Client N] [id: ID] op: text" and, to a client that asked for it with set_level, sent
+        as a v2 status message {"op": "status", "level": "error", "msg": ..., "id": ...}."""
+        text = (
+            f"{op}: Tried to register topic {m.get('topic')} with type {m.get('type')} "
+            f"but it is already established with type {established}"
+        )
+        self.log.append(text)
+        if self._levels.get(ws, "none") in ("error", "warning", "info"):
+            status = {"op": "status", "level": "error", "msg": text}
+            if m.get("id") is not None:
+                status["id"] = m["id"]
+            await ws.send(json.dumps(status))
+
+    def _conflict(self, topic: str, msg_type: str) -> str:
+        established = self.established.get(topic, "")
+        if established and msg_type and normalise_type(established) != normalise_type(msg_type):
+            return established
+        return ""
+
     async def _on_message(self, ws: Any, m: dict) -> None:
         op = m.get("op")
         topic = m.get("topic", "")
-        if op == "advertise":
+        if op == "set_level":
+            self._levels[ws] = str(m.get("level", "none"))
+        elif op == "advertise":
+            established = self._conflict(topic, m.get("type", ""))
+            if established:
+                self._refused.add((ws, topic))
+                await self._refuse(ws, "advertise", m, established)
+                return
             self.advertised[topic] = m.get("type", "")
+            self.queue_sizes[topic] = int(m.get("queue_size", 100))
         elif op == "unadvertise":
             self.advertised.pop(topic, None)
         elif op == "subscribe":
+            established = self._conflict(topic, m.get("type", ""))
+            if established:
+                await self._refuse(ws, "subscribe", m, established)
+                return
             self._subs[topic].add(ws)
             self.advertised.setdefault(topic, m.get("type", ""))
         elif op == "unsubscribe":
             self._subs[topic].discard(ws)
         elif op == "publish":
+            if (ws, topic) in self._refused:
+                await self._refuse(ws, "publish", m, self.established[topic])
+                return
             msg = m.get("msg", {})
             self.received.append((time.monotonic(), topic, msg))
             for h in list(self.handlers.get(topic, ())):
@@ -144,6 +187,7 @@ class RosbridgeServer:
         """Publish as a ROS node would (thread-safe)."""
         if msg_type:
             self.advertised.setdefault(topic, msg_type)
+            self.established.setdefault(topic, msg_type)
         asyncio.run_coroutine_threadsafe(self._send(topic, msg), self._loop)
 
     def on(
@@ -156,6 +200,8 @@ class RosbridgeServer:
         """A server-side subscriber (the robot driver): rosapi lists its topic and the node."""
         self.handlers[topic].append(handler)
         self.advertised.setdefault(topic, msg_type)
+        if msg_type:
+            self.established.setdefault(topic, msg_type)
         self.drivers[topic] = node
 
     def hang(self) -> None:
@@ -213,6 +259,7 @@ class KinematicLab:
         #: the driver-side check of docs/ros.md: drop a set-point whose stamp is older than this
         self.ttl_s: float | None = None
         self.accepted: list[tuple[float, tuple[float, ...]]] = []  # (monotonic, position or joints)
+        self.ignore_commands = False
         self.expired = 0
         self.hw = hw
         self.rate_hz = rate_hz
@@ -250,6 +297,8 @@ class KinematicLab:
 
     # ---------------------------------------------------------- commands in
     def _on_arm_command(self, msg: dict) -> None:
+        if self.ignore_commands:
+            return  # a driver in the wrong mode, or one that never got the message
         if self.ttl_s is not None:
             stamp = rosmsg.header_stamp(
                 msg.get("header") or msg.get("poseStamped", {}).get("header")

@@ -75,6 +75,9 @@ class Arm:
         self.seq = 0  # the set-points' sequence number (header.seq)
         self.epoch = 0  # a stop ends an epoch: set-points of an old one are never written
         self.paused_ticks = 0  # command ticks that sent nothing because a stream was stale
+        self.follow_within_s = float(hw["watchdog.follow_within_s"])
+        self.origin: np.ndarray | None = None  # the measured position when the motion began
+        self.path_m = 0.0  # how far the motion takes the tool
         self.streamer = Streamer(self)
 
     # ------------------------------------------------------------ state in (bridge thread)
@@ -120,6 +123,7 @@ class Arm:
         with `orientation`, or 7 joint angles in joint mode)."""
         hw = self.hw
         with self.lock:
+            self.origin = None if self.position is None else np.array(self.position, float)
             if self.joint_mode:
                 start = self.setpoint or self.joints
                 if start is None:
@@ -127,6 +131,9 @@ class Arm:
                 self.motion = joint_motion(
                     start, goal, float(hw["limits.max_joint_speed_rad_s"]) * self.speed
                 )
+                tool = hw["arm.tool_offset_m"]
+                p_start = rosmsg.iiwa7_fk(start, tool)[0]
+                self.path_m = float(np.linalg.norm(rosmsg.iiwa7_fk(goal, tool)[0] - p_start))
                 return
             p0 = self.setpoint or (tuple(self.position) if self.position is not None else None)
             q0 = self.setpoint_q or self.orientation or tuple(hw["poses.home_orientation"])
@@ -143,6 +150,7 @@ class Arm:
             )
             if self.setpoint_q is None:
                 self.setpoint_q = tuple(q0)
+            self.path_m = math.dist(p0, goal)
 
     def moving(self) -> bool:
         with self.lock:
@@ -164,6 +172,8 @@ class Arm:
             return float(np.linalg.norm(ee - cmd)) if ee is not None and cmd is not None else 0.0
 
     def arrived(self, t: float, displacement: float) -> bool:
+        """The arm state confirms the motion: at its last set-point (and turned), or, SETTLE_S
+        after it, having followed it (a pulled arm never quite arrives). Time alone never does."""
         with self.lock:
             turned = (
                 self.joint_mode
@@ -172,13 +182,42 @@ class Arm:
                 or rosmsg.quat_angle(self.orientation, self.setpoint_q) <= ARRIVED_RAD
             )
             motion = self.motion
-            return motion is None or (
-                motion.finished
-                and (
-                    # the arm has arrived, or has had time to (a pulled arm never quite does)
-                    (displacement <= ARRIVED_M and turned)
-                    or (motion.finished_at is not None and t - motion.finished_at >= SETTLE_S)
-                )
+            if motion is None:
+                return True
+            if not motion.finished:
+                return False
+            if displacement <= ARRIVED_M and turned:
+                return True
+            settled = motion.finished_at is not None and t - motion.finished_at >= SETTLE_S
+            return settled and self._followed(turned)
+
+    def _followed(self, turned: bool) -> bool:
+        """The measured arm went most of the way (a turn on the spot: it turned)."""
+        if self.path_m < 2 * ARRIVED_M:
+            return turned and not self.joint_mode
+        return self._moved_m() >= 0.5 * self.path_m
+
+    def _moved_m(self) -> float:
+        if self.origin is None or self.position is None:
+            return 0.0
+        return float(np.linalg.norm(np.asarray(self.position) - self.origin))
+
+    def stalled(self, t: float) -> str | None:
+        """Why the arm has not followed its set-points, once `watchdog.follow_within_s` has passed
+        since the last one went out without the arm state confirming it; else None."""
+        displacement = self.displacement()
+        with self.lock:
+            motion = self.motion
+            if motion is None or not motion.finished or motion.finished_at is None:
+                return None
+            waited = t - motion.finished_at
+            if waited < self.follow_within_s or self.arrived(t, displacement):
+                return None
+            return (
+                f"the arm did not follow its set-points: {displacement * 1000:.0f} mm from the "
+                f"last one {waited:.1f} s after it went out, moved {self._moved_m() * 1000:.0f} mm "
+                f"of {self.path_m * 1000:.0f} mm (does the driver take {self.hw['arm.command_type']} "
+                f"on {self.hw['arm.command_topic']}?)"
             )
 
     # ------------------------------------------------------------ set-points out (setpoints.py)

@@ -37,6 +37,11 @@ class Bridge(ABC):
     @abstractmethod
     def on_close(self, callback: Callable[[], None]) -> None: ...
 
+    def on_status(self, callback: Callable[[dict], None]) -> None:
+        """rosbridge's status messages (v2 protocol: op "status", level, msg, optional id), at
+        level error and above: how rosbridge says it refused an advertise, publish or subscribe."""
+        return None
+
     def topics(self, timeout: float = 2.0) -> dict[str, str] | None:
         """Topic name -> type as rosapi lists them; None when rosapi does not answer."""
         return None
@@ -118,6 +123,18 @@ class RoslibpyBridge(Bridge):
             proto.sendMessage(payload, isBinary=False)
 
         reactor.callFromThread(send)
+
+    def on_status(self, callback: Callable[[dict], None]) -> None:
+        def register(proto: Any) -> Any:
+            # roslibpy has no handler for "status" (it would log and drop it): ours takes it
+            proto._message_handlers["status"] = lambda m: callback(dict(m))
+            return proto
+
+        self.ros.factory.on("ready", register)  # every (re)connection
+        proto = getattr(self.ros.factory, "_proto", None)
+        if proto is not None:
+            register(proto)
+        self.ros.set_status_level("error", "colearn")  # the v2 protocol's set_level
 
     def on_close(self, callback: Callable[[], None]) -> None:
         self.ros.on("close", lambda *_: callback())

@@ -15,6 +15,7 @@ import time
 from typing import TYPE_CHECKING
 
 from colearn_cli.worlds import rosmsg
+from colearn_cli.worlds.watchdog import ROBOT
 
 if TYPE_CHECKING:
     from colearn_cli.worlds.ros.arm import Arm
@@ -105,6 +106,14 @@ class Streamer:
             ]
 
     def tick(self) -> None:
+        self._tick()
+        arm = self.arm
+        if arm.feed.watchdog.armed and arm.feed.watchdog.trip is None:
+            why = arm.stalled(arm.clock())
+            if why is not None:  # outside the world's lock: the guard's lock is taken first
+                arm.feed.lost(ROBOT, arm.clock(), why)
+
+    def _tick(self) -> None:
         arm = self.arm
         now = arm.clock()
         # the guard's lock before (never inside) the world's: the guard takes them in that order

@@ -31,6 +31,9 @@ class Stops:
         self.hold = hold
         self.log: list[Trip] = []
         self.awaiting: str | None = None  # a watchdog cause the experimenter has not acknowledged
+        #: rosbridge refused one of the profile's topics (a wrong type): nothing moves again,
+        #: whatever the experimenter says; the profile must be fixed
+        self.refused: str | None = None
         self.acknowledged = threading.Event()
         #: True: reset() waits (the arm still) until acknowledge(). False (colearn run): reset()
         #: raises WorldError("watchdog: ...") instead, so that the study loop pauses in plain
@@ -51,7 +54,14 @@ class Stops:
         cause = self.awaiting
         return None if cause is None or self.acknowledged.is_set() else cause
 
+    def refuse(self, cause: str) -> None:
+        if self.refused is None:
+            self.refused = cause
+            self.hold("refused")
+
     def raise_if_tripped(self) -> None:
+        if self.refused is not None:
+            raise WorldError(self.refused)
         with self.guard.lock:
             trip = self.guard.stopped or self.watchdog.trip
         if trip is None:
@@ -77,6 +87,8 @@ class Stops:
     def clear_for_reset(self, closed: Callable[[], bool]) -> None:
         """Before a reset moves anything: wait for (or demand) the experimenter's acknowledgement
         of an earlier stop, then forget the trip and stop judging until the streams are fresh."""
+        if self.refused is not None:
+            raise WorldError(self.refused)
         if (
             self.awaiting is not None
             and not self.wait_for_acknowledge

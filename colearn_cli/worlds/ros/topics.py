@@ -38,3 +38,28 @@ def connect_topics(
     else:
         natnet = natnet_receiver if natnet_receiver is not None else glove.open_natnet()
     return announce, natnet
+
+
+def typed_topics(hw: HardwareProfile) -> list[tuple[str, str, str]]:
+    """(role, topic, the profile key of its type) of every ROS topic the profile uses."""
+    out = [
+        ("arm command", hw["arm.command_topic"], "arm.command_type"),
+        ("arm state", hw["arm.state_topic"], "arm.state_type"),
+        ("hand command", hw["hand.command_topic"], "hand.command_type"),
+    ]
+    if hw["arm.wrench_topic"]:
+        out.append(("arm wrench", hw["arm.wrench_topic"], "arm.wrench_type"))
+    if hw["hand.state_topic"]:
+        out.append(("hand state", hw["hand.state_topic"], "hand.state_type"))
+    if hw["glove.source"] == "ros":
+        out.append(("glove pose", hw["glove.pose_topic"], "glove.pose_type"))
+    if hw["glove.grasp_topic"]:
+        out.append(("glove grasp", hw["glove.grasp_topic"], "glove.grasp_type"))
+    return out
+
+
+def topic_roles(hw: HardwareProfile) -> list[tuple[str, str]]:
+    roles = [(role, topic) for role, topic, _ in typed_topics(hw)]
+    if hw["bridge.action_topic"]:
+        roles.append(("action", hw["bridge.action_topic"]))
+    return roles

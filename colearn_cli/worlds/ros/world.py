@@ -19,7 +19,7 @@ from typing import Any
 
 from colearn_cli.core.signals import DetectRules, Signals, Workspace
 from colearn_cli.worlds.base import Until, World, WorldError
-from colearn_cli.worlds.hardware import HardwareProfile, load_hardware
+from colearn_cli.worlds.hardware import HardwareProfile, load_hardware, normalise_type
 from colearn_cli.worlds.ros.actions import Actions
 from colearn_cli.worlds.ros.arm import Arm
 from colearn_cli.worlds.ros.bridge import Bridge, RoslibpyBridge
@@ -29,7 +29,7 @@ from colearn_cli.worlds.ros.hand import Hand
 from colearn_cli.worlds.ros.outcome import MARKS, EpisodeOutcome
 from colearn_cli.worlds.ros.stops import Stops
 from colearn_cli.worlds.ros.task import ImmediateTask, TaskSource
-from colearn_cli.worlds.ros.topics import connect_topics
+from colearn_cli.worlds.ros.topics import connect_topics, topic_roles, typed_topics
 from colearn_cli.worlds.watchdog import BRIDGE, HAND, ROBOT, TRACKING, Trip, Watchdog
 
 
@@ -95,10 +95,12 @@ class RosWorld(World):
         # the episode's inferred object state (a new one at every episode start)
         self.episode = EpisodeOutcome()
         self._closed = False
+        self.bridge.on_status(self._on_status)  # before the advertisements it may refuse
         self._pub_action, self._natnet = connect_topics(
             self.bridge, hw, self.arm, self.hand, self.glove, natnet_receiver
         )
         self.bridge.on_close(self._on_bridge_closed)
+        self._types_checked = False
         self.actions = Actions(
             hw,
             self.arm,
@@ -117,6 +119,31 @@ class RosWorld(World):
     def _on_bridge_closed(self) -> None:
         if not self._closed:
             self.arm.feed.lost(BRIDGE, self.clock(), "rosbridge connection closed")
+
+    def _on_status(self, m: dict) -> None:
+        """rosbridge refused something of ours (an error-level status naming one of our topics):
+        the run stops with rosbridge's own words."""
+        if str(m.get("level", "")).lower() not in ("error", "err"):
+            return
+        text = f"{m.get('id', '')} {m.get('msg', '')}"
+        for role, topic in topic_roles(self.hw):
+            if topic and topic in text:
+                self.stops.refuse(f"rosbridge refused the {role} topic {topic}: {m.get('msg', '')}")
+                return
+
+    def _check_types(self) -> None:
+        """Every profile topic that ROS knows must have the profile's type (rosapi says)."""
+        if self._types_checked:
+            return
+        known = self.bridge.topics(timeout=2.0) or {}
+        for role, topic, key in typed_topics(self.hw):
+            have = known.get(topic, "")
+            if have and normalise_type(have) != normalise_type(self.hw[key]):
+                raise WorldError(
+                    f"{role} {topic} is {have} in ROS but the profile says {self.hw[key]} ({key}); "
+                    f"allowed: {have} (colearn doctor compares every topic)"
+                )
+        self._types_checked = True
 
     # ------------------------------------------------------------ stops
     def _hold(self, kind: str) -> float:
@@ -173,6 +200,7 @@ class RosWorld(World):
         experimenter calls `acknowledge()`, then clears the trip (with `wait_for_acknowledge`
         False it raises the unacknowledged cause instead of waiting)."""
         self.stops.clear_for_reset(lambda: self._closed)
+        self._check_types()
         self.stops.wait_for_streams(
             self.wait_first_s, lambda: self.bridge.connected, lambda: self.arm.position is not None
         )

@@ -1,0 +1,88 @@
+"""Types checked, not assumed (issue 16, findings 5-7): a profile topic of the wrong type is
+refused by rosbridge (its status message, as rosbridge words it) and by the world's rosapi check,
+with one line; an arm that does not follow its set-points is a fault, never an arrival."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+
+from colearn_cli.worlds.base import WorldError
+from colearn_cli.worlds.hardware import load_hardware
+from colearn_cli.worlds.ros import RosWorld
+from tests.worlds.rosbridge_server import Lab
+
+
+@pytest.fixture
+def lab_for():
+    """A test laboratory whose driver has the types of `lab_profile`; the world under test is
+    made by the test with its own (wrong) profile."""
+    labs: list[Lab] = []
+
+    def make(lab_profile=None, **kw) -> Lab:
+        lab = Lab(profile=lab_profile, world=False, **kw)
+        labs.append(lab)
+        return lab
+
+    yield make
+    for lab in labs:
+        lab.close()
+
+
+def _world(lab: Lab, **updates) -> RosWorld:
+    lab.world = RosWorld(lab.protocol, lab.hw.with_values(updates), wait_first_s=1.0)
+    return lab.world
+
+
+def test_a_command_type_rosbridge_refuses_stops_the_run_with_its_words(lab_for):
+    """Finding 6: the driver subscribes geometry_msgs/PoseStamped, the profile says
+    iiwa_msgs/CartesianPose. rosbridge refuses the advertise (status message); the world says
+    so in one line at the next call and commands nothing."""
+    lab = lab_for()
+    w = _world(lab, **{"arm.driver": "other", "arm.command_type": "iiwa_msgs/CartesianPose"})
+    deadline = time.monotonic() + 5
+    while w.stops.refused is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert w.stops.refused is not None
+    assert "Tried to register topic /iiwa/command/CartesianPose" in w.stops.refused
+    assert lab.server.log  # rosbridge's log has it too
+    with pytest.raises(WorldError) as info:
+        w.reset()
+    assert "\n" not in info.value.cause and "arm command" in info.value.cause
+    assert not [k for _, k, _ in w.commands if k == "setpoint"]
+    assert not lab.server.messages(lab.hw["arm.command_topic"])
+
+
+def test_the_world_compares_its_types_with_rosapi_before_it_moves(lab_for):
+    """Finding 5: the shipped profile of one iiwa_stack era against a driver of the other. The
+    arm state is iiwa_msgs/CartesianPose in ROS; the profile says PoseStamped: one line naming
+    the key, at once (not 'no valid messages' after the stream timeout)."""
+    lab = lab_for(load_hardware("iiwa_stack"))
+    old = load_hardware("iiwa_stack_2018").with_values(
+        {"bridge.host": "127.0.0.1", "bridge.port": lab.server.port}
+    )
+    lab.world = w = RosWorld(lab.protocol, old, wait_first_s=3.0)
+    t0 = time.monotonic()
+    with pytest.raises(
+        WorldError,
+        match=r"arm state /iiwa/state/CartesianPose is iiwa_msgs/CartesianPose in ROS but the profile says geometry_msgs/PoseStamped \(arm.state_type\)",
+    ):
+        w.reset()
+    assert time.monotonic() - t0 < 2.5
+
+
+def test_an_arm_that_does_not_follow_is_a_fault_not_an_arrival(lab_for):
+    """Finding 6: the commands reach nobody (the driver ignores them). A motion is not done
+    0.3 s after its last set-point: the arm state never confirms it, and after
+    watchdog.follow_within_s the watchdog stops with its own cause."""
+    lab = lab_for(updates={"watchdog.follow_within_s": 0.5})
+    w = lab.world = RosWorld(lab.protocol, lab.hw)
+    w.reset()
+    lab.robot.ignore_commands = True
+    w.start("go_to_human")
+    sig = w.advance(lambda s: s.motion_done, timeout=0.6)
+    assert not sig.motion_done
+    with pytest.raises(WorldError, match="robot state: the arm did not follow its set-points"):
+        w.advance(lambda s: False, timeout=3)
+    assert w.stop_log[-1].cause.startswith("robot state: the arm did not follow")
