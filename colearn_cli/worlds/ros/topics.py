@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from colearn_cli.worlds.hardware import HardwareProfile
+from colearn_cli.worlds.base import WorldError
+from colearn_cli.worlds.hardware import HardwareProfile, normalise_type
 from colearn_cli.worlds.ros.arm import Arm
 from colearn_cli.worlds.ros.bridge import Bridge, Publish
 from colearn_cli.worlds.ros.glove import Glove
@@ -63,3 +64,27 @@ def topic_roles(hw: HardwareProfile) -> list[tuple[str, str]]:
     if hw["bridge.action_topic"]:
         roles.append(("action", hw["bridge.action_topic"]))
     return roles
+
+
+def refusal(m: dict, hw: HardwareProfile) -> str | None:
+    """The cause to stop on when a rosbridge status message refuses one of the profile's topics
+    (an error-level status naming it); None for any other status."""
+    if str(m.get("level", "")).lower() not in ("error", "err"):
+        return None
+    text = f"{m.get('id', '')} {m.get('msg', '')}"
+    for role, topic in topic_roles(hw):
+        if topic and topic in text:
+            return f"rosbridge refused the {role} topic {topic}: {m.get('msg', '')}"
+    return None
+
+
+def check_types(b: Bridge, hw: HardwareProfile) -> None:
+    """Every profile topic that ROS knows must have the profile's type (as rosapi lists it)."""
+    known = b.topics(timeout=2.0) or {}
+    for role, topic, key in typed_topics(hw):
+        have = known.get(topic, "")
+        if have and normalise_type(have) != normalise_type(hw[key]):
+            raise WorldError(
+                f"{role} {topic} is {have} in ROS but the profile says {hw[key]} ({key}); "
+                f"allowed: {have} (colearn doctor compares every topic)"
+            )

@@ -19,7 +19,7 @@ from typing import Any
 
 from colearn_cli.core.signals import DetectRules, Signals, Workspace
 from colearn_cli.worlds.base import Until, World, WorldError
-from colearn_cli.worlds.hardware import HardwareProfile, load_hardware, normalise_type
+from colearn_cli.worlds.hardware import HardwareProfile, load_hardware
 from colearn_cli.worlds.ros.actions import Actions
 from colearn_cli.worlds.ros.arm import Arm
 from colearn_cli.worlds.ros.bridge import Bridge, RoslibpyBridge
@@ -29,7 +29,7 @@ from colearn_cli.worlds.ros.hand import Hand
 from colearn_cli.worlds.ros.outcome import MARKS, EpisodeOutcome
 from colearn_cli.worlds.ros.stops import Stops
 from colearn_cli.worlds.ros.task import ImmediateTask, TaskSource
-from colearn_cli.worlds.ros.topics import connect_topics, topic_roles, typed_topics
+from colearn_cli.worlds.ros.topics import check_types, connect_topics, refusal
 from colearn_cli.worlds.watchdog import BRIDGE, HAND, ROBOT, TRACKING, Trip, Watchdog
 
 
@@ -121,29 +121,9 @@ class RosWorld(World):
             self.arm.feed.lost(BRIDGE, self.clock(), "rosbridge connection closed")
 
     def _on_status(self, m: dict) -> None:
-        """rosbridge refused something of ours (an error-level status naming one of our topics):
-        the run stops with rosbridge's own words."""
-        if str(m.get("level", "")).lower() not in ("error", "err"):
-            return
-        text = f"{m.get('id', '')} {m.get('msg', '')}"
-        for role, topic in topic_roles(self.hw):
-            if topic and topic in text:
-                self.stops.refuse(f"rosbridge refused the {role} topic {topic}: {m.get('msg', '')}")
-                return
-
-    def _check_types(self) -> None:
-        """Every profile topic that ROS knows must have the profile's type (rosapi says)."""
-        if self._types_checked:
-            return
-        known = self.bridge.topics(timeout=2.0) or {}
-        for role, topic, key in typed_topics(self.hw):
-            have = known.get(topic, "")
-            if have and normalise_type(have) != normalise_type(self.hw[key]):
-                raise WorldError(
-                    f"{role} {topic} is {have} in ROS but the profile says {self.hw[key]} ({key}); "
-                    f"allowed: {have} (colearn doctor compares every topic)"
-                )
-        self._types_checked = True
+        cause = refusal(m, self.hw)
+        if cause is not None:
+            self.stops.refuse(cause)
 
     # ------------------------------------------------------------ stops
     def _hold(self, kind: str) -> float:
@@ -200,7 +180,9 @@ class RosWorld(World):
         experimenter calls `acknowledge()`, then clears the trip (with `wait_for_acknowledge`
         False it raises the unacknowledged cause instead of waiting)."""
         self.stops.clear_for_reset(lambda: self._closed)
-        self._check_types()
+        if not self._types_checked:
+            check_types(self.bridge, self.hw)
+            self._types_checked = True
         self.stops.wait_for_streams(
             self.wait_first_s, lambda: self.bridge.connected, lambda: self.arm.position is not None
         )
