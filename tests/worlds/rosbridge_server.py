@@ -179,8 +179,10 @@ class RosbridgeServer:
         return {"subscribers": nodes}
 
     def _rosapi_topics(self, _args: dict) -> dict:
-        names = sorted(self.advertised)
-        return {"topics": names, "types": [self.advertised[n] for n in names]}
+        # the graph's type (its driver's) wins over a client's, as rosapi asks the ROS master
+        names = sorted(set(self.advertised) | set(self.established))
+        types = [self.established.get(n) or self.advertised.get(n, "") for n in names]
+        return {"topics": names, "types": types}
 
     # ---------------------------------------------------------- from other threads
     def publish(self, topic: str, msg: dict, msg_type: str = "") -> None:
