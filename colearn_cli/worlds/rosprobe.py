@@ -17,7 +17,7 @@ import numpy as np
 
 from colearn_cli.core.signals import Workspace
 from colearn_cli.worlds import rosmsg
-from colearn_cli.worlds.hardware import HardwareProfile
+from colearn_cli.worlds.hardware import HardwareProfile, normalise_type
 
 
 @dataclass
@@ -167,6 +167,14 @@ def probe(hw: HardwareProfile, seconds: float = 3.0, bridge: Any = None) -> Prob
             "hand command", hw["hand.command_topic"], hw["hand.command_type"], True, listens=False
         ),
     ]
+    refusals: list[str] = []
+    bridge.on_status(
+        lambda m: (
+            refusals.append(str(m.get("msg", "")))
+            if str(m.get("level", "")).lower() in ("error", "err")
+            else None
+        )
+    )
     for rep, then in listen:
         bridge.subscribe(rep.topic, rep.msg_type, counter(rep, then))
     natnet_rep = None
@@ -213,10 +221,22 @@ def probe(hw: HardwareProfile, seconds: float = 3.0, bridge: Any = None) -> Prob
     bridge.close()
 
     all_reports = [r for r, _ in listen] + ([natnet_rep] if natnet_rep else []) + commands
+    if known is None:
+        report.missing.append(
+            "rosapi: /rosapi/topics did not answer, so no topic's type and no command's "
+            "subscriber can be checked (rosapi starts with rosbridge_websocket.launch)"
+        )
+    for text in dict.fromkeys(refusals):
+        report.missing.append(f"rosbridge refused: {text}")
     for rep in all_reports:
         if known is not None and not rep.topic.startswith("udp"):
             rep.known = rep.topic in known
             rep.known_type = known.get(rep.topic, "")
+            if rep.known_type and normalise_type(rep.known_type) != normalise_type(rep.msg_type):
+                report.missing.append(
+                    f"{rep.role}: ROS has {rep.topic} as {rep.known_type} but the profile says "
+                    f"{rep.msg_type}; allowed: {rep.known_type}"
+                )
         report.topics.append(rep)
         if not rep.listens:
             if rep.subscribers == [] or (rep.subscribers is None and rep.known is False):

@@ -308,3 +308,46 @@ def test_doctor_reads_the_glove_from_natnet(app, tmp_path):
     assert "glove (NatNet)" in res.output
     assert "inside the workspace, palm up" in res.output
     assert res.exit_code == 0, res.output
+
+
+def test_doctor_with_rosapi_down_is_not_ready(app, lab):
+    """Issue 16, finding 7: without rosapi neither the types nor the subscribers can be checked."""
+    lab.server.services.pop("/rosapi/topics")
+    lab.server.services.pop("/rosapi/subscribers")
+    res = CliRunner().invoke(
+        app, ["doctor", "--world", "ros", "--hardware", str(lab.path), "--seconds", "0.5"]
+    )
+    assert res.exit_code == 1, res.output
+    assert "rosapi: /rosapi/topics did not answer" in res.output
+    assert "ready" not in res.output
+
+
+def test_doctor_fails_on_a_topic_type_that_ros_has_otherwise(app, tmp_path):
+    """Issue 16, finding 5: the 2018 profile against a current iiwa_stack driver."""
+    lab = Lab(profile=load_hardware("iiwa_stack"), world=False)
+    try:
+        old = load_hardware("iiwa_stack_2018").with_values(
+            {"bridge.host": "127.0.0.1", "bridge.port": lab.server.port}
+        )
+        path = tmp_path / "old.toml"
+        path.write_text(old.to_toml())
+        while lab.hw["arm.state_topic"] not in lab.server.established:
+            time.sleep(0.01)
+        res = CliRunner().invoke(
+            app, ["doctor", "--world", "ros", "--hardware", str(path), "--seconds", "0.5"]
+        )
+        assert res.exit_code == 1, res.output
+        assert (
+            "arm state: ROS has /iiwa/state/CartesianPose as iiwa_msgs/CartesianPose but the "
+            "profile says geometry_msgs/PoseStamped" in res.output
+        )
+        assert (
+            "arm wrench: ROS has /iiwa/state/CartesianWrench as iiwa_msgs/CartesianWrench"
+            in res.output
+        )
+        assert (
+            "rosbridge refused: subscribe: Tried to register topic /iiwa/state/CartesianPose"
+            in res.output
+        )
+    finally:
+        lab.close()
