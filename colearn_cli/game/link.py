@@ -348,11 +348,11 @@ class GameLink:
         elif kind == "episode_end":
             res = payload["result"]
             with self.ep.lock:
-                episode = self.ep.episode
-            if episode is None:
+                current = self.ep.episode
+            if current is None:
                 return
             score = 0.0 if res.score is None else float(res.score)
-            self.end_episode(episode, res.outcome, score, res.seconds_left, reason=res.end_cause)
+            self.end_episode(current, res.outcome, score, res.seconds_left, reason=res.end_cause)
 
 
 def episode_seed(participant: str, episode: int) -> int:
