@@ -21,6 +21,7 @@ from colearn_cli.core.signals import (
     HUMAN_HAND,
     ROBOT_HAND,
     Signals,
+    TaskStatus,
 )
 
 # where the object is
@@ -123,8 +124,12 @@ class EventState:
         self._heap: list[tuple[float, int, str, str, int]] = []
         self._seq = 0
         self._gen: dict[str, int] = {}
+        # key -> generation of its last scheduled event while that event is in the heap: makes
+        # _pending a lookup instead of a scan of the heap
+        self._queued: dict[str, int] = {}
         self._consult_at = math.inf
         self._sig: Signals | None = None
+        self._task: TaskStatus | None = None
 
     def _sample(self, spec: tuple[float, float]) -> float:
         mean, sd = spec
@@ -140,14 +145,24 @@ class EventState:
         gen = self._gen.get(key, 0) + 1
         self._gen[key] = gen
         self._seq += 1
+        self._queued[key] = gen
         heapq.heappush(self._heap, (self.t + dt, self._seq, kind, key, gen))
 
     def _cancel(self, key: str) -> None:
         self._gen[key] = self._gen.get(key, 0) + 1
 
     def _pending(self, key: str) -> bool:
+        """An event of this key is in the heap and neither superseded nor cancelled."""
         gen = self._gen.get(key)
-        return gen is not None and any(k == key and g == gen for _, _, _, k, g in self._heap)
+        return gen is not None and self._queued.get(key) == gen
+
+    def _pop(self) -> tuple[float, int, str, str, int]:
+        """The next event off the heap (stale or not)."""
+        event = heapq.heappop(self._heap)
+        key, gen = event[3], event[4]
+        if self._queued.get(key) == gen:
+            del self._queued[key]
+        return event
 
     def _changed(self) -> None:
         """Something the human can perceive changed: they respond after their reaction time."""

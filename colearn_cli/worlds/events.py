@@ -9,7 +9,6 @@ orientation, slides out of a partly open hand when pulled, and displaces a close
 
 from __future__ import annotations
 
-import heapq
 import math
 
 from colearn_cli.core.humans import AT_HUMAN, HOME, MOVING
@@ -100,23 +99,26 @@ class EventWorld(SimulatedHand, World):
 
     def advance(self, until: Until, timeout: float) -> Signals:
         t_end = self.t + max(0.0, timeout)
-        heap = self._heap
+        heap, gens = self._heap, self._gen
+        sig = self.signals()
+        if until(sig):
+            return sig
         while True:
-            sig = self.signals()
-            if until(sig):
-                return sig
             if not heap or heap[0][0] > t_end:
                 self.t = t_end
                 self._sig = None
                 sig = self.signals()
                 until(sig)
                 return sig
-            t, _, kind, key, gen = heapq.heappop(heap)
-            if self._gen.get(key) != gen:
-                continue  # superseded or cancelled
+            t, _, kind, key, gen = self._pop()
+            if gens.get(key) != gen:
+                continue  # superseded or cancelled: nothing changed, `until` has seen it all
             self.t = max(self.t, t)
             self._sig = None
             self._handle(kind)
+            sig = self.signals()
+            if until(sig):
+                return sig
 
     def signals(self) -> Signals:
         sig = self._sig
@@ -134,10 +136,23 @@ class EventWorld(SimulatedHand, World):
                 object_contacts=_CONTACTS[self.obj],
                 human_grasping=self.grasping,
                 motion_done=self.motion_done,
-                task=TaskStatus(self.stage, self.tracking, lost_for, self.task_failed),
+                task=self._task_status(lost_for),
             )
             self._sig = sig
         return sig
+
+    def _task_status(self, lost_for: float) -> TaskStatus:
+        """The secondary task's status; the last one again while it has not changed."""
+        task = self._task
+        if (
+            task is None
+            or task.stage != self.stage
+            or task.tracking != self.tracking
+            or task.lost_for_s != lost_for
+            or task.failed != self.task_failed
+        ):
+            task = self._task = TaskStatus(self.stage, self.tracking, lost_for, self.task_failed)
+        return task
 
     def end_episode(self, score: float) -> None:
         self.stage = DONE
@@ -146,6 +161,7 @@ class EventWorld(SimulatedHand, World):
 
     def stop(self) -> None:
         self._heap.clear()
+        self._queued.clear()
         self.motion_done = True
         self._sig = None
 
