@@ -183,11 +183,9 @@ class QLearner:
     def begin_episode(self) -> None:
         """Traces are reset to zero at the start of every episode (METHOD.md section 5)."""
         eb = self._eb
-        for i in self._traced:
-            eb[i] = 0.0
+        for i in self._traced:  # the only non-zero traces (`e` is written by the learner, or
+            eb[i] = 0.0  # through its setter, which finds them)
         self._traced = []
-        if self._e.any():  # a trace written from outside the learner
-            self._e.fill(0.0)
 
     def max_q(self, phase: str, state: str) -> float:
         qb = self._qb

@@ -53,7 +53,8 @@ class Step:
     observation: Observation
 
 
-@dataclass(frozen=True)
+@fast_init
+@dataclass(frozen=True, slots=True)
 class EpisodeResult:
     outcome: str  # success | failure | aborted
     score: float | None  # the shared score both see: 10 + seconds left, or -10; None if aborted

@@ -173,8 +173,8 @@ def detect(sig: Signals, rules: DetectRules) -> Detection:
             bool(in_ws), bool(palm_up), bool(displaced), bool(partly_open), key[4]
         )
     if (
-        _immutable(hand)
-        and _immutable(palm)
+        (hand is None or type(hand) is tuple)
+        and (palm is None or type(palm) is tuple)
         and type(contacts) is frozenset
         and type(disp) in _NUMBERS
         and type(force) in _NUMBERS
@@ -187,17 +187,13 @@ def detect(sig: Signals, rules: DetectRules) -> Detection:
 _NUMBERS: Final = (float, int)
 
 
-def _immutable(v: object) -> bool:
-    return v is None or (type(v) is tuple and all(type(x) in _NUMBERS for x in v))
-
-
 def _remember(*entry: Any) -> None:
     global _last
     _last = entry
 
 
-#: the last detection and what it was made of (only immutable values: a tuple, a frozenset,
-#: numbers), so that an identical object means an identical value
+#: the last detection and what it was made of (only immutable values: tuples, a frozenset,
+#: plain numbers), so that an identical object means an identical value
 _last: tuple[Any, ...] = (object(),) * 7 + (None,)
 _DETECTIONS: dict[tuple[bool, bool, bool, bool, str], Detection] = {}
 

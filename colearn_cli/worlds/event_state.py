@@ -24,6 +24,9 @@ from colearn_cli.core.signals import (
     TaskStatus,
 )
 
+#: the human's intent before the first consultation of an episode (an Intent is immutable)
+_AT_RESET = Intent(hand_in_ws=False, hold_button=True)
+
 # where the object is
 IN_ROBOT = "robot"
 BOTH = "both"
@@ -114,7 +117,7 @@ class EventState:
         self.palm_up = True
         self.grasping = False
         self.pulling = False
-        self.intent = Intent(hand_in_ws=False, hold_button=True)
+        self.intent = _AT_RESET
         self.stage = BUTTON
         self.tracking = True
         self.lost_since: float | None = None

@@ -123,36 +123,32 @@ class EventWorld(SimulatedHand, World):
     def signals(self) -> Signals:
         sig = self._sig
         if sig is None:
-            running = self.stage == RUNNING
+            stage = self.stage
+            lost_since = self.lost_since
             lost_for = (
-                (self.t - self.lost_since) if (running and self.lost_since is not None) else 0.0
+                (self.t - lost_since) if (stage == RUNNING and lost_since is not None) else 0.0
             )
-            sig = Signals(
-                t=self.t,
-                hand_position=self._in_pos if self.hand_in else self._out_pos,
-                palm_normal=UP if self.palm_up else DOWN,
-                ee_displacement_m=self.displacement,
-                closure=self.closure,
-                object_contacts=_CONTACTS[self.obj],
-                human_grasping=self.grasping,
-                motion_done=self.motion_done,
-                task=self._task_status(lost_for),
+            task = self._task  # the last status object again while nothing in it changed
+            if (
+                task is None
+                or task.stage != stage
+                or task.tracking != self.tracking
+                or task.lost_for_s != lost_for
+                or task.failed != self.task_failed
+            ):
+                task = self._task = TaskStatus(stage, self.tracking, lost_for, self.task_failed)
+            sig = self._sig = Signals(
+                self.t,  # t
+                self._in_pos if self.hand_in else self._out_pos,  # hand_position
+                UP if self.palm_up else DOWN,  # palm_normal
+                self.displacement,  # ee_displacement_m
+                self.closure,  # closure
+                _CONTACTS[self.obj],  # object_contacts
+                self.grasping,  # human_grasping
+                self.motion_done,  # motion_done
+                task,
             )
-            self._sig = sig
         return sig
-
-    def _task_status(self, lost_for: float) -> TaskStatus:
-        """The secondary task's status; the last one again while it has not changed."""
-        task = self._task
-        if (
-            task is None
-            or task.stage != self.stage
-            or task.tracking != self.tracking
-            or task.lost_for_s != lost_for
-            or task.failed != self.task_failed
-        ):
-            task = self._task = TaskStatus(self.stage, self.tracking, lost_for, self.task_failed)
-        return task
 
     def end_episode(self, score: float) -> None:
         self.stage = DONE
