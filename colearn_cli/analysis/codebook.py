@@ -15,7 +15,9 @@ class Column:
     free_text: bool = False  # written only with --include-free-text
 
 
-CODEBOOK_COLUMNS = ("file", "column", "unit", "description", "free_text")
+#: schema_version: the study file's schema (db/migrations, `colearn doctor --db`) the export
+#: was read from, the same on every row
+CODEBOOK_COLUMNS = ("file", "column", "unit", "description", "free_text", "schema_version")
 
 _WALL = "s since 1970-01-01 UTC (wall clock)"
 _MONO = "s, monotonic clock of the machine that ran the study (differences only)"
@@ -277,7 +279,9 @@ def free_text_columns(file: str) -> set[str]:
     return {name for name, col in FILES.get(file, {}).items() if col.free_text}
 
 
-def write_codebook(out: Path, headers: Mapping[str, Iterable[str]]) -> int:
+def write_codebook(
+    out: Path, headers: Mapping[str, Iterable[str]], schema_version: int | None = None
+) -> int:
     """codebook.csv: one row per (file, column) actually written."""
     n = 0
     with (out / "codebook.csv").open("w", newline="", encoding="utf-8") as f:
@@ -293,6 +297,7 @@ def write_codebook(out: Path, headers: Mapping[str, Iterable[str]]) -> int:
                         entry.unit,
                         entry.description,
                         "yes" if entry.free_text else "no",
+                        "" if schema_version is None else schema_version,
                     ]
                 )
                 n += 1

@@ -164,7 +164,9 @@ def _export(
     from colearn_cli.analysis.export_tables import headers_of, write_tables
 
     counts.update(write_tables(store, out, parts, include_free_text=include_free_text))
-    counts["codebook.csv"] = write_codebook(out, headers_of(out, list(counts)))
+    counts["codebook.csv"] = write_codebook(
+        out, headers_of(out, list(counts)), getattr(store, "schema_version", None)
+    )
     return counts
 
 

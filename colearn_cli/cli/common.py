@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import os
+import sqlite3
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -58,11 +59,30 @@ def handle_errors(func: F) -> F:
             if os.environ.get(TRACEBACK_ENV):
                 raise
             raise fail(str(exc)) from None
+        except (sqlite3.Error, OSError) as exc:
+            # the environment, not the command: a file that cannot be written, a busy or
+            # damaged database (exit 1)
+            if os.environ.get(TRACEBACK_ENV):
+                raise
+            raise fail(environment_error(exc), 1) from None
         except KeyboardInterrupt:
             typer.echo("colearn: interrupted", err=True)
             raise typer.Exit(130) from None
 
     return wrapper  # type: ignore[return-value]
+
+
+def environment_error(exc: BaseException) -> str:
+    """One line for an error of the file system or of SQLite."""
+    if isinstance(exc, OSError):
+        where = f"{exc.filename}: " if exc.filename else ""
+        return f"{where}{exc.strerror or exc}"
+    text = str(exc)
+    if "readonly" in text:
+        return f"the database cannot be written ({text}): check the file's and its folder's permissions"
+    if "locked" in text or "busy" in text:
+        return f"the database is busy ({text}): another colearn is writing it; try again when it has finished"
+    return f"the database: {text}"
 
 
 def stdout_is_terminal() -> bool:

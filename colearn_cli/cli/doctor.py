@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Annotated
 
 import typer
 
 from colearn_cli.cli.calibrate import HardwareOption
-from colearn_cli.cli.common import fail, handle_errors
+from colearn_cli.cli.common import DbOption, fail, handle_errors
 
 WORLDS = ("ros", "events", "pybullet")
 
@@ -19,27 +20,47 @@ def register(app: typer.Typer) -> None:
 @handle_errors
 def doctor_command(
     world: Annotated[
-        str,
+        str | None,
         typer.Option(
             "--world",
-            help="The world to check: ros (the real robot); simulated worlds need no check.",
+            help="The world to check: ros (the real robot, the default without --db); simulated worlds need no check.",
+            show_default=False,
         ),
-    ] = "ros",
+    ] = None,
     hardware: HardwareOption = "iiwa_stack",
     seconds: Annotated[
         float,
         typer.Option("--seconds", min=0.2, max=120.0, help="How long to listen to every topic."),
     ] = 3.0,
+    db: DbOption = None,
+    upgrade: Annotated[
+        bool,
+        typer.Option(
+            "--upgrade",
+            help="With --db: bring a file written by an older colearn to this colearn's schema.",
+        ),
+    ] = False,
 ) -> None:
     """Connect to the robot's rosbridge and the tracker, list which topics answer at what rate,
     show the glove and the hand, and say plainly what is missing. It commands nothing.
 
     Exit code 0 when everything answers fast enough for the watchdog, 1 when something is missing.
 
+    With --db: the study file's schema version against this colearn's (a read command refuses
+    a file of an older schema until `--upgrade` brings it up; a newer one is always refused).
+
     Example:
 
         colearn doctor --world ros --hardware protocols/hardware/mylab.toml --seconds 5
+        colearn doctor --db study.db
     """
+    if db is not None:
+        _check_db(db, upgrade)
+        if world is None:
+            return
+    elif upgrade:
+        raise fail("--upgrade needs --db PATH")
+    world = world or "ros"
     if world not in WORLDS:
         raise fail(f"--world {world!r} is not a world; allowed: {', '.join(WORLDS)}")
     if world != "ros":
@@ -58,3 +79,19 @@ def doctor_command(
         typer.echo(line)
     if not report.ok:
         raise typer.Exit(1)
+
+
+def _check_db(db: Path, upgrade: bool) -> None:
+    from colearn_cli.store import Store
+    from colearn_cli.store.schema import SCHEMA_VERSION, StoreError
+
+    try:
+        with Store(db, readonly=True) as store:
+            version = store.schema_version
+    except StoreError as exc:
+        if not upgrade or "older than" not in str(exc):
+            raise
+        with Store(db) as store:
+            typer.echo(f"{db}: upgraded to schema version {store.schema_version}")
+            version = store.schema_version
+    typer.echo(f"{db}: schema version {version} (this colearn: {SCHEMA_VERSION})")

@@ -51,7 +51,7 @@ def export_command(
     path = default_db_path(db)
     if not path.exists():
         raise UsageError(f"--db {path}: no such database file")
-    with Store(path) as store:
+    with Store(path, readonly=True) as store:
         counts = export(store, out, participant, include_free_text=include_free_text)
     for name, n in counts.items():
         typer.echo(f"{out / name}: {n} rows")

@@ -82,6 +82,10 @@ def add_command(
     if study is not None:
         _add_to_study(study, participant_id, condition, protocol, note, db)
         return
+    from colearn_cli.live.ids import check_participant_id
+
+    if participant_id is not None:
+        check_participant_id(participant_id)  # before the file is touched
     proto = load_protocol(protocol)
     with Store(db) as store:
         pid = enrol(store, proto, participant_id, condition=condition, note=note)
@@ -129,7 +133,7 @@ def list_command(
     from colearn_cli.live.participants import summaries
     from colearn_cli.store import Store
 
-    with Store(db) as store:
+    with Store(db, readonly=True) as store:
         rows = summaries(store, kind=None if all_kinds else "live")
         where = store.where
     if not rows:
@@ -154,10 +158,12 @@ def show_command(
 
         colearn participant show P-7K3Q
     """
+    from colearn_cli.live.ids import check_known_id
     from colearn_cli.live.participants import details
     from colearn_cli.store import Store
 
-    with Store(db) as store:
+    check_known_id(participant_id)
+    with Store(db, readonly=True) as store:
         d = details(store, participant_id)
     p = d["participant"]
     typer.echo(
@@ -230,9 +236,11 @@ def withdraw_command(
 
         colearn participant withdraw P-7K3Q --reason "asked to withdraw" --yes
     """
+    from colearn_cli.live.ids import check_known_id
     from colearn_cli.live.participants import require, withdraw
     from colearn_cli.store import Store
 
+    check_known_id(participant_id)
     with Store(db) as store:
         require(store, participant_id)
         if not yes and not typer.confirm(

@@ -74,7 +74,7 @@ def report_command(
     if study is not None:
         _study_report(study, simulated, participant, path, out)
         return
-    with Store(path) as store:
+    with Store(path, readonly=True) as store:
         result = make_report(store, out, [participant] if participant else None)
     for figure in result.figures:
         typer.echo(str(figure))
@@ -94,7 +94,7 @@ def _study_report(
     if participant is not None:
         raise UsageError("--study reports the whole study; leave out --participant")
     design = load_study(study)
-    with Store(path) as store:
+    with Store(path, readonly=True) as store:
         result = condition_report(store, design, out, kind="simulated" if simulated else "live")
     for figure in result.figures:
         typer.echo(str(figure))

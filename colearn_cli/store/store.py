@@ -14,61 +14,22 @@ from pathlib import Path
 from typing import Any
 
 import sqlite_utils
-from sqlite_utils.migrations import Migrations
 
 from colearn_cli.core.episode import EpisodeResult
-
-MIGRATIONS_DIR = Path(__file__).resolve().parents[2] / "db" / "migrations"
-DEFAULT_DB = "colearn.db"
-ENV_DB = "COLEARN_DB"
-
-
-class StoreError(RuntimeError):
-    """The database cannot be used as asked (busy, unknown participant, ...): one clear line."""
-
-
-def default_db_path(explicit: str | os.PathLike[str] | None = None) -> Path:
-    """--db PATH, else $COLEARN_DB, else colearn.db in the working directory. A path that is
-    empty or names a folder is refused (StoreError) before anything touches it."""
-    if explicit is not None:
-        where, text = "--db", os.fspath(explicit)
-    else:
-        where, text = f"${ENV_DB}", os.environ.get(ENV_DB) or DEFAULT_DB
-    if not str(text).strip() or str(text) == ".":
-        raise StoreError(f"{where} {str(text)!r}: names no file; allowed: a path to a SQLite file")
-    path = Path(text)
-    if path.is_dir():
-        raise StoreError(f"{where} {path}: is a folder; allowed: a path to a SQLite file")
-    return path
-
-
-def _split_sql(script: str) -> list[str]:
-    statements, buf = [], ""
-    for line in script.splitlines(keepends=True):
-        buf += line
-        if sqlite3.complete_statement(buf):
-            if buf.strip():
-                statements.append(buf.strip())
-            buf = ""
-    if buf.strip() and not all(
-        l.strip().startswith("--") or not l.strip() for l in buf.splitlines()
-    ):
-        raise ValueError(f"incomplete SQL statement at the end of a migration: {buf[:60]!r}")
-    return statements
-
-
-def migrations() -> Migrations:
-    """Every db/migrations/NNNN_*.sql file, in order, as one sqlite-utils migration set."""
-    m = Migrations("colearn")
-    for path in sorted(MIGRATIONS_DIR.glob("*.sql")):
-        sql = path.read_text(encoding="utf-8")
-
-        def apply(db: sqlite_utils.Database, sql: str = sql) -> None:
-            for stmt in _split_sql(sql):
-                db.execute(stmt)
-
-        m(name=path.stem)(apply)
-    return m
+from colearn_cli.store.schema import DEFAULT_DB as DEFAULT_DB
+from colearn_cli.store.schema import ENV_DB as ENV_DB
+from colearn_cli.store.schema import MIGRATIONS_DIR as MIGRATIONS_DIR
+from colearn_cli.store.schema import (
+    SCHEMA_VERSION,
+    begin_immediate,
+    check_not_newer,
+    connect,
+    migrations,
+    pending,
+)
+from colearn_cli.store.schema import StoreError as StoreError
+from colearn_cli.store.schema import _split_sql as _split_sql
+from colearn_cli.store.schema import default_db_path as default_db_path
 
 
 @dataclass(frozen=True)
@@ -247,31 +208,43 @@ class Store:
         memory: bool = False,
         durable: bool = True,
         timeout_s: float = 5.0,
+        readonly: bool = False,
     ) -> None:
+        self.readonly = readonly
         if memory:
             self.path: Path | None = None
             conn = sqlite3.connect(":memory:", isolation_level=None, check_same_thread=False)
         else:
             self.path = default_db_path(path)
-            if self.path.parent and not self.path.parent.exists():
-                raise StoreError(f"{self.path}: the folder {self.path.parent} does not exist")
-            try:
-                conn = sqlite3.connect(
-                    str(self.path), timeout=timeout_s, isolation_level=None, check_same_thread=False
-                )
-            except sqlite3.Error as exc:
-                raise StoreError(f"{self.path}: cannot open the database ({exc})") from None
+            conn = connect(self.path, readonly=readonly, timeout_s=timeout_s)
         self.conn = conn
         self.db = sqlite_utils.Database(conn)
         try:
             conn.execute("PRAGMA foreign_keys = ON")
+            self.schema_version = check_not_newer(conn, self.where)
+            if readonly:
+                todo = pending(conn)
+                if todo:
+                    raise StoreError(
+                        f"{self.where} has schema version {self.schema_version}, older than this"
+                        f" colearn's {SCHEMA_VERSION}; a read command does not upgrade it:"
+                        f" `colearn doctor --db {self.where} --upgrade` does"
+                    )
+                return
             if not memory:
                 conn.execute("PRAGMA journal_mode = WAL")
                 conn.execute(f"PRAGMA synchronous = {'FULL' if durable else 'NORMAL'}")
-            migrations().apply(self.db)
+            if pending(conn):
+                migrations().apply(self.db)
+            if self.schema_version != SCHEMA_VERSION:
+                conn.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
+                self.schema_version = SCHEMA_VERSION
+        except StoreError:
+            conn.close()
+            raise
         except sqlite3.DatabaseError as exc:
             conn.close()
-            raise StoreError(f"{self.path}: not a colearn database or damaged ({exc})") from None
+            raise StoreError(f"{self.where}: not a colearn database or damaged ({exc})") from None
 
     def close(self) -> None:
         self.conn.close()
@@ -284,9 +257,21 @@ class Store:
 
     @contextmanager
     def atomic(self) -> Iterator[Store]:
-        """One transaction: everything inside is written whole or not at all."""
-        with self.db.atomic():
+        """One transaction: everything inside is written whole or not at all. The outermost
+        takes the write lock at once (BEGIN IMMEDIATE, waiting for another writer); inner
+        ones are savepoints."""
+        if self.conn.in_transaction:
+            with self.db.atomic():
+                yield self
+            return
+        begin_immediate(self.conn, self.where)
+        try:
             yield self
+        except BaseException:
+            if self.conn.in_transaction:
+                self.conn.execute("ROLLBACK")
+            raise
+        self.conn.execute("COMMIT")
 
     @contextmanager
     def snapshot(self) -> Iterator[Store]:
@@ -359,17 +344,43 @@ class Store:
         self.conn.execute("UPDATE participants SET status = ? WHERE id = ?", (status, pid))
 
     def withdraw(self, pid: str, reason: str | None = None) -> dict[str, int]:
-        """Delete every row of a participant; keep only an audit entry of the deletion."""
+        """Delete every row of a participant and leave nothing of the ID in the file: the rows
+        are counted before anything is deleted (the cascade would hide them), the audit keeps
+        a withdrawal number instead of the ID, deleted content is overwritten with zeros
+        (secure_delete) and the write-ahead log is emptied into the file."""
         if self.participant(pid) is None:
             raise StoreError(f"unknown participant {pid} in {self.where}")
         counts: dict[str, int] = {}
-        with self.atomic():
-            for table in self.participant_tables():
-                col = "id" if table == "participants" else "participant_id"
-                cur = self.conn.execute(f"DELETE FROM [{table}] WHERE [{col}] = ?", (pid,))
-                counts[table] = cur.rowcount
-            self.conn.execute("DELETE FROM audit_log WHERE participant_id = ?", (pid,))
-            self.audit(pid, "participant_withdrawn", {"deleted_rows": counts, "reason": reason})
+        self.conn.execute("PRAGMA secure_delete = ON")
+        try:
+            with self.atomic():
+                tables = self.participant_tables()
+                for table in tables:
+                    col = "id" if table == "participants" else "participant_id"
+                    row = self.conn.execute(
+                        f"SELECT COUNT(*) FROM [{table}] WHERE [{col}] = ?", (pid,)
+                    ).fetchone()
+                    counts[table] = int(row[0])
+                for table in tables:
+                    col = "id" if table == "participants" else "participant_id"
+                    self.conn.execute(f"DELETE FROM [{table}] WHERE [{col}] = ?", (pid,))
+                self.conn.execute("DELETE FROM audit_log WHERE participant_id = ?", (pid,))
+                number = 1 + int(
+                    self.conn.execute(
+                        "SELECT COUNT(*) FROM audit_log WHERE action = 'participant_withdrawn'"
+                    ).fetchone()[0]
+                )
+                self.audit(
+                    None,
+                    "participant_withdrawn",
+                    {"withdrawal": number, "deleted_rows": counts, "reason": reason},
+                )
+        finally:
+            self.conn.execute("PRAGMA secure_delete = OFF")
+        if self.path is not None and not self.conn.in_transaction:
+            # the log's frames still hold the deleted pages: copy them into the file, empty it
+            # (inside a caller's transaction, e.g. a simulation replacing its own, that waits)
+            self.conn.execute("PRAGMA wal_checkpoint(TRUNCATE)")
         return counts
 
     def participant_tables(self) -> list[str]:

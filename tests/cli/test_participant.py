@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import re
 from pathlib import Path
 
@@ -99,7 +100,12 @@ def test_withdraw_deletes_every_row_and_keeps_only_the_deletion(tmp_path: Path) 
         audit = store.conn.execute(
             "SELECT action FROM audit_log WHERE participant_id = 'P-AAAA'"
         ).fetchall()
-    assert audit == [("participant_withdrawn",)]
+        kept = store.conn.execute(
+            "SELECT participant_id, detail_json FROM audit_log WHERE action = 'participant_withdrawn'"
+        ).fetchall()
+    # the audit keeps the withdrawal by its number, not by the ID (issue 13)
+    assert audit == []
+    assert [(pid, json.loads(d)["withdrawal"]) for pid, d in kept] == [(None, 1)]
 
 
 def test_withdraw_of_an_unknown_participant_is_one_line(tmp_path: Path) -> None:
