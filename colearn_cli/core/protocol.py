@@ -7,6 +7,7 @@ loads a protocol file (or a dict, or overrides) against them.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -223,12 +224,28 @@ def resolve_path(name_or_path: str | Path) -> Path:
     return data_path(name_or_path, PROTOCOL_DIR)
 
 
+#: what a protocol's `name` may be: a short identifier (it is stored with every participant)
+NAME_PATTERN = r"[A-Za-z][A-Za-z0-9_.-]{0,39}"
+_NAME_RE = re.compile(NAME_PATTERN)
+
+
 def load_protocol(name_or_path: str | Path = THESIS, _seen: tuple[Path, ...] = ()) -> Protocol:
     """Load and validate a protocol file; `extends = "thesis"` starts from another protocol."""
     path = resolve_path(name_or_path)
     origin = str(path)
     data = read_toml(path, PROTOCOL_DIR, ProtocolError, "protocol")
+    if not data:
+        raise ProtocolError(
+            f'{origin}: the file is empty; a protocol names itself (name = "...") and '
+            'says what it changes (e.g. extends = "thesis" and a [study] table)'
+        )
     name = data.pop("name", path.stem)
+    if not isinstance(name, str) or not _NAME_RE.fullmatch(name):
+        shown = repr(name) if len(repr(name)) <= 40 else repr(name)[:40] + "..."
+        raise ProtocolError(
+            f"{origin}: name = {shown} is not allowed; allowed: a short identifier "
+            f'({NAME_PATTERN}, e.g. "quick")'
+        )
     data.pop("description", None)
     extends = data.pop("extends", None)
     if extends is not None:
