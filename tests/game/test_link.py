@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import asyncio
 import json
+import threading
+import time
 from types import SimpleNamespace
 
 import pytest
@@ -363,3 +365,37 @@ async def test_a_stream_of_garbage_never_takes_the_link_down(link):
     row = next(e for e in link.events if e["type"] == "suppressed")
     counts = json.loads(row["payload"])["counts"]
     assert sum(counts.values()) == 300 - SAMPLE
+
+
+class _SlowEvent(threading.Event):
+    """An Event whose set() lets other threads run for a while before returning."""
+
+    def set(self) -> None:
+        super().set()
+        time.sleep(0.3)
+
+
+def test_a_run_that_begins_as_soon_as_the_game_is_connected_files_connected_under_no_episode():
+    # the flaky attach test: wait_connected() returned before "connected" was logged, so an
+    # episode begun at once claimed that row (its stored events began with "connected")
+    link = GameLink(TaskSettings(), port=0, participant="P-TEST")
+    link.ep.connected = _SlowEvent()
+    port = link.start_in_thread()
+
+    async def play() -> None:
+        game = await RawGame.connect(port)
+        await game.read()
+        await asyncio.sleep(1.0)
+        await game.close()
+
+    t = threading.Thread(target=lambda: asyncio.run(play()))
+    t.start()
+    try:
+        assert link.wait_connected(5.0)
+        link.begin_episode(1, seed=3)
+        t.join(5.0)
+        assert types(link.events_for(1))[0] == "episode_start"
+        connected = next(e for e in link.events if e["type"] == "connected")
+        assert connected["episode"] is None
+    finally:
+        link.close()
