@@ -1,0 +1,50 @@
+"""The episode panel: the episode's number, phase, the secondary task's stage and its clock bar."""
+
+from __future__ import annotations
+
+from rich.text import Text
+from textual.widgets import Static
+
+STAGE_TEXT = {
+    None: "-",
+    "button": "holding the button",
+    "running": "running",
+    "done": "score shown",
+}
+
+
+def bar(used: float, length: float, width: int = 30) -> str:
+    frac = 0.0 if length <= 0 else max(0.0, min(1.0, used / length))
+    full = round(frac * width)
+    return "█" * full + "░" * (width - full)
+
+
+class EpisodePanel(Static):
+    """`Episode N · phase P · secondary task: STAGE` over the episode clock."""
+
+    DEFAULT_CSS = "EpisodePanel { width: 1fr; border: round $accent; padding: 0 1; }"
+
+    def show(
+        self,
+        *,
+        episode: int | None,
+        phase: str | None,
+        stage: str | None,
+        score: float | None,
+        used: float,
+        length: float,
+    ) -> None:
+        shown = STAGE_TEXT.get(stage, stage)
+        if stage == "done" and score is not None:
+            shown = f"score shown: {score:+.1f}"
+        elif stage == "done":
+            shown = "aborted"
+        head = f"Episode {episode if episode is not None else '-'}"
+        self.update(
+            Text.assemble(
+                (head, "bold"),
+                f" · phase {phase or '-'} · secondary task: {shown}\n",
+                (bar(used, length), "cyan"),
+                f" {max(0.0, length - used):4.1f} s left of {length:.0f} s",
+            )
+        )

@@ -1,0 +1,41 @@
+"""What the robot sees and did last: the observation variables and the last action."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from rich.text import Text
+from textual.widgets import Static
+
+OBS_NAMES = (
+    ("hand_in_ws", "hand in workspace"),
+    ("palm_up", "palm up"),
+    ("displaced", "displaced"),
+    ("partly_open", "partly open"),
+    ("initial", "initial"),
+)
+
+
+class NowPanel(Static):
+    """The observation as lit and dim dots, and the last action (explored or greedy) with ε."""
+
+    DEFAULT_CSS = "NowPanel { height: 4; padding: 0 1; border: round $panel; }"
+
+    def show(
+        self,
+        *,
+        observation: dict[str, bool],
+        last_action: str | None,
+        explored: bool | None,
+        epsilon: float,
+    ) -> None:
+        parts: list[Any] = ["observation: "]
+        for key, label in OBS_NAMES:
+            on_ = observation.get(key)
+            parts.append(("● " if on_ else "○ ", "green" if on_ else "dim"))
+            parts.append((f"{label}  ", "" if on_ else "dim"))
+        how = "-" if explored is None else ("explored" if explored else "greedy")
+        parts.append("\nlast action: ")
+        parts.append((last_action or "-", "bold"))
+        parts.append(f" ({how}) · ε {epsilon:.3f}")
+        self.update(Text.assemble(*parts))

@@ -1,0 +1,35 @@
+"""The set clock: which set of how many, and the time left in it in large digits."""
+
+from __future__ import annotations
+
+from textual.app import ComposeResult
+from textual.containers import Vertical
+from textual.widgets import Digits, Static
+
+
+def mmss(seconds: float | None) -> str:
+    if seconds is None:
+        return "--:--"
+    s = max(0, int(seconds + 0.999))  # a clock shows 00:01 until the last second is gone
+    return f"{s // 60:02d}:{s % 60:02d}"
+
+
+class SetClock(Vertical):
+    """`Set N of M · left` over the minutes and seconds left in the set."""
+
+    DEFAULT_CSS = """
+    SetClock { width: 34; padding: 0 1; border: round $accent; }
+    SetClock #setclock-label { height: 1; }
+    SetClock #setclock { width: auto; }
+    """
+
+    def compose(self) -> ComposeResult:
+        yield Static("", id="setclock-label")
+        yield Digits("--:--", id="setclock")
+
+    def show(self, set_index: int, sets: int, left: float | None) -> str:
+        """Draw the clock; returns the text shown (`MM:SS`)."""
+        self.query_one("#setclock-label", Static).update(f"Set {set_index} of {sets} · left")
+        text = mmss(left)
+        self.query_one("#setclock", Digits).update(text)
+        return text
