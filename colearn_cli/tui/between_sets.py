@@ -32,7 +32,7 @@ def show_between_sets(app: App[Any], run: LiveRun, set_index: int, last: bool) -
 
 
 def push_questionnaire(
-    app: App[Any], run: LiveRun, set_index: int, then: Callable[[], None]
+    app: App[Any], run: LiveRun, set_index: int, then: Callable[..., None]
 ) -> None:
     try:
         from colearn_cli.core.questionnaire import load_questionnaire

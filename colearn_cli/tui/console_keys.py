@@ -1,60 +1,110 @@
-"""The console's keys: what each does to the run, and on which screen it works.
+"""The console's keys: what each does to the run, and where and when it works.
 
-`ConsoleKeys` is the half of ConsoleApp that acts (tui/console.py draws): each action calls one
-LiveRun method that returns at once, or pushes one of tui/dialogs.py's screens. `BINDINGS` is
-ConsoleApp's key table (Textual reads BINDINGS from the App class itself).
+`ConsoleKeys` is the App half that acts (tui/console.py, its subclass, draws): each action calls
+one LiveRun method that returns at once, or pushes one of tui/dialogs.py's screens.
+
+One quitting rule on every screen: q asks "quit? y/n" (ctrl+q on screens where you type: a
+note, an override reason, the interview); during an episode quitting waits (q is shown dimmed:
+pause with space, or stop with e). Keys are in the footer only where they work; a key that
+exists on a screen but cannot act at this moment is shown dimmed.
 """
 
 from __future__ import annotations
 
 import time
-from typing import TYPE_CHECKING
+from typing import ClassVar
 
+from textual.app import App
 from textual.binding import Binding, BindingType
+from textual.widgets import Input, TextArea
 
+from colearn_cli.live.runner import (
+    BETWEEN,
+    FINISHED,
+    PAUSED,
+    PAUSING,
+    QUITTING,
+    RUNNING,
+    STOPPED,
+    WAITING,
+    WATCHDOG,
+    LiveRun,
+)
+from colearn_cli.tui.console_state import ConsoleState
 from colearn_cli.tui.dialogs import ConfirmQuit, NoteScreen, OverrideScreen, PlaceholderScreen
 from colearn_cli.tui.panels.log import EpisodeLog
 
-if TYPE_CHECKING:
-    from colearn_cli.tui.console import ConsoleApp
-
-BINDINGS: list[BindingType] = [
-    Binding("space", "toggle", "Start/pause"),
-    Binding("a", "abort", "Abort episode"),
-    Binding("o", "override", "Override liability"),
-    Binding("n", "note", "Note"),
-    Binding("e", "estop", "EMERGENCY STOP"),
-    # from every screen, even while a note is being typed
-    Binding("ctrl+e", "estop", "Emergency stop", show=False, priority=True),
-    Binding("f", "figures", "Figures"),
-    Binding("q", "quit_run", "Quit"),
-    Binding("ctrl+q", "quit_run", "Quit", show=False, priority=True),
-    Binding("h", "key_human('hand')", "Hand in/out"),
-    Binding("u", "key_human('palm_up')", "Palm"),
-    Binding("g", "key_human('grasp')", "Grasp"),
-    Binding("p", "key_human('pull')", "Pull"),
-    Binding("t", "key_human('tracking')", "Track"),
-    # --world ros: the experimenter's judgement of the object (the real robot cannot feel it)
-    Binding("s", "mark('success')", "Mark handed over"),
-    Binding("x", "mark('drop')", "Mark dropped"),
-]
+#: the states in which space does something (start, pause, keep going, resume)
+TOGGLE_STATES = (WAITING, RUNNING, PAUSING, PAUSED, STOPPED, WATCHDOG)
+#: the experimenter's keys that act on the console screen only
+CONSOLE_ONLY = ("toggle", "abort", "override", "note", "figures", "mark", "key_human")
 
 
-class ConsoleKeys:
-    """The experimenter's (and the keyboard human's) keys; mixed into ConsoleApp."""
+class ConsoleKeys(App[None]):
+    """The experimenter's (and the keyboard human's) keys."""
 
-    def check_action(self: ConsoleApp, action: str, parameters: tuple[object, ...]) -> bool | None:
+    BINDINGS: ClassVar[list[BindingType]] = [
+        Binding("space", "toggle", "Start/pause"),
+        Binding("a", "abort", "Abort"),
+        Binding("o", "override", "Override"),
+        Binding("n", "note", "Note"),
+        Binding("e", "estop", "EMERGENCY STOP"),
+        # from every screen, even while a note is being typed
+        Binding("ctrl+e", "estop", "Emergency stop", show=False, priority=True),
+        Binding("f", "figures", "Figures"),
+        Binding("q", "quit_run", "Quit"),
+        Binding("ctrl+q", "quit_run('ctrl')", "Quit", show=False, priority=True),
+        # the keyboard human's hand: its panel names them with what they do now
+        Binding("h", "key_human('hand')", "Hand in/out", show=False),
+        Binding("u", "key_human('palm_up')", "Palm", show=False),
+        Binding("g", "key_human('grasp')", "Grasp", show=False),
+        Binding("p", "key_human('pull')", "Pull", show=False),
+        Binding("t", "key_human('tracking')", "Track", show=False),
+        # --world ros: the experimenter's judgement of the object (the real robot cannot feel it)
+        Binding("s", "mark('success')", "Handed over"),
+        Binding("x", "mark('drop')", "Dropped"),
+    ]
+
+    # set by ConsoleApp
+    live: LiveRun
+    now: ConsoleState
+    keyboard: bool
+    real_robot: bool
+    _quitting: bool = False
+
+    def _draw_status(self) -> None: ...
+    def _draw_keyboard(self) -> None: ...
+    def _draw_perf(self) -> None: ...
+
+    # -- where and when a key works ---------------------------------------------------------
+    def _typing(self) -> bool:
+        """A screen where letters are text (q, e and the rest are typed, not keys)."""
+        return isinstance(self.focused, (Input, TextArea))
+
+    def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
+        on_console = len(self.screen_stack) == 1
+        run = self.live
         if action == "key_human":
-            return self.keyboard and self.screen is self.screen_stack[0]
+            return self.keyboard and on_console and not self.now.ended
         if action == "mark":
-            return self.real_robot and self.screen is self.screen_stack[0]
-        if action in ("toggle", "abort", "override", "note", "estop", "quit_run", "figures"):
-            if action in ("quit_run", "estop"):
-                return True  # the emergency stop works on every screen
-            return len(self.screen_stack) == 1  # only on the console itself
+            return self.real_robot and on_console and not self.now.ended
+        if action == "quit_run":
+            if self._typing() and not parameters:  # q is a letter there; ctrl+q still quits
+                return False
+            return True if self.now.ended or run.can_quit() else None
+        if action == "estop":
+            return not self.now.ended and run.state not in (FINISHED, QUITTING)
+        if action in CONSOLE_ONLY:
+            if not on_console or (self.now.ended and action in ("toggle", "abort")):
+                return False
+            if action == "toggle":
+                return run.state in TOGGLE_STATES or None
+            if action == "abort":
+                return run.in_episode or None
         return True
 
-    def action_toggle(self: ConsoleApp) -> None:
+    # -- the actions ------------------------------------------------------------------------
+    def action_toggle(self) -> None:  # type: ignore[override]  # space, not DOMNode.toggle
         self.live.refusal = None
         if not self.live.toggle():
             self.notify(
@@ -63,20 +113,20 @@ class ConsoleKeys:
             )
         self._draw_status()
 
-    def action_abort(self: ConsoleApp) -> None:
+    def action_abort(self) -> None:
         if self.live.abort_episode():
-            self.notify(f"episode {self.episode} aborted: kept as aborted, not learned from")
+            self.notify(f"episode {self.now.episode} aborted: kept as aborted, not learned from")
         else:
             self.notify("no episode in progress", severity="warning")
 
-    def action_estop(self: ConsoleApp) -> None:
+    def action_estop(self) -> None:
         self.live.emergency_stop()
         self._draw_status()
 
-    def action_note(self: ConsoleApp) -> None:
+    def action_note(self) -> None:
         wall, mono = self.live.clock.wall(), self.live.clock.now()
         stamp = time.strftime("%H:%M:%S", time.localtime(time.time()))
-        heading = f"Note at {stamp} (set {self.set_index}, episode {self.episode or '-'})"
+        heading = f"Note at {stamp} (set {self.now.set_index}, episode {self.now.episode or '-'})"
 
         def save(text: str | None) -> None:
             if text:
@@ -85,7 +135,7 @@ class ConsoleKeys:
 
         self.push_screen(NoteScreen(heading), save)
 
-    def action_override(self: ConsoleApp) -> None:
+    def action_override(self) -> None:
         last = self.live.last_failure()
         if last is None:
             self.notify("no failure to override yet", severity="warning")
@@ -102,7 +152,7 @@ class ConsoleKeys:
             if reason is None:
                 return
             self.live.override_liability(last["episode"], other, reason or None)
-            for r in self.rows:
+            for r in self.now.rows:
                 if r["episode"] == last["episode"]:
                     r["liability_override"] = other
             self.query_one(EpisodeLog).set_override(last["episode"], other)
@@ -113,12 +163,17 @@ class ConsoleKeys:
 
         self.push_screen(OverrideScreen(heading), save)
 
-    def action_quit_run(self: ConsoleApp) -> None:
-        if self.ended:
-            self.exit()
-            return
-        if len(self.screen_stack) > 1 and not isinstance(self.screen, ConfirmQuit):
-            self.notify("finish or cancel this screen first", severity="warning")
+    def action_quit_run(self, key: str = "q") -> None:
+        if isinstance(self.screen, ConfirmQuit):
+            return  # it answers q itself
+        if self.now.ended:
+            self.push_screen(
+                ConfirmQuit(
+                    "Close the console?\n\nEverything is stored"
+                    + ("; every set is done." if self.now.finished else "; --resume continues.")
+                ),
+                lambda yes: self.exit() if yes else None,
+            )
             return
         if not self.live.can_quit():
             self.notify(
@@ -127,15 +182,19 @@ class ConsoleKeys:
                 timeout=6,
             )
             return
+        between = self.live.state == BETWEEN
+        text = "Quit colearn run?\n\nEverything stored stays; continue later with --resume" + (
+            " (it opens this questionnaire first)." if between else "."
+        )
 
         def answer(yes: bool | None) -> None:
             if yes and self.live.quit():
                 self._quitting = True
                 self._draw_status()
 
-        self.push_screen(ConfirmQuit(), answer)
+        self.push_screen(ConfirmQuit(text), answer)
 
-    def action_figures(self: ConsoleApp) -> None:
+    def action_figures(self) -> None:
         """The report's figures of this participant so far (tui/plots.py); escape returns."""
         try:
             from colearn_cli.analysis.report import load_participant
@@ -151,16 +210,16 @@ class ConsoleKeys:
             return
         self.push_screen(PlotsScreen(lambda: load_participant(live.ops, live.pid)))
 
-    def action_mark(self: ConsoleApp, outcome: str) -> None:
+    def action_mark(self, outcome: str) -> None:
         """The experimenter's mark of the object on the real robot (overrides the inference)."""
         words = {"success": "handed over", "drop": "dropped"}
         if self.live.mark_object(outcome):
-            self.notify(f"episode {self.episode}: object marked {words.get(outcome, outcome)}")
+            self.notify(f"episode {self.now.episode}: object marked {words.get(outcome, outcome)}")
         else:
             self.notify(
                 "marks are for an episode in progress (after the button)", severity="warning"
             )
 
-    def action_key_human(self: ConsoleApp, what: str) -> None:
+    def action_key_human(self, what: str) -> None:
         self.live.human.toggle(what)
         self._draw_keyboard()

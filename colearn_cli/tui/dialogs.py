@@ -67,6 +67,8 @@ class OverrideScreen(ModalScreen[str | None]):
 
 
 class ConfirmQuit(ModalScreen[bool]):
+    """Quit? y (or q again) yes, n or escape no: the one question before every quit."""
+
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding("y,q", "answer(True)", "Yes, quit"),
         Binding("n,escape", "answer(False)", "No"),
@@ -76,12 +78,16 @@ class ConfirmQuit(ModalScreen[bool]):
     #quit-box { width: 64; height: auto; border: round $error; padding: 1 2; background: $surface; }
     """
 
+    def __init__(
+        self,
+        text: str = "Quit colearn run?\n\nEverything stored stays; continue later with --resume.",
+    ) -> None:
+        super().__init__()
+        self.text = text
+
     def compose(self) -> ComposeResult:
         with Vertical(id="quit-box"):
-            yield Static(
-                "Quit colearn run?\n\nEverything stored stays; continue later with --resume.\n\n"
-                "y: quit    n: stay"
-            )
+            yield Static(self.text + "\n\ny: quit    n: stay")
 
     def action_answer(self, yes: bool) -> None:
         self.dismiss(yes)

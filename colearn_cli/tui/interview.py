@@ -48,6 +48,8 @@ class InterviewScreen(Screen[dict[str, Note]]):
         Binding("ctrl+s", "save_now", "Save now", priority=True),
         # priority: the text areas would take ctrl+d as delete-right
         Binding("ctrl+d", "done", "Done", priority=True),
+        # q is a letter here: ctrl+q is the console's quit (it asks first)
+        Binding("ctrl+q", "app.quit_run('ctrl')", "Quit", priority=True),
     ]
 
     def __init__(
@@ -199,3 +201,7 @@ class InterviewApp(App[dict[str, Note]]):
 
     def on_mount(self) -> None:
         self.push_screen(self._interview_screen, self.exit)
+
+    def action_quit_run(self, key: str = "ctrl") -> None:
+        """ctrl+q alone: the notes are saved as typed (autosave), so it quits at once."""
+        self.exit()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -36,7 +37,7 @@ async def test_space_starts_the_set_and_the_console_fills_live(tmp_path: Path, c
         assert log.row_count == len(app.rows)
         assert app.q.any()  # the Q-tables moved
         assert app.current is not None and app.last_action is not None
-        assert "set 1:" in str(app.query_one("#perf").render())
+        assert re.search(r"^\s+1\s+\d+", str(app.query_one("#perf").render()), re.M)
         await pilot.pause(0.2)
 
 
@@ -219,7 +220,7 @@ async def test_a_note_and_an_override_are_stored_with_their_time(tmp_path: Path,
 async def test_the_keyboard_moves_the_simulated_hand_into_the_workspace(
     tmp_path: Path, closing
 ) -> None:
-    run = live_run(tmp_path, human="keyboard", speed=10)
+    run = live_run(tmp_path, human="keyboard", speed=4)  # a 5 s episode: h lands in it under load
     closing(run)
     app = make_console(run)
     async with app.run_test(size=SIZE) as pilot:
@@ -274,7 +275,9 @@ async def test_after_the_last_set_the_interview_follows_and_the_participant_is_f
         await pilot.press("ctrl+d")
         await until(pilot, lambda: app.ended)
         assert app.finished
-        await pilot.press("q")  # finished: quits without asking
+        await pilot.press("q")  # finished: asks like every other quit
+        await until(pilot, lambda: isinstance(app.screen, ConfirmQuit))
+        await pilot.press("y")
     assert run.store.participant(PID)["status"] == "finished"
     assert qs.answered_sets(run.ops, PID) == [1, 2]
     notes = qs.interview_notes(run.ops, PID)
@@ -303,7 +306,7 @@ async def test_a_resumed_run_shows_the_episodes_stored_before(tmp_path: Path, cl
             pilot, lambda: len(app.rows) >= before and isinstance(app.screen, QuestionnaireScreen)
         )
         assert [r["episode"] for r in app.rows[:before]] == list(range(1, before + 1))
-        assert "set 1:" in str(app.query_one("#perf").render())
+        assert re.search(r"^\s+1\s+\d+", str(app.query_one("#perf").render()), re.M)
         await pilot.pause(0.2)
 
 

@@ -7,6 +7,7 @@ from textual.widgets import Static
 
 STAGE_TEXT = {
     None: "-",
+    "reset": "waiting (robot going home)",
     "button": "holding the button",
     "running": "running",
     "done": "score shown",
@@ -14,15 +15,16 @@ STAGE_TEXT = {
 
 
 def bar(used: float, length: float, width: int = 30) -> str:
-    frac = 0.0 if length <= 0 else max(0.0, min(1.0, used / length))
-    full = round(frac * width)
+    """The time left as a bar that empties, like the secondary task's red bar (thesis III-B.2)."""
+    left = 0.0 if length <= 0 else max(0.0, min(1.0, 1.0 - used / length))
+    full = round(left * width)
     return "█" * full + "░" * (width - full)
 
 
 class EpisodePanel(Static):
-    """`Episode N · phase P · secondary task: STAGE` over the episode clock."""
+    """`Episode N · phase P · secondary task: STAGE` over the episode clock's red bar."""
 
-    DEFAULT_CSS = "EpisodePanel { width: 1fr; border: round $accent; padding: 0 1; }"
+    DEFAULT_CSS = "EpisodePanel { height: 2; }"
 
     def show(
         self,
@@ -44,7 +46,7 @@ class EpisodePanel(Static):
             Text.assemble(
                 (head, "bold"),
                 f" · phase {phase or '-'} · secondary task: {shown}\n",
-                (bar(used, length), "cyan"),
+                (bar(used, length), "red"),
                 f" {max(0.0, length - used):4.1f} s left of {length:.0f} s",
             )
         )

@@ -4,18 +4,24 @@ from __future__ import annotations
 
 from typing import Any
 
+from rich.text import Text
 from textual.widgets import Static
 
 
 class KeyboardPanel(Static):
-    """The keyboard human's hand: in or out, palm, grasp, pull, and the asteroid."""
+    """The keyboard human's hand, each part with the key that changes it."""
 
     DEFAULT_CSS = "KeyboardPanel { height: auto; padding: 0 1; color: $warning; }"
 
     def show(self, keys: Any) -> None:
         k = keys
-        self.update(
-            f"your hand: {'IN' if k.hand else 'out'} · palm {'up' if k.palm_up else 'down'} · "
-            f"{'grasping' if k.grasp else 'not grasping'} · {'PULLING' if k.pull else 'not pulling'} · "
-            f"asteroid {'tracked' if k.tracking else 'LOST'}   (h u g p t)"
-        )
+        parts: list[Any] = [("your hand  ", "bold")]
+        for key, now, on in (
+            ("h", "IN the workspace" if k.hand else "out", k.hand),
+            ("u", f"palm {'up' if k.palm_up else 'down'}", True),
+            ("g", "GRASPING" if k.grasp else "open", k.grasp),
+            ("p", "PULLING" if k.pull else "not pulling", k.pull),
+            ("t", "asteroid tracked" if k.tracking else "asteroid LOST", k.tracking),
+        ):
+            parts += [(f" {key} ", "reverse"), (f" {now}  ", "bold" if on else "")]
+        self.update(Text.assemble(*parts))

@@ -14,7 +14,7 @@ OUTCOME_STYLE = {"success": "green", "failure": "red", "aborted": "yellow"}
 class EpisodeLog(DataTable):
     """The stored episodes (keyed by episode number); the override column can change later."""
 
-    DEFAULT_CSS = "EpisodeLog { width: 3fr; border: round $panel; }"
+    DEFAULT_CSS = "EpisodeLog { width: auto; height: 1fr; border: round $panel; }"
     can_focus = False  # the keys belong to the console, never to the log
 
     def __init__(self, *, id: str | None = None) -> None:  # noqa: A002

@@ -17,9 +17,10 @@ OBS_NAMES = (
 
 
 class NowPanel(Static):
-    """The observation as lit and dim dots, and the last action (explored or greedy) with ε."""
+    """The observation as lit and dim dots, and the last action (explored or greedy) with ε;
+    between episodes they are marked as the episode that ended (`of_episode`)."""
 
-    DEFAULT_CSS = "NowPanel { height: 4; padding: 0 1; border: round $panel; }"
+    DEFAULT_CSS = "NowPanel { height: 2; }"
 
     def show(
         self,
@@ -28,14 +29,17 @@ class NowPanel(Static):
         last_action: str | None,
         explored: bool | None,
         epsilon: float,
+        of_episode: int | None = None,
     ) -> None:
-        parts: list[Any] = ["observation: "]
+        parts: list[Any] = ["sees: "]
         for key, label in OBS_NAMES:
             on_ = observation.get(key)
             parts.append(("● " if on_ else "○ ", "green" if on_ else "dim"))
-            parts.append((f"{label}  ", "" if on_ else "dim"))
+            parts.append((f"{label} ", "" if on_ else "dim"))
         how = "-" if explored is None else ("explored" if explored else "greedy")
         parts.append("\nlast action: ")
         parts.append((last_action or "-", "bold"))
         parts.append(f" ({how}) · ε {epsilon:.3f}")
+        if of_episode is not None:
+            parts.append((f" · last episode ({of_episode}), over", "italic yellow"))
         self.update(Text.assemble(*parts))

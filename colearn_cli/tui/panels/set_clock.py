@@ -18,9 +18,9 @@ class SetClock(Vertical):
     """`Set N of M · left` over the minutes and seconds left in the set."""
 
     DEFAULT_CSS = """
-    SetClock { width: 34; padding: 0 1; border: round $accent; }
+    SetClock { width: 23; height: 6; padding: 0 1; border: round $accent; }
     SetClock #setclock-label { height: 1; }
-    SetClock #setclock { width: auto; }
+    SetClock #setclock { width: auto; height: 3; }
     """
 
     def compose(self) -> ComposeResult:
