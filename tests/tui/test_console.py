@@ -326,3 +326,46 @@ async def test_the_emergency_stop_works_while_a_note_is_being_typed(
         await until(pilot, lambda: isinstance(app.screen, NoteScreen))
         await pilot.press("ctrl+e")
         await until(pilot, lambda: run.state == STOPPED)
+
+
+async def test_q_asks_on_the_questionnaire_and_quitting_there_leaves_it_due(
+    tmp_path: Path, closing
+) -> None:
+    run = live_run(tmp_path)
+    closing(run)
+    app = make_console(run)
+    async with app.run_test(size=SIZE) as pilot:
+        await until(pilot, lambda: run.state == WAITING)
+        assert app.check_action("quit_run", ()) is True  # offered: between episodes
+        await pilot.press("space")
+        await until(pilot, lambda: isinstance(app.screen, QuestionnaireScreen))
+        assert app.check_action("quit_run", ()) is True  # in its footer, and it works
+        assert not app.check_action("toggle", ())  # the console's keys are not offered here
+        await pilot.press("q")
+        await until(pilot, lambda: isinstance(app.screen, ConfirmQuit))
+        await pilot.press("y")
+        await until(pilot, lambda: app.ended)
+    assert run.questionnaire_due(1)  # --resume opens it first
+
+
+async def test_in_the_interview_q_is_a_letter_and_ctrl_q_asks(tmp_path: Path, closing) -> None:
+    from colearn_cli.tui.interview import InterviewScreen
+
+    run = live_run(tmp_path)
+    closing(run)
+    app = make_console(run)
+    async with app.run_test(size=SIZE) as pilot:
+        for _ in (1, 2):
+            await until(pilot, lambda: run.state == WAITING and len(app.screen_stack) == 1)
+            await pilot.press("space")
+            await until(pilot, lambda: isinstance(app.screen, QuestionnaireScreen))
+            await pilot.press(*"444444444444444", "enter")
+        await until(pilot, lambda: isinstance(app.screen, InterviewScreen))
+        await pilot.pause(0.2)
+        assert app.check_action("quit_run", ()) is False  # not offered: q types a q
+        await pilot.press("q")
+        assert not isinstance(app.screen, ConfirmQuit)
+        await pilot.press("ctrl+q")
+        await until(pilot, lambda: isinstance(app.screen, ConfirmQuit))
+        await pilot.press("n")
+        await until(pilot, lambda: isinstance(app.screen, InterviewScreen))

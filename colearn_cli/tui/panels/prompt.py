@@ -142,15 +142,17 @@ def prompt_text(
             "bold",
         )
     if st.stage == BUTTON:
+        # a simulated world takes the reset inside this stage: home first, then the button
+        home = f"the robot goes home (about {situation.reset_seconds:.0f} s), then "
         if who == KEYBOARD:
             text = (
-                f"Episode {n}: the button is held for you ({situation.hold_seconds:.0f} s), then "
-                "the episode clock runs. Get ready: h hand in, u palm, g grasp."
+                f"Episode {n}: {home}the button is held for you ({situation.hold_seconds:.0f} s) "
+                "and the episode clock runs. Get ready: h hand in, u palm, g grasp."
             )
         elif who == PERSON:
             text = f"Episode {n}: waiting for the participant to hold the button in the game."
         else:
-            text = f"Episode {n}: the simulated participant holds the button; then the clock runs."
+            text = f"Episode {n}: {home}the simulated participant holds the button."
         return text + after, "bold"
     if st.stage == RUNNING:
         doing = robot_doing(st.phase, st.last_action) or "decides what to do"
