@@ -5,6 +5,12 @@ turns, a grasp closes); the person only decides, by key, what the hand should do
 stage of the secondary task runs by itself (hold_seconds), so the whole study can be tried
 without a robot or the asteroid game. The world asks for the intent every `tick_s` of world
 time, so a key acts within one tick.
+
+A key is an intent, not a motion: pressed before the robot arrives, g closes the hand the
+moment the object is in reach, which is how a person who has never seen the tool acts in time.
+Keys pressed during the button stage are kept for the episode (the hand starts out of the
+workspace at every reset). `--speed 0.5` halves every motion for a first try. What each key
+means physically: docs/live-study.md, section `--human keyboard`.
 """
 
 from __future__ import annotations
@@ -16,7 +22,7 @@ import numpy as np
 
 from colearn_cli.core.humans import HumanModel, Intent, Perception
 
-#: key -> what it toggles, as the console's footer shows it
+#: key -> what it toggles, as the console's hand line (tui/panels/keyboard.py) names it
 KEYS: Final = (
     ("h", "hand", "hand in / out of the workspace"),
     ("u", "palm_up", "palm up / down"),
