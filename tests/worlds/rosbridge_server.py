@@ -18,7 +18,7 @@ import json
 import math
 import threading
 import time
-from collections import defaultdict
+from collections import defaultdict, deque
 from collections.abc import Callable
 from typing import Any
 
@@ -54,6 +54,11 @@ class RosbridgeServer:
         self.log: list[str] = []  # what rosbridge would log (its refusals)
         self.queue_sizes: dict[str, int] = {}
         self._levels: dict[Any, str] = {}
+        #: None: server-side subscribers get each message at once; a number: they are served
+        #: that often, from a queue of the advertised queue_size (rosbridge's publisher queue)
+        self.deliver_every_s: float | None = None
+        self.queue_drops = 0
+        self._queues: dict[str, deque] = {}
         self._refused: set[tuple[Any, str]] = set()
         self.refuse = False
         self.hung = False  # stopped (SIGSTOP): reads nothing, forwards nothing, sockets stay open
@@ -78,6 +83,7 @@ class RosbridgeServer:
     async def _start(self) -> None:
         self._running = asyncio.Event()
         self._running.set()
+        asyncio.ensure_future(self._deliver())
         self._server = await websockets.serve(self._handle, self.host, 0)
         self.port = self._server.sockets[0].getsockname()[1]
 
@@ -96,6 +102,17 @@ class RosbridgeServer:
             self._clients.discard(ws)
             for subs in self._subs.values():
                 subs.discard(ws)
+
+    async def _deliver(self) -> None:
+        while True:
+            await asyncio.sleep(self.deliver_every_s or 0.05)
+            if self.deliver_every_s is None:
+                continue
+            for topic, q in list(self._queues.items()):
+                while q:
+                    msg = q.popleft()
+                    for h in list(self.handlers.get(topic, ())):
+                        h(msg)
 
     async def _refuse(self, ws: Any, op: str, m: dict, established: str) -> None:
         """rosbridge's answer to a type conflict: its TypeConflictException's text, logged as
@@ -148,8 +165,16 @@ class RosbridgeServer:
                 return
             msg = m.get("msg", {})
             self.received.append((time.monotonic(), topic, msg))
-            for h in list(self.handlers.get(topic, ())):
-                h(msg)
+            if self.deliver_every_s is not None and topic in self.handlers:
+                # a ROS publisher with the advertised queue size, its subscriber served only
+                # every deliver_every_s: what does not fit in the queue is dropped, oldest first
+                q = self._queues.setdefault(topic, deque(maxlen=self.queue_sizes.get(topic, 100)))
+                if len(q) == q.maxlen:
+                    self.queue_drops += 1
+                q.append(msg)
+            else:
+                for h in list(self.handlers.get(topic, ())):
+                    h(msg)
             await self._send(topic, msg, exclude=ws)
         elif op == "call_service":
             handler = self.services.get(m.get("service", ""))

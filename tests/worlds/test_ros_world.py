@@ -389,3 +389,29 @@ def test_a_hand_lingering_at_the_open_hand_during_the_move_home_does_not_mark_th
     assert detect(sig, w.rules).object_state == sg.HELD_BY_ROBOT
     # the next handover is judged on its own
     _hand_over_with_open_full(lab)
+
+
+def test_no_set_point_is_lost_at_the_bridges_publisher_queue():
+    """Issue 16, finding 8: a driver served every 50 ms (2.5 command periods) from the bridge's
+    publisher queue loses nothing: the command topic is advertised with a queue of one second
+    of set-points (a queue of 1 dropped one whenever two met: a double step)."""
+    lab = Lab(updates={"limits.max_speed_m_s": 0.25})
+    try:
+        lab.server.deliver_every_s = 0.05
+        w = lab.world
+        w.reset()
+        n_before = len(lab.robot.accepted)
+        lab.server.received.clear()
+        since = w.clock()
+        w.start("go_to_human")
+        w.advance(done, timeout=10)
+        w.advance(lambda s: False, timeout=0.2)
+        sent = [m for t, k, m in list(w.commands) if k == "setpoint" and t >= since]
+        at_bridge = [m for m in lab.server.messages(lab.hw["arm.command_topic"])]
+        got = lab.robot.accepted[n_before:]
+        assert len(sent) > 10
+        assert lab.server.queue_drops == 0
+        assert len(got) == len(at_bridge)  # all the bridge got reached the driver
+        assert lab.server.queue_sizes[lab.hw["arm.command_topic"]] >= lab.hw["arm.command_rate_hz"]
+    finally:
+        lab.close()
