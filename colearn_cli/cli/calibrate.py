@@ -91,6 +91,7 @@ def calibrate_command(
         HardwareError,
         load_hardware,
         resolve_hardware_path,
+        updated_toml,
     )
 
     try:
@@ -208,5 +209,7 @@ def calibrate_command(
     except HardwareError as exc:
         raise fail(str(exc)) from None
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(calibrated.to_toml(), encoding="utf-8")
+    # the source file with the calibrated values put in: its comments and layout stay
+    text = updated_toml(source.read_text(encoding="utf-8"), {k: calibrated[k] for k in updates})
+    out.write_text(text, encoding="utf-8")
     typer.echo(f"Wrote {out}. Check it with: colearn doctor --world ros --hardware {out}")

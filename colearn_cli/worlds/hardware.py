@@ -281,6 +281,20 @@ def _toml(v: Any) -> str:
     return repr(v)
 
 
+def updated_toml(text: str, values: dict[str, Any]) -> str:
+    """The profile TOML `text` with some `section.key` values replaced, every comment, blank
+    line and key order kept (tomlkit round-trips them); the values must be validated already."""
+    import tomlkit  # noqa: PLC0415 - only calibrate writes profiles
+
+    doc = tomlkit.parse(text)
+    for full, value in values.items():
+        section, key = full.split(".", 1)
+        if section not in doc:
+            doc[section] = tomlkit.table()
+        doc[section][key] = value  # type: ignore[index]
+    return tomlkit.dumps(doc)
+
+
 def resolve_hardware_path(name_or_path: str | Path) -> Path:
     """A shipped profile name (`iiwa_stack`) or a path to a TOML file."""
     return data_path(name_or_path, HARDWARE_DIR)

@@ -100,7 +100,12 @@ def test_doctor_rejects_a_bad_profile_in_one_line(app, tmp_path):
 
 
 def test_calibrate_records_the_workspace_box_and_the_palm_axis(app, lab, monkeypatch):
-    """A scripted experimenter: sweeps the glove through a box, then palm up, then palm down."""
+    """A scripted experimenter: sweeps the glove through a box, then palm up, then palm down.
+    The profile's own comments survive (issue 16, finding 10: calibrate rewrote them)."""
+    lab.path.write_text(
+        "# our laboratory: table 2, glove B\n"
+        + lab.path.read_text().replace("[bridge]", "[bridge]\n# the ROS PC under the bench")
+    )
     robot = lab.robot
     robot.set_glove_base((0.4, -0.2, 0.6), palm_up=True, jump=True)
     corners = [
@@ -165,6 +170,9 @@ def test_calibrate_records_the_workspace_box_and_the_palm_axis(app, lab, monkeyp
     assert np.all(hi - lo > np.array([0.3, 0.4, 0.3]))  # the sweep covered most of the box
     # the palm axis maps palm-up orientations to +z in the base frame
     assert "palm down reads" in res.output
+    text = out.read_text()
+    assert text.startswith("# our laboratory: table 2, glove B\n")
+    assert "[bridge]\n# the ROS PC under the bench\n" in text
     assert np.allclose(cal["calibration.palm_axis"], lab.hw["calibration.palm_axis"], atol=0.05)
 
 
