@@ -98,6 +98,14 @@ SCHEMA: dict[str, Key] = {
         "colearn announces each action it starts here (std_msgs/String, for rosbag records)",
         optional=True,
     ),
+    "bridge.lock_topic": _k(
+        "bridge",
+        "str",
+        "/colearn/lock",
+        "the robot lock: the commanding colearn claims the robot here (std_msgs/String) and a "
+        "second one is refused (empty: no lock)",
+        optional=True,
+    ),
     # the arm
     "arm.driver": _k(
         "arm",

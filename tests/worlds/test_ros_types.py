@@ -90,3 +90,23 @@ def test_an_arm_that_does_not_follow_is_a_fault_not_an_arrival(lab_for):
     with pytest.raises(WorldError, match="robot state: the arm did not follow its set-points"):
         w.advance(lambda s: False, timeout=3)
     assert w.stop_log[-1].cause.startswith("robot state: the arm did not follow")
+
+
+def test_a_second_colearn_on_the_same_robot_is_refused_in_one_line(lab_for):
+    """Issue 16, finding 10: another run (another participant) through the same bridge cannot
+    command the robot while the first holds its lock on the ROS side."""
+    lab = lab_for()
+    first = lab.world = RosWorld(lab.protocol, lab.hw)
+    first.reset()
+    second = RosWorld(lab.protocol, lab.hw)
+    try:
+        with pytest.raises(
+            WorldError,
+            match=r"another colearn commands this robot through ws://127\.0\.0\.1:\d+ .* /colearn/lock",
+        ):
+            second.reset()
+        assert not [k for _, k, _ in second.commands if k == "setpoint"]
+    finally:
+        second.close()
+    first.start("go_to_human")  # the first goes on
+    assert first.advance(lambda s: s.motion_done, timeout=10).motion_done

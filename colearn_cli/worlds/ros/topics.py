@@ -88,3 +88,11 @@ def check_types(b: Bridge, hw: HardwareProfile) -> None:
                 f"{role} {topic} is {have} in ROS but the profile says {hw[key]} ({key}); "
                 f"allowed: {have} (colearn doctor compares every topic)"
             )
+
+
+def preflight(robot_lock: Any, b: Bridge, hw: HardwareProfile) -> None:
+    """Before the first motion: no other colearn holds the robot, and every type is right."""
+    refused = robot_lock.refusal()
+    if refused is not None:
+        raise WorldError(refused)
+    check_types(b, hw)

@@ -26,10 +26,11 @@ from colearn_cli.worlds.ros.bridge import Bridge, RoslibpyBridge
 from colearn_cli.worlds.ros.feed import Feed
 from colearn_cli.worlds.ros.glove import Glove
 from colearn_cli.worlds.ros.hand import Hand
+from colearn_cli.worlds.ros.lock import RobotLock
 from colearn_cli.worlds.ros.outcome import MARKS, EpisodeOutcome
 from colearn_cli.worlds.ros.stops import Stops
 from colearn_cli.worlds.ros.task import ImmediateTask, TaskSource
-from colearn_cli.worlds.ros.topics import check_types, connect_topics, refusal
+from colearn_cli.worlds.ros.topics import connect_topics, preflight, refusal
 from colearn_cli.worlds.watchdog import BRIDGE, HAND, ROBOT, TRACKING, Trip, Watchdog
 
 
@@ -100,6 +101,7 @@ class RosWorld(World):
             self.bridge, hw, self.arm, self.hand, self.glove, natnet_receiver
         )
         self.bridge.on_close(self._on_bridge_closed)
+        self.robot_lock = RobotLock(self.bridge, hw)
         self._types_checked = False
         self.actions = Actions(
             hw,
@@ -112,9 +114,6 @@ class RosWorld(World):
             self._pub_action,
         )
         self.arm.start()
-
-    def on_natnet_sample(self, sample: Any) -> None:
-        self.glove.on_natnet_sample(sample)
 
     def _on_bridge_closed(self) -> None:
         if not self._closed:
@@ -153,14 +152,12 @@ class RosWorld(World):
 
     @property
     def robot_state(self) -> dict[str, str | None]:
-        """Where the arm is in the task's words (home / moving / at_human), its hand-over
-        orientation (drop / serve) and the action in progress, for the console."""
+        """Location (home / moving / at_human), orientation and action, for the console."""
         return self.actions.robot_state()
 
     @property
     def awaiting_experimenter(self) -> str | None:
-        """The watchdog's cause while the world waits for the experimenter, else None (also
-        once acknowledged: the next reset may go on)."""
+        """The watchdog's cause until the experimenter acknowledges it, else None."""
         return self.stops.awaiting_experimenter
 
     def acknowledge(self) -> None:
@@ -180,8 +177,8 @@ class RosWorld(World):
         experimenter calls `acknowledge()`, then clears the trip (with `wait_for_acknowledge`
         False it raises the unacknowledged cause instead of waiting)."""
         self.stops.clear_for_reset(lambda: self._closed)
-        if not self._types_checked:
-            check_types(self.bridge, self.hw)
+        if not self._types_checked:  # the first reset: the robot lock, then the types
+            preflight(self.robot_lock, self.bridge, self.hw)
             self._types_checked = True
         self.stops.wait_for_streams(
             self.wait_first_s, lambda: self.bridge.connected, lambda: self.arm.position is not None
@@ -238,12 +235,18 @@ class RosWorld(World):
         displacement = self.arm.displacement()
         motion_done = self.arm.arrived(t, displacement) and self.hand.settled(t)
         with self.lock:
-            ee = self.arm.position
-            force = self.arm.force_n
+            ee, force = self.arm.position, self.arm.force_n
         hand_at_object, grasping = self.glove.at(glove, ee)
         with self.lock:
             contacts = self.episode.judge(
-                t, closure, hand_at_object, grasping, glove.grasp, self.rules, self.hw, self._tcps
+                t,
+                closure,
+                hand_at_object,
+                grasping,
+                glove.grasp,
+                self.rules,
+                self.hw,
+                lambda: (self.glove.state().position, self.arm.position),
             )
         return Signals(
             t=t,
@@ -257,9 +260,6 @@ class RosWorld(World):
             task=self.task_source.status(),
             ee_force_n=force,
         )
-
-    def _tcps(self) -> tuple[object, object]:
-        return self.glove.state().position, self.arm.position
 
     def use_protocol(self, protocol: Any) -> None:
         """A study's next block: its hand opening and speed (the workspace stays the run's)."""
@@ -278,6 +278,7 @@ class RosWorld(World):
         if self.arm.moving() and self.bridge.connected:
             self._hold("close")  # leave the arm holding where it is, not half-way through a motion
         self._closed = True
+        self.robot_lock.close()
         self.arm.close()
         self.stops.close()
         if self._natnet is not None:
