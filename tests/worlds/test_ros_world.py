@@ -109,7 +109,7 @@ def test_a_pull_on_the_object_is_displacement_of_the_end_effector(lab):
     lab.world.start("go_to_human")
     lab.world.advance(done, timeout=10)
     lab.robot.pull_goal = np.array([0.05, 0.0, 0.0])
-    sig = lab.world.advance(lambda s: s.ee_displacement_m > 0.0499, timeout=5)
+    sig = lab.world.advance(lambda s: s.ee_displacement_m > 0.05 - 1e-7, timeout=5)
     assert detect(sig, lab.world.rules).displaced
     assert sig.ee_displacement_m == pytest.approx(0.05, abs=1e-6)
 
