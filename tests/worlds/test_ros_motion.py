@@ -141,12 +141,53 @@ def test_a_last_set_point_dropped_as_too_late_goes_out_again():
             time.sleep(1.0 / RATE)
         time.sleep(0.02)  # the last one waited past its TTL
         bridge.write()
-        pos = [[m["pose"]["position"][k] for k in "xyz"] for m in bridge.written]
+        pos = [[m["pose"]["position"][k] for k in "xyz"] for m in bridge.written if "pose" in m]
         assert not np.allclose(pos[-1], goal)  # it was dropped
         fresh()
         w.arm.tick()
         bridge.write()
-        pos = [[m["pose"]["position"][k] for k in "xyz"] for m in bridge.written]
+        pos = [[m["pose"]["position"][k] for k in "xyz"] for m in bridge.written if "pose" in m]
+        assert np.allclose(pos[-1], goal)
+    finally:
+        w.close()
+
+
+def test_set_points_dropped_as_too_late_never_make_a_jump_at_the_driver():
+    """Several set-points in a row wait past their TTL (a starved bridge thread) and are not
+    written; the motion goes on from the last one written, so no two written set-points are
+    more than one step apart (else the driver sees a jump: the arm state jumped 53 mm)."""
+    from colearn_cli.core.protocol import load_protocol
+    from colearn_cli.worlds.hardware import default_profile
+    from colearn_cli.worlds.ros import RosWorld
+
+    hw = default_profile().with_values({"arm.setpoint_ttl_s": 0.01})
+    bridge = HeldBridge()
+    w = RosWorld(load_protocol("thesis"), hw, bridge=bridge)
+    try:
+        w.arm.streamer.close()
+        home = tuple(hw["poses.home_position"])
+        w.arm.position, w.arm.orientation = np.array(home), tuple(hw["poses.home_orientation"])
+        goal = (home[0] + 0.05, home[1], home[2])  # 10 steps at 0.25 m/s, 50 Hz
+        w.stops.arm()
+        w.arm.move_to(goal)
+        n = 0
+        while w.arm.motion is not None and not (w.arm.motion.finished and not bridge.pending):
+            for s in w.watchdog.streams.values():
+                s.last_fresh = w.clock()
+            w.arm.tick()
+            n += 1
+            if 3 <= n <= 6:
+                time.sleep(0.015)  # these wait past their TTL
+            bridge.write()
+            time.sleep(1.0 / RATE)
+            assert n < 100
+        pos = [
+            np.array([m["pose"]["position"][k] for k in "xyz"])
+            for m in bridge.written
+            if "pose" in m
+        ]
+        steps = [float(np.linalg.norm(b - a)) for a, b in zip(pos, pos[1:])]
+        assert max(steps) <= SPEED / RATE + 1e-9
         assert np.allclose(pos[-1], goal)
     finally:
         w.close()

@@ -152,6 +152,12 @@ class Arm:
                 self.setpoint_q = tuple(q0)
             self.path_m = math.dist(p0, goal)
 
+    def replan(self, motion: Motion) -> None:
+        """The same motion's goal again, from the current set-point (after dropped ones)."""
+        self.move_to(motion.goal, motion.orientation_goal if not self.joint_mode else None)
+        if self.motion is not None:
+            self.motion.finished_at = None
+
     def moving(self) -> bool:
         with self.lock:
             return self.motion is not None and not self.motion.finished

@@ -27,6 +27,8 @@ class Streamer:
         #: a set-point was dropped as too late: the latest one goes out again at the next tick (a
         #: motion's last set-point must arrive, or the arm stops short of its goal)
         self.resend = False
+        #: the last set-point written to the bridge (position or joints, orientation)
+        self.delivered: tuple[tuple[float, ...], tuple[float, ...] | None] | None = None
         self._halt = threading.Event()
         self._thread = threading.Thread(target=self._stream, name="colearn-setpoints", daemon=True)
 
@@ -66,12 +68,17 @@ class Streamer:
         else:
             epoch, made, ttl = arm.epoch, time.monotonic(), arm.setpoint_ttl_s
 
+            point = (tuple(setpoint), None if orientation is None else tuple(orientation))
+
             def valid() -> bool:
                 if arm.epoch != epoch:
                     return False  # a stop came: never written
                 if time.monotonic() - made > ttl:
-                    self.resend = True  # too late: dropped, and the latest set-point goes again
+                    # too late: dropped; the motion goes on from the last set-point written,
+                    # so that the driver never sees more than one step between two of ours
+                    self.resend = True
                     return False
+                self.delivered = point
                 return True
 
             arm.publish(msg, valid=valid)
@@ -123,12 +130,15 @@ class Streamer:
             motion = arm.motion
             if arm.halted or tripped or not arm.connected():
                 return
+            if self.resend and not stale and self.delivered is not None and motion is not None:
+                # set-points were dropped as too late: back to the last one written and on from
+                # there to the same goal (a finished motion's goal is thereby sent again)
+                self.resend = False
+                arm.setpoint, q = self.delivered
+                arm.setpoint_q = q if q is not None else arm.setpoint_q
+                arm.replan(motion)
+                motion = arm.motion
             if motion is None or motion.finished:
-                if self.resend and not stale and arm.setpoint is not None:
-                    self.resend = False
-                    self.publish(arm.setpoint, arm.setpoint_q, "setpoint", t=now)
-                    if motion is not None:
-                        motion.finished_at = now  # the arm has its time to arrive from now
                 return
             if stale:
                 arm.paused_ticks += 1
@@ -140,7 +150,6 @@ class Streamer:
             p, q = motion.advance(allowed)
             arm.pacer.spent(now, motion.elapsed_s - before)
             arm.setpoint, arm.setpoint_q = p, (q if q is not None else arm.setpoint_q)
-            self.resend = False  # this one supersedes a dropped one
             self.publish(p, arm.setpoint_q, "setpoint", t=now)
             if motion.finished:
                 motion.finished_at = now
