@@ -109,13 +109,15 @@ class Study:
         self.set_clock: SetClock | None = None
 
     # -- resume ---------------------------------------------------------------------------
-    def restore(self) -> tuple[int, float]:
-        """Load the last checkpoint; returns (set to continue, set time already used)."""
+    def restore(self, world_state: bool = True) -> tuple[int, float]:
+        """Load the last checkpoint; returns (set to continue, set time already used).
+        world_state=False: the agent only (a fresh world and human go on from the checkpoint)."""
         cp = self.store.checkpoint(self.pid)
         if cp is None:
             return 1, 0.0
         self.agent.load_state_dict(cp["agent"])
-        self.world.load_state_dict(cp["world"])
+        if world_state:
+            self.world.load_state_dict(cp["world"])
         self.episode_no = self.store.last_episode(self.pid)
         set_index, elapsed = int(cp["set_index"]), float(cp["set_elapsed_s"])
         if elapsed >= self.protocol.set_seconds - 1e-9:
@@ -218,8 +220,21 @@ class Study:
         finished = clock.expired()
         self._commit(pending, set_index, clock, running=not finished)
         if self.emit:
-            self.emit("set_end", {"set": set_index, "episodes": n, "successes": successes})
+            # the whole set's counts (a resumed set holds the episodes of the run before too)
+            episodes, set_successes = self._set_counts(set_index)
+            self.emit(
+                "set_end", {"set": set_index, "episodes": episodes, "successes": set_successes}
+            )
         return SetSummary(set_index, n, successes, clock.elapsed())
+
+    def _set_counts(self, set_index: int) -> tuple[int, int]:
+        """(episodes, successes) stored for the set, over every session that ran it."""
+        row = self.store.conn.execute(
+            "SELECT COUNT(*), COALESCE(SUM(outcome = 'success'), 0) FROM episodes"
+            " WHERE participant_id = ? AND set_index = ?",
+            (self.pid, set_index),
+        ).fetchone()
+        return int(row[0]), int(row[1])
 
     def _episodes_in_set(self, set_index: int) -> int:
         row = self.store.conn.execute(

@@ -85,5 +85,12 @@ def environment_error(exc: BaseException) -> str:
     return f"the database: {text}"
 
 
+def given_on_the_line(ctx: typer.Context, param: str) -> bool:
+    """Whether the person gave `param` (on the command line or by its environment variable),
+    rather than leaving it at its default."""
+    source = ctx.get_parameter_source(param)
+    return source is not None and source.name not in ("DEFAULT", "DEFAULT_MAP")
+
+
 def stdout_is_terminal() -> bool:
     return sys.stdout.isatty()

@@ -6,15 +6,28 @@ from typing import Annotated
 
 import typer
 
-from colearn_cli.cli.common import DbOption, ParticipantOption, handle_errors
+from colearn_cli.cli.common import DbOption, ParticipantOption, given_on_the_line, handle_errors
 
 
 def register(app: typer.Typer) -> None:
     app.command("run")(run_command)
 
 
+#: `colearn run`'s parameters that say how a run runs (live/settings.py's SETTINGS)
+SETTING_PARAMS = {
+    "world": "world",
+    "human": "human",
+    "speed": "speed",
+    "hardware": "hardware",
+    "game": "game",
+    "game_view": "game_view",
+    "gui": "gui",
+}
+
+
 @handle_errors
 def run_command(
+    ctx: typer.Context,
     participant: ParticipantOption,
     protocol: Annotated[
         str | None,
@@ -47,9 +60,25 @@ def run_command(
     resume: Annotated[
         bool,
         typer.Option(
-            "--resume", help="Continue where the last run stopped (after a quit or a crash)."
+            "--resume",
+            help="Continue the run that stopped (after a quit or a crash) as it ran: the same world, human with what it learned, speed, hardware and game flags.",
         ),
     ] = False,
+    fresh_human: Annotated[
+        bool,
+        typer.Option(
+            "--fresh-human",
+            help="With --resume: go on with a new human (a different --human or --world); the robot keeps what it learned, the human starts anew.",
+        ),
+    ] = False,
+    seed: Annotated[
+        int | None,
+        typer.Option(
+            "--seed",
+            help="Seed of the participant's random streams (robot, world, simulated human), fixed at the first run: the same seed gives the same simulated run. Default: drawn at random.",
+            show_default=False,
+        ),
+    ] = None,
     speed: Annotated[
         float,
         typer.Option(
@@ -104,9 +133,12 @@ def run_command(
         colearn run --participant P-7K3Q --human keyboard
         colearn run --participant P-7K3Q --human puller --speed 4
         colearn run --participant P-7K3Q --resume
+        colearn run --participant P-7K3Q --resume --human keyboard --fresh-human
     """
     from colearn_cli.live.runner import RunOptions, open_run, run_headless
+    from colearn_cli.live.settings import describe
 
+    given = frozenset(key for key, param in SETTING_PARAMS.items() if given_on_the_line(ctx, param))
     opts = RunOptions(
         participant=participant,
         db=db,
@@ -120,17 +152,17 @@ def run_command(
         gui=gui,
         game=game,
         autostart=headless,
+        game_view=game_view,
+        seed=seed,
+        fresh_human=fresh_human,
+        given=given,
     )
-    if headless and (human or "keyboard") == "keyboard" and world != "ros":
-        from colearn_cli.errors import UsageError
-
-        raise UsageError(
-            "--headless needs a simulated human (--human PROFILE); the keyboard needs the console"
-        )
     run = open_run(opts)
+    if resume:
+        typer.echo(f"{participant}: resuming as the run ran: {describe(run.opts)}", err=True)
     view_link = None
     try:
-        if game_view:
+        if run.opts.game_view:
             from colearn_cli.game.attach import attach_game_view
 
             view_link = attach_game_view(run)

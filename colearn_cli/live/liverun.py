@@ -51,6 +51,7 @@ class LiveRun:
         agent: QLearner,
         clock: Clock,
         listener: Listener | None = None,
+        settings: dict[str, Any] | None = None,
     ) -> None:
         self.opts, self.pid = opts, opts.participant
         self.store, self.ops = store, ops  # ops: the console's writes, on their own connection
@@ -106,6 +107,7 @@ class LiveRun:
             mono=clock.now(),
             resumed=opts.resume,
             version=colearn_version(),
+            settings=settings,
         )
         self.study.session_id = self.session_id
         self.records = RunRecords(self)

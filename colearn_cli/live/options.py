@@ -27,3 +27,11 @@ class RunOptions:
         False  # --world ros: the participant plays the asteroid game (colearn game --connect)
     )
     autostart: bool = False  # start each set at once (headless); else wait for start()
+    game_view: bool = False  # a simulated participant shown on `colearn game --view`
+    #: the participant's random streams (agent, world, human); only at the first run
+    seed: int | None = None
+    #: with resume: a new human (and world) instead of the one the stopped run had learned
+    fresh_human: bool = False
+    #: which of live/settings.py's SETTINGS were given; with resume, the others are taken from
+    #: the run that stopped. None: every field as given (a library caller's RunOptions)
+    given: frozenset[str] | None = None

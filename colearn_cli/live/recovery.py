@@ -14,8 +14,8 @@ from colearn_cli.core.agent import QLearner
 from colearn_cli.core.episode import ABORTED, EpisodeResult
 from colearn_cli.core.protocol import Protocol
 from colearn_cli.errors import UsageError
-from colearn_cli.live.options import RunOptions
-from colearn_cli.store import EpisodeRow, Store
+from colearn_cli.live.options import KEYBOARD, RunOptions
+from colearn_cli.store import EpisodeRow, Store, StoreError
 from colearn_cli.study import Study
 
 INTERRUPTED: Final = "aborted: interrupted (the run stopped before the episode was committed)"
@@ -123,6 +123,12 @@ def recover_interrupted(store: Store, pid: str, agent: QLearner) -> int | None:
     return episode
 
 
+def _who(opts: RunOptions) -> str:
+    if opts.world == "ros":
+        return "--world ros"
+    return f"--world {opts.world} --human {opts.human or KEYBOARD}"
+
+
 def start_point(
     store: Store, study: Study, protocol: Protocol, agent: QLearner, opts: RunOptions
 ) -> tuple[int, float, int | None]:
@@ -133,7 +139,16 @@ def start_point(
     pid = opts.participant
     start, elapsed = 1, 0.0
     if store.checkpoint(pid) is not None:
-        start, elapsed = study.restore()  # agent (and a simulated world) exactly as committed
+        # the agent (and a simulated world with its human) exactly as committed; a fresh human
+        # (--fresh-human) starts with a fresh world and keeps only what the robot learned
+        try:
+            start, elapsed = study.restore(world_state=not opts.fresh_human)
+        except (KeyError, IndexError, TypeError, ValueError) as exc:
+            raise StoreError(
+                f"participant {pid}: the saved state of the run does not fit "
+                f"{_who(opts)} ({type(exc).__name__}: {exc}); resume with the human it was saved "
+                "with, or add --fresh-human to go on with a new one (the robot keeps what it learned)"
+            ) from None
     recovered = recover_interrupted(store, pid, agent)
     study.episode_no = store.last_episode(pid)
     sets = {r["set_index"]: r for r in store.sets(pid)}

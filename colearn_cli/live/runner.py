@@ -31,6 +31,7 @@ from colearn_cli.live.options import KEYBOARD, RunOptions
 from colearn_cli.live.records import episode_row
 from colearn_cli.live.recovery import INTERRUPTED, marker, recover_interrupted
 from colearn_cli.live.safety import WATCHDOG_CAUSE
+from colearn_cli.live.settings import human_of, last_settings, resumed_options, settings_of
 from colearn_cli.live.states import (
     BETWEEN,
     FINISHED,
@@ -107,12 +108,18 @@ def _store_protocol(store: Store, participant: dict[str, Any], proto: Protocol) 
     store.audit(pid, "protocol_changed", {"from": participant["protocol_name"], "to": proto.name})
 
 
-def _participant_seed(participant: dict[str, Any]) -> tuple[int, bool]:
-    """The seed of the participant's random streams, drawn at the first run: (seed, fresh);
-    a fresh one is stored once the run has been built."""
-    if participant["seed"] is not None:
-        return int(participant["seed"]), False
-    return secrets.randbits(31), True
+def _participant_seed(participant: dict[str, Any], asked: int | None) -> tuple[int, bool]:
+    """The seed of the participant's random streams, fixed at the first run (`--seed`, else
+    drawn): (seed, fresh); a fresh one is stored once the run has been built."""
+    stored = participant["seed"]
+    if stored is not None:
+        if asked is not None and asked != int(stored):
+            raise UsageError(
+                f"--seed {asked}: the random streams of {participant['id']} were seeded with "
+                f"{stored} at the first run and stay so; leave --seed out"
+            )
+        return int(stored), False
+    return (secrets.randbits(31) if asked is None else asked), True
 
 
 def _clock(speed: float | None, world: World) -> Clock:
@@ -188,6 +195,8 @@ def _build_world(
 
 #: the fastest a paced simulated world may run (--speed); 0 in the CLI is "as fast as possible"
 MAX_SPEED: Final = 1000.0
+#: the largest seed the study file can hold (SQLite's INTEGER is 64-bit signed)
+MAX_SEED: Final = 2**63 - 1
 
 
 def check_request(opts: RunOptions) -> None:
@@ -207,6 +216,10 @@ def check_request(opts: RunOptions) -> None:
         )
     if opts.set_index is not None and opts.set_index < 1:
         raise UsageError(f"--set {opts.set_index} is out of range; allowed: 1 or more")
+    if opts.seed is not None:
+        check_number(
+            "--seed", opts.seed, 0, MAX_SEED, allowed=f"a whole number from 0 to {MAX_SEED}"
+        )
 
 
 def open_run(opts: RunOptions, listener: Listener | None = None) -> LiveRun:
@@ -249,7 +262,15 @@ def open_run(opts: RunOptions, listener: Listener | None = None) -> LiveRun:
                 f"participant {pid} has begun (sets so far: {len(sets)}); continue with --resume, "
                 "or start a given set with --set N"
             )
-        seed, fresh_seed = _participant_seed(participant)
+        if opts.resume:
+            # the run that stopped goes on as it ran: its world, human, speed, hardware, game
+            opts = resumed_options(opts, last_settings(store, pid))
+            check_request(opts)
+        if opts.autostart and human_of(opts) == KEYBOARD:
+            raise UsageError(
+                "--headless needs a simulated human (--human PROFILE); the keyboard needs the console"
+            )
+        seed, fresh_seed = _participant_seed(participant, opts.seed)
         world, human, run_protocol, clock = _build_world(opts, protocol, seed)
         agent = make_agent(run_protocol, streams(seed, 0).agent)
         # everything checked and built: only now does the request write
@@ -272,6 +293,7 @@ def open_run(opts: RunOptions, listener: Listener | None = None) -> LiveRun:
             agent=agent,
             clock=clock,
             listener=listener,
+            settings=settings_of(opts, seed),
         )
     except BaseException:
         if ops is not None:

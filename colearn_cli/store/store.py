@@ -413,12 +413,24 @@ class Store:
         mono: float,
         resumed: bool,
         version: str,
+        settings: dict[str, Any] | None = None,
     ) -> int:
+        """A new session row; `settings`: how a live run runs (live/settings.py), for --resume."""
         with self.atomic():
             cur = self.conn.execute(
                 "INSERT INTO sessions (participant_id, started_wall, started_mono, world, human, command,"
-                " colearn_version, resumed) VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
-                (pid, wall, mono, world, human, command, version, int(resumed)),
+                " colearn_version, resumed, settings_json) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                (
+                    pid,
+                    wall,
+                    mono,
+                    world,
+                    human,
+                    command,
+                    version,
+                    int(resumed),
+                    None if settings is None else json.dumps(settings, sort_keys=True),
+                ),
             )
             self.set_status(pid, "running")
             self.audit(pid, "session_started", {"world": world, "human": human, "resumed": resumed})

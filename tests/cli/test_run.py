@@ -101,3 +101,59 @@ def test_an_unknown_world_or_human(db: Path) -> None:
         app, ["run", "--db", str(db), "-p", "P-7K3Q", "--headless", "--human", "nobody"]
     )
     assert "unknown human" in _one_error_line(res)
+
+
+def _begun(db: Path) -> None:
+    """P-7K3Q ran set 1 with a puller as fast as it runs, and stopped before set 2."""
+    assert _run(db, "-p", "P-7K3Q").exit_code == 0
+    with Store(db) as store:
+        store.set_status("P-7K3Q", "running")
+        store.conn.execute("DELETE FROM episodes WHERE set_index = 2")
+        store.conn.execute("DELETE FROM sets WHERE set_index = 2")
+
+
+def test_resume_without_flags_runs_as_the_run_that_stopped(db: Path) -> None:
+    _begun(db)
+    res = runner.invoke(app, ["run", "--db", str(db), "-p", "P-7K3Q", "--headless", "--resume"])
+    assert res.exit_code == 0, res.output
+    assert "resuming as the run ran: world events, human puller, speed 0" in res.output
+    with Store(db) as store:
+        humans = [s["human"] for s in store.db.query("SELECT human FROM sessions ORDER BY id")]
+        assert store.participant("P-7K3Q")["status"] == "finished"
+    assert humans == ["puller", "puller"]
+
+
+def test_resume_with_another_human_is_one_line_naming_the_flag_for_a_fresh_one(db: Path) -> None:
+    _begun(db)
+    res = runner.invoke(
+        app, ["run", "--db", str(db), "-p", "P-7K3Q", "--resume", "--human", "keyboard"]
+    )
+    line = _one_error_line(res)
+    assert "--human keyboard" in line and "--human puller" in line and "--fresh-human" in line
+
+
+def test_the_same_seed_gives_the_same_live_run(tmp_path: Path) -> None:
+    proto = tmp_path / "tiny.toml"
+    proto.write_text(TINY)
+    path = tmp_path / "seeds.db"
+    tables = []
+    for pid in ("P-SEE1", "P-SEE2"):
+        args = ["participant", "add", pid, "--protocol", str(proto), "--db", str(path)]
+        assert runner.invoke(app, args).exit_code == 0
+        res = _run(path, "-p", pid, "--seed", "7")
+        assert res.exit_code == 0, res.output
+        with Store(path) as store:
+            tables.append(
+                [
+                    (e["outcome"], e["score"], e["strategy"], e["n_steps"], e["epsilon_after"])
+                    for e in store.episodes(pid)
+                ]
+            )
+            assert store.participant(pid)["seed"] == 7
+    assert tables[0] == tables[1] and len(tables[0]) > 4
+
+
+def test_a_seed_cannot_change_once_the_participant_has_run(db: Path) -> None:
+    _begun(db)
+    line = _one_error_line(_run(db, "-p", "P-7K3Q", "--resume", "--seed", "8"))
+    assert "--seed 8" in line and "leave --seed out" in line

@@ -6,12 +6,15 @@ mark is written), so the test can compare the resumed run with one that never st
 
 from __future__ import annotations
 
+import dataclasses
+import json
 from pathlib import Path
 
 import pytest
 
-from colearn_cli.live.runner import INTERRUPTED, RunOptions, open_run
-from colearn_cli.store import Store
+from colearn_cli.errors import UsageError
+from colearn_cli.live.runner import INTERRUPTED, RunOptions, open_run, run_headless
+from colearn_cli.store import Store, StoreError
 from tests.conftest import TINY
 
 TINY40 = TINY.replace("set_seconds = 30.0", "set_seconds = 40.0")
@@ -106,3 +109,95 @@ def test_a_mark_of_an_episode_that_was_stored_is_dropped(enrol) -> None:  # noqa
         assert run.study.episode_no == 3
     finally:
         run.close()
+
+
+def _crash_at_episode(db: Path, episode: int, **kw) -> None:
+    run = open_run(RunOptions("P-RES7", db=db, autostart=True, **kw))
+
+    def crash(kind: str, payload: dict) -> None:
+        if kind == "episode_begin" and payload["episode"] == episode:
+            raise Crash()
+
+    run.listener = crash
+    with pytest.raises(Crash):
+        run.run()
+    run.close()
+
+
+def test_resume_with_no_flag_goes_on_with_the_same_human_speed_and_learned_state(enrol) -> None:  # noqa: ANN001
+    whole = enrol("whole")
+    run = open_run(_opts(whole))
+    run.run()
+    run.close()
+    reference = _outcomes(whole)
+
+    db = enrol("nothing-given")
+    # the CLI says which settings were given: here --human taker --speed 0
+    _crash_at_episode(db, 4, human="taker", speed=None, given=frozenset({"human", "speed"}))
+    with Store(db) as store:
+        saved_human = store.checkpoint("P-RES7")["world"]["human"]
+    assert saved_human["profile"] == "taker" and saved_human["episodes"] == 3
+    # `colearn run --resume` with nothing else: RunOptions' defaults (keyboard, speed 1) unused
+    run = open_run(RunOptions("P-RES7", db=db, resume=True, autostart=True, given=frozenset()))
+    try:
+        assert (run.opts.human, run.opts.speed, run.opts.world) == ("taker", None, "events")
+        assert run.human.state_dict() == saved_human  # what the human had learned, intact
+        lines: list[str] = []
+        run_headless(run, out=lines.append)
+    finally:
+        run.close()
+    resumed = _outcomes(db)
+    assert resumed[:3] + resumed[4:] == reference
+    # the resumed set's line counts the whole set, not only this session's share of it
+    with Store(db) as store:
+        in_set_1 = sum(1 for e in store.episodes("P-RES7") if e["set_index"] == 1)
+        settings = [
+            json.loads(s["settings_json"])
+            for s in store.db.query("SELECT settings_json FROM sessions ORDER BY id")
+        ]
+    assert f"set_end 1 episodes {in_set_1} " in "\n".join(lines) + " "
+    assert in_set_1 > 4
+    assert [(s["human"], s["speed"], s["seed"]) for s in settings] == [("taker", None, 5)] * 2
+
+
+def test_a_different_human_is_refused_unless_a_fresh_human_is_asked_for(enrol) -> None:  # noqa: ANN001
+    db = enrol("fresh")
+    _crash_at_episode(db, 4, human="taker", speed=None, given=frozenset({"human", "speed"}))
+    with Store(db) as store:
+        agent = store.checkpoint("P-RES7")["agent"]
+        sessions = store.conn.execute("SELECT COUNT(*) FROM sessions").fetchone()[0]
+    other = RunOptions(
+        "P-RES7", db=db, human="puller", resume=True, autostart=True, given=frozenset({"human"})
+    )
+    with pytest.raises(
+        UsageError, match="--human puller: .* ran with --human taker.*--fresh-human"
+    ):
+        open_run(other)
+    with Store(db) as store:  # refused: nothing written
+        assert store.conn.execute("SELECT COUNT(*) FROM sessions").fetchone()[0] == sessions
+    run = open_run(dataclasses.replace(other, fresh_human=True))
+    try:
+        assert run.opts.speed is None  # the rest as the run ran
+        assert run.agent.state_dict()["q"] == agent["q"]  # the robot keeps what it learned
+        assert run.human.state_dict()["profile"] == "puller"
+        assert run.human.state_dict()["episodes"] == 0  # the new human starts anew
+        run.run()
+    finally:
+        run.close()
+    with Store(db) as store:
+        assert store.participant("P-RES7")["status"] == "finished"
+
+
+def test_a_saved_human_that_does_not_fit_its_model_is_one_clear_error(enrol) -> None:  # noqa: ANN001
+    db = enrol("misfit")
+    _crash_at_episode(db, 4, human="taker", speed=None, given=frozenset({"human", "speed"}))
+    with Store(db) as store:
+        # what a keyboard session saved over the simulated human's state before this was fixed
+        cp = store.checkpoint("P-RES7")
+        world = {**cp["world"], "human": {"episodes": 3}}
+        store.conn.execute("UPDATE checkpoints SET world_json = ?", (json.dumps(world),))
+    with pytest.raises(StoreError) as err:
+        open_run(RunOptions("P-RES7", db=db, resume=True, autostart=True, given=frozenset()))
+    message = str(err.value)
+    assert "\n" not in message
+    assert "does not fit --world events --human taker" in message and "--fresh-human" in message
