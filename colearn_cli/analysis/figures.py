@@ -109,21 +109,23 @@ def draw_strategies(ax: Any, d: ParticipantData, legend: bool = True) -> None:
             width=0.6,
         )
         bottom = [b + v for b, v in zip(bottom, shares)]
-    _count_labels(ax, d, sets, "successes", "success")
+    _count_labels(ax, d, sets, "successes", ("success", "successes"))
     ax.set_ylabel("share of successes (%)")
     _set_axis(ax, d)
     if legend:
         ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=3, fontsize=8, frameon=False)
 
 
-def _count_labels(ax: Any, d: ParticipantData, sets: list[int], field: str, word: str) -> None:
+def _count_labels(
+    ax: Any, d: ParticipantData, sets: list[int], field: str, word: tuple[str, str]
+) -> None:
     """Above each set's 0-100 % bar, how many episodes it is a share of; room kept for them."""
     for s in sets:
         n = getattr(d.measures[s], field) if s in d.measures else 0
         ax.text(
             s,
             102,
-            f"{n} {word}s" if n != 1 else f"1 {word}",
+            f"{n} {word[n != 1]}",  # (one, many): English plurals are not always +s
             ha="center",
             va="bottom",
             fontsize=8,
@@ -148,7 +150,7 @@ def draw_liability(ax: Any, d: ParticipantData, legend: bool = True) -> None:
     ax.bar(
         sets, human, bottom=robot, color=LIABILITY_COLOURS["human"], width=0.6, label="human liable"
     )
-    _count_labels(ax, d, sets, "failures", "failure")
+    _count_labels(ax, d, sets, "failures", ("failure", "failures"))
     ax.set_ylabel("robot liable (%)")
     right = ax.twinx()  # the human's share reads downwards from the top, as in the thesis
     right.set_ylim(ax.get_ylim())

@@ -149,3 +149,31 @@ def test_a_participant_without_episodes_and_a_flat_table_still_get_every_figure(
         for name in FIGURES:
             _check_figure(out / pid / name)
     assert "P-EMPTY (live)" in (out / "summary.md").read_text(encoding="utf-8")
+
+
+def test_figure_5_counts_successes_in_good_english(study: tuple[Path, list[str]]) -> None:
+    """Above each bar of Figure 5: "1 success", "4 successes" (never "successs")."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from colearn_cli.analysis.figures import draw_liability, draw_strategies
+
+    db, pids = study
+    with Store(db) as store:
+        d = load_participant(store, pids[0])
+    fig, (left, right) = plt.subplots(1, 2)
+    try:
+        draw_strategies(left, d)
+        draw_liability(right, d)
+        labels = [t.get_text() for t in left.texts]
+        failures = [t.get_text() for t in right.texts]
+    finally:
+        plt.close(fig)
+    expected = [
+        f"{n} success" if n == 1 else f"{n} successes"
+        for n in (d.measures[s].successes for s in sorted(d.measures))
+    ]
+    assert labels == expected and not any("successs" in t for t in labels)
+    assert all(t.endswith((" failure", " failures")) for t in failures)
