@@ -38,8 +38,14 @@ FILES: dict[str, dict[str, Column]] = {
     "participants.csv": {
         "kind": Column("code", "live (a person) or simulated (a simulated human model)"),
         "condition": Column("code", "the experimental condition given at enrolment, if any"),
-        "human": Column("code", "simulated human profile or module:Class; empty for a person"),
-        "world": Column("code", "events, pybullet or ros"),
+        "human": Column(
+            "code",
+            "simulated human profile or module:Class, keyboard (a person moving a simulated hand);"
+            " empty for a person at the real robot; a live participant's as its last session ran",
+        ),
+        "world": Column(
+            "code", "events, pybullet or ros; a live participant's as its last session ran"
+        ),
         "protocol": Column(
             "code", "protocol name (protocols/NAME.toml); every value in protocol_values.csv"
         ),

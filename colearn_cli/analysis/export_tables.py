@@ -85,17 +85,34 @@ PARTICIPANT_COLUMNS = (
 )
 
 
-def participant_rows(participants: Sequence[dict[str, Any]]) -> list[tuple]:
+def last_sessions(store: Store, pids: Sequence[str]) -> dict[str, dict[str, Any]]:
+    """Each participant's last session (its world and human), for those that have one."""
+    rows = _query(
+        store,
+        "SELECT participant_id, world, human FROM sessions WHERE participant_id = :pid"
+        " ORDER BY id DESC LIMIT 1",
+        pids,
+    )
+    return {r["participant_id"]: r for r in rows}
+
+
+def participant_rows(
+    participants: Sequence[dict[str, Any]], sessions: dict[str, dict[str, Any]] | None = None
+) -> list[tuple]:
+    """One row a participant; a live one's human and world as its last session ran them."""
     rows = []
     for p in participants:
         values = json.loads(p["protocol_json"])
+        last = (sessions or {}).get(p["id"], {})
+        human = p["human"] if p["human"] is not None else last.get("human")
+        world = p["world"] if p["world"] is not None else last.get("world")
         rows.append(
             (
                 p["id"],
                 p["kind"],
                 p["condition"],
-                p["human"],
-                p["world"],
+                human,
+                world,
                 p["protocol_name"],
                 p["seed"],
                 p["layout"],
@@ -357,7 +374,11 @@ def write_tables(
     def write(name: str, columns: Sequence[str], rows: Iterable[Sequence[Any]]) -> None:
         counts[name] = write_table(out / name, columns, rows, include_free_text)
 
-    write("participants.csv", PARTICIPANT_COLUMNS, participant_rows(participants))
+    write(
+        "participants.csv",
+        PARTICIPANT_COLUMNS,
+        participant_rows(participants, last_sessions(store, pids)),
+    )
     write("protocol_values.csv", PROTOCOL_COLUMNS, protocol_rows(participants))
     write(
         "sessions.csv",

@@ -126,6 +126,9 @@ def list_command(
 ) -> None:
     """List the participants: ID, condition, status, sets finished, episodes.
 
+    Status: enrolled, running (a `colearn run` holds the participant now), interrupted (its run
+    stopped before the end: continue with --resume) or finished.
+
     Example:
 
         colearn participant list --db study.db
@@ -139,10 +142,30 @@ def list_command(
     if not rows:
         typer.echo(f"no participants in {where}", err=True)
         return
-    typer.echo(f"{'ID':<12} {'condition':<16} {'status':<9} {'sets':>4} {'episodes':>8}  enrolled")
-    for r in rows:
+    table = [
+        ("ID", "condition", "status", "sets", "episodes", "enrolled"),
+        *(
+            (
+                r.id,
+                r.condition or "-",
+                r.status,
+                str(r.sets_done),
+                str(r.episodes),
+                _when(r.created_wall),
+            )
+            for r in rows
+        ),
+    ]
+    widths = [max(len(row[i]) for row in table) for i in range(len(table[0]))]
+    right = (False, False, False, True, True, False)  # counts align on their last digit
+    for row in table:
+        cells = [cell.rjust(w) if r else cell.ljust(w) for cell, w, r in zip(row, widths, right)]
+        typer.echo("  ".join(cells).rstrip())
+    if any(r.status == "interrupted" for r in rows):
         typer.echo(
-            f"{r.id:<12} {(r.condition or '-'):<16} {r.status:<9} {r.sets_done:>4} {r.episodes:>8}  {_when(r.created_wall)}"
+            "interrupted: the run stopped without finishing; continue with "
+            "`colearn run --participant ID --resume`",
+            err=True,
         )
 
 

@@ -43,6 +43,21 @@ class ParticipantLock:
         os.write(fd, str(os.getpid()).encode())
         self._fd = fd
 
+    def held(self) -> bool:
+        """Whether a process holds the lock now (a `colearn run` of this participant is alive).
+        Creates nothing: no lock file means nobody holds it."""
+        try:
+            fd = os.open(self.path, os.O_RDONLY)
+        except FileNotFoundError:
+            return False
+        try:
+            fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        except OSError:
+            return True
+        finally:
+            os.close(fd)  # (closing drops a shared lock this took)
+        return False
+
     def release(self) -> None:
         """Let go and remove the file (it names the participant: nothing of a withdrawn
         participant, or of a refused run, stays beside the database)."""

@@ -135,7 +135,7 @@ def summaries(store: Store, *, kind: str | None = None) -> list[ParticipantSumma
                 p["id"],
                 p["kind"],
                 p["condition"],
-                p["status"],
+                _status(store, p),
                 p["protocol_name"],
                 int(sets_done.get(p["id"], 0)),
                 int(episodes.get(p["id"], 0)),
@@ -144,6 +144,20 @@ def summaries(store: Store, *, kind: str | None = None) -> list[ParticipantSumma
             )
         )
     return out
+
+
+#: a participant whose run stopped (a crash, a kill, a closed terminal): `colearn run --resume`
+INTERRUPTED_STATUS: Final = "interrupted"
+
+
+def _status(store: Store, p: dict[str, Any]) -> str:
+    """The stored status, except that `running` with no live `colearn run` holding the
+    participant's lock is `interrupted` (the process that said running is gone)."""
+    from colearn_cli.live.lock import ParticipantLock
+
+    if p["status"] != "running" or p["kind"] != "live" or store.path is None:
+        return str(p["status"])
+    return "running" if ParticipantLock(store.path, p["id"]).held() else INTERRUPTED_STATUS
 
 
 def require(store: Store, pid: str) -> dict[str, Any]:

@@ -131,3 +131,36 @@ def test_withdraw_is_refused_while_the_participant_runs(tmp_path: Path) -> None:
     assert res.exit_code == 2 and "busy" in res.output
     with Store(db) as store:
         assert store.participant("P-AAAA") is not None
+
+
+def test_list_says_interrupted_when_no_run_holds_a_running_participant(tmp_path: Path) -> None:
+    from colearn_cli.live.runner import ParticipantLock
+
+    db = tmp_path / "s.db"
+    _run(db, "add", "P-AAAA")
+    _run(db, "add", "P-CCCCCCCC", "--condition", "a-rather-long-condition-name")
+    with Store(db) as store:  # what a killed run leaves: status running, nobody at it
+        store.set_status("P-AAAA", "running")
+        store.set_status("P-CCCCCCCC", "running")
+    lock = ParticipantLock(db, "P-CCCCCCCC")
+    lock.acquire()  # this one's run is alive
+    try:
+        res = _run(db, "list")
+    finally:
+        lock.release()
+    assert res.exit_code == 0, res.output
+    rows = {line.split()[0]: line for line in res.stdout.splitlines()}
+    assert rows["P-AAAA"].split()[2] == "interrupted"
+    assert rows["P-CCCCCCCC"].split()[2] == "running"
+    assert "--resume" in res.stderr
+    # the columns line up whatever the lengths of the IDs and conditions
+    head, *body = res.stdout.splitlines()
+    status, enrolled = head.index("status"), head.index("enrolled")
+    sets_end, episodes_end = head.index("sets") + 4, head.index("episodes") + 8
+    for line in body:
+        assert line[status - 2 : status] == "  " and line[status] != " ", body
+        assert line[enrolled:].startswith("2") and line[enrolled - 2 : enrolled] == "  ", body
+        assert line[sets_end - 1].isdigit() and line[sets_end] == " ", body
+        assert line[episodes_end - 1].isdigit() and line[episodes_end] == " ", body
+    with Store(db) as store:  # listing changes nothing
+        assert store.participant("P-AAAA")["status"] == "running"

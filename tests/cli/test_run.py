@@ -157,3 +157,17 @@ def test_a_seed_cannot_change_once_the_participant_has_run(db: Path) -> None:
     _begun(db)
     line = _one_error_line(_run(db, "-p", "P-7K3Q", "--resume", "--seed", "8"))
     assert "--seed 8" in line and "leave --seed out" in line
+
+
+def test_participants_csv_says_which_human_and_world_a_live_participant_ran_with(
+    db: Path, tmp_path: Path
+) -> None:
+    import csv
+
+    assert _run(db, "-p", "P-7K3Q").exit_code == 0
+    out = tmp_path / "export"
+    res = runner.invoke(app, ["export", "--db", str(db), "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    with (out / "participants.csv").open() as f:
+        row = next(r for r in csv.DictReader(f) if r["participant"] == "P-7K3Q")
+    assert (row["human"], row["world"], row["kind"]) == ("puller", "events", "live")
