@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -27,9 +27,18 @@ def interview_command(
     show: Annotated[
         bool, typer.Option("--show", help="Print the stored notes as markdown and exit.")
     ] = False,
+    early: Annotated[
+        bool,
+        typer.Option(
+            "--early",
+            help="Take notes before the participant's last set is finished (e.g. a participant who stops early).",
+        ),
+    ] = False,
     db: DbOption = None,
 ) -> None:
     """Take notes on the three interview questions; they are saved as you type.
+
+    The interview comes after the last set: before that it is refused unless --early is given.
 
     Without options the interview screen opens with any notes stored so far, one notes field
     and one follow-up field per question (ctrl+d when done). --from-file imports a markdown
@@ -60,6 +69,8 @@ def interview_command(
                 )
             )
             return
+        if not early:
+            _check_last_set_finished(store, participant)
         if from_file is not None:
             try:
                 text = from_file.read_text(encoding="utf-8")
@@ -82,3 +93,19 @@ def interview_command(
 
         InterviewApp(screen=interview_screen(store, participant)).run()
         typer.echo(f"interview notes for {participant} saved in {store.where}")
+
+
+def _check_last_set_finished(store: Any, participant: str) -> None:
+    """The interview follows the last set (docs/method.md section 1): refuse it before."""
+    import json
+
+    from colearn_cli.errors import UsageError
+
+    row = store.participant(participant)
+    sets = int(json.loads(row["protocol_json"])["sets"])
+    done = {s["set_index"] for s in store.sets(participant) if s["status"] == "finished"}
+    if sets not in done:
+        raise UsageError(
+            f"{participant} has finished {len(done)} of {sets} sets; the interview comes after "
+            f"set {sets} (add --early to take notes now)"
+        )

@@ -154,3 +154,22 @@ def test_a_missing_notes_file_is_refused(study: tuple[Path, str], tmp_path: Path
     db, pid = study
     result = _run(db, "interview", "-p", pid, "--from-file", str(tmp_path / "absent.md"))
     assert result.exit_code == 2 and "cannot read" in result.stderr
+
+
+def test_the_interview_is_refused_before_the_last_set_unless_early(tmp_path: Path) -> None:
+    db = tmp_path / "live.db"
+    assert runner.invoke(app, ["participant", "add", "P-EAR7", "--db", str(db)]).exit_code == 0
+    notes = tmp_path / "notes.md"
+    notes.write_text("# Interview P-EAR7\n\n## Q1\nStopped after set 2.\n", encoding="utf-8")
+    result = _run(db, "interview", "-p", "P-EAR7", "--from-file", str(notes))
+    assert result.exit_code == 2
+    assert result.stderr.strip().splitlines() == [
+        "colearn: error: P-EAR7 has finished 0 of 4 sets; the interview comes after set 4 "
+        "(add --early to take notes now)"
+    ]
+    with Store(db) as store:
+        assert qs.interview_notes(store, "P-EAR7") == {}
+    result = _run(db, "interview", "-p", "P-EAR7", "--from-file", str(notes), "--early")
+    assert result.exit_code == 0, result.output
+    with Store(db) as store:
+        assert qs.interview_notes(store, "P-EAR7")
