@@ -1,0 +1,80 @@
+"""The `colearn` command as a whole: usage errors are one line, help fits 80 columns, and the
+libraries' log messages stay quiet unless --verbose."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+from typer.main import get_command
+from typer.testing import CliRunner
+
+from colearn_cli.cli.main import app, reflow
+
+runner = CliRunner()
+
+
+def _one_line(res) -> str:  # noqa: ANN001
+    assert res.exit_code == 2, res.output
+    assert res.stdout == ""
+    lines = res.stderr.splitlines()
+    assert len(lines) == 1, res.stderr
+    assert lines[0].startswith("colearn: error: ")
+    return lines[0]
+
+
+def test_a_bad_option_value_is_one_line_and_exit_2() -> None:
+    line = _one_line(runner.invoke(app, ["run", "-p", "P-7K3Q", "--speed", "abc"]))
+    assert "'--speed'" in line and "colearn run --help" in line
+
+
+def test_an_unknown_option_or_command_is_one_line_and_exit_2() -> None:
+    assert "--bogus" in _one_line(runner.invoke(app, ["run", "--bogus"]))
+    assert "nosuch" in _one_line(runner.invoke(app, ["nosuch"]))
+    assert "Missing option" in _one_line(runner.invoke(app, ["run"]))
+
+
+def test_colearn_alone_prints_its_help() -> None:
+    res = runner.invoke(app, [])
+    assert res.exit_code == 0 and "Usage: colearn" in res.output
+
+
+def test_help_paragraphs_are_reflowed_and_examples_kept() -> None:
+    text = "First line\nof a paragraph.\n\nExample:\n\n    colearn run -p P-7K3Q\n    colearn run --resume"
+    assert reflow(text) == (
+        "First line of a paragraph.\n\nExample:\n\n    colearn run -p P-7K3Q\n    colearn run --resume"
+    )
+
+
+def test_every_help_fits_80_columns_without_ragged_lines() -> None:
+    too_wide, ragged = [], []
+
+    def walk(cmd, path):  # noqa: ANN001
+        res = runner.invoke(app, [*path, "--help"], env={"COLUMNS": "80"}, terminal_width=80)
+        assert res.exit_code == 0, path
+        too_wide.extend(f"{' '.join(path)}: {l}" for l in res.output.splitlines() if len(l) > 80)
+        for sub in getattr(cmd, "commands", {}).values():
+            help_text = sub.help or ""
+            for block in help_text.split("\n\n"):
+                if "\n" in block and not block.startswith((" ", "\t")) and "\n " not in block:
+                    ragged.append(f"{' '.join([*path, sub.name])}: {block[:40]!r}")
+            walk(sub, [*path, sub.name])
+
+    walk(get_command(app), [])
+    assert not too_wide, "\n".join(too_wide)
+    assert not ragged, "\n".join(ragged)
+
+
+def _log_a_library_warning(*args: str) -> subprocess.CompletedProcess:
+    code = (
+        "import logging, sys\n"
+        "from colearn_cli.cli.main import quiet_libraries\n"
+        f"quiet_libraries({'--verbose' in args})\n"
+        "logging.getLogger('twisted').warning('dropping connection to peer tcp:127.0.0.1:9090')\n"
+    )
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+
+
+def test_library_log_messages_are_quiet_unless_verbose() -> None:
+    assert _log_a_library_warning().stderr == ""
+    assert "dropping connection to peer" in _log_a_library_warning("--verbose").stderr
