@@ -12,12 +12,9 @@ from typer.core import TyperGroup
 
 
 def _click_errors() -> tuple[type[Exception], type[Exception], type[BaseException]]:
-    """(UsageError, NoArgsIsHelpError, Abort) of the click that Typer runs on (a vendored copy
-    in recent Typer, click itself in older ones)."""
-    try:
-        from typer._click.exceptions import NoArgsIsHelpError, UsageError
-    except ImportError:  # pragma: no cover - Typer before it vendored click
-        from click.exceptions import NoArgsIsHelpError, UsageError  # type: ignore[no-redef]
+    """(UsageError, NoArgsIsHelpError, Abort) of the click that Typer runs on (its own copy)."""
+    from typer._click.exceptions import NoArgsIsHelpError, UsageError
+
     return UsageError, NoArgsIsHelpError, typer.Abort
 
 
@@ -58,13 +55,16 @@ class ColearnGroup(TyperGroup):
         prog_name: str | None = None,
         complete_var: str | None = None,
         standalone_mode: bool = True,
+        windows_expand_args: bool = True,
         **extra: Any,
     ) -> Any:
         if not standalone_mode:
-            return super().main(args, prog_name, complete_var, standalone_mode, **extra)
+            return super().main(
+                args, prog_name, complete_var, standalone_mode, windows_expand_args, **extra
+            )
         usage_error, no_args, abort = _click_errors()
         try:
-            code = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+            code = super().main(args, prog_name, complete_var, False, windows_expand_args, **extra)
         except no_args as exc:
             exc.show()  # type: ignore[attr-defined]  # `colearn` alone: the help
             sys.exit(0)
