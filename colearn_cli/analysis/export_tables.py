@@ -87,13 +87,8 @@ PARTICIPANT_COLUMNS = (
 
 def last_sessions(store: Store, pids: Sequence[str]) -> dict[str, dict[str, Any]]:
     """Each participant's last session (its world and human), for those that have one."""
-    rows = _query(
-        store,
-        "SELECT participant_id, world, human FROM sessions WHERE participant_id = :pid"
-        " ORDER BY id DESC LIMIT 1",
-        pids,
-    )
-    return {r["participant_id"]: r for r in rows}
+    sql = "SELECT participant_id, world, human FROM sessions WHERE participant_id = :pid"
+    return {r["participant_id"]: r for r in _query(store, sql + " ORDER BY id DESC LIMIT 1", pids)}
 
 
 def participant_rows(
@@ -374,11 +369,8 @@ def write_tables(
     def write(name: str, columns: Sequence[str], rows: Iterable[Sequence[Any]]) -> None:
         counts[name] = write_table(out / name, columns, rows, include_free_text)
 
-    write(
-        "participants.csv",
-        PARTICIPANT_COLUMNS,
-        participant_rows(participants, last_sessions(store, pids)),
-    )
+    last = last_sessions(store, pids)
+    write("participants.csv", PARTICIPANT_COLUMNS, participant_rows(participants, last))
     write("protocol_values.csv", PROTOCOL_COLUMNS, protocol_rows(participants))
     write(
         "sessions.csv",

@@ -5,7 +5,6 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated
 
-import numpy as np
 import typer
 
 from colearn_cli.cli.common import fail, handle_errors
@@ -76,6 +75,8 @@ def calibrate_command(
 
         colearn calibrate --hardware iiwa_stack --out protocols/hardware/mylab.toml --margin 0.02
     """
+    import numpy as np
+
     from colearn_cli.worlds.base import WorldError
     from colearn_cli.worlds.calibration import (
         CalibrationError,

@@ -8,7 +8,7 @@ from typing import Annotated
 import typer
 
 from colearn_cli.cli.common import DbOption, ProtocolOption, handle_errors
-from colearn_cli.live.participants import ID_PATTERN
+from colearn_cli.live.ids import ID_PATTERN
 
 PRIVACY = (
     "The database holds no names or contact data: only pseudonymous IDs (like P-7K3Q). "

@@ -78,3 +78,18 @@ def _log_a_library_warning(*args: str) -> subprocess.CompletedProcess:
 def test_library_log_messages_are_quiet_unless_verbose() -> None:
     assert _log_a_library_warning().stderr == ""
     assert "dropping connection to peer" in _log_a_library_warning("--verbose").stderr
+
+
+def _imported_after(code: str) -> set[str]:
+    probe = (
+        f"import sys\n{code}\n"
+        "print(' '.join(m for m in ('sqlite_utils', 'pandas', 'numpy', 'textual', 'pybullet')"
+        " if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    return set(out.stdout.split())
+
+
+def test_the_cli_imports_only_what_a_command_uses() -> None:
+    # building the app (what `colearn --help` does) touches no store, numpy or UI library
+    assert _imported_after("import colearn_cli.cli.main") == set()
