@@ -125,3 +125,35 @@ def test_study_options_that_conflict_are_refused_and_write_nothing(tmp_path: Pat
     assert res.exit_code == 2 and "leave out --condition and --protocol" in res.output
     with Store(db) as store:
         assert store.participants() == []
+
+
+def test_two_enrolments_at_once_get_one_order_after_the_other(tmp_path: Path):
+    import threading
+    import time
+
+    from colearn_cli.core.design import load_study
+    from colearn_cli.store.assignments import enrol_in_study
+
+    db = tmp_path / "s.db"
+    design = load_study("personalities")
+    got: dict[str, object] = {}
+    with Store(db) as first:
+        Store(db).close()  # the schema exists before the second connection opens
+
+        def second() -> None:
+            with Store(db) as store:
+                try:
+                    got["b"] = enrol_in_study(store, design, "P-LK2A", layout="phase27")[0]
+                except Exception as exc:  # noqa: BLE001 - reported below
+                    got["error"] = exc
+
+        with first.atomic():
+            a, _ = enrol_in_study(first, design, "P-LK1A", layout="phase27")
+            t = threading.Thread(target=second)
+            t.start()
+            time.sleep(0.3)  # the other enrolment begins while this one is not committed yet
+        t.join(10)
+    assert "error" not in got, got.get("error")
+    b = got["b"]
+    assert (a.sequence, a.order_index) == (1, 0)
+    assert (b.sequence, b.order_index) == (2, 1)  # type: ignore[attr-defined]
