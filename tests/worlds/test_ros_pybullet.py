@@ -36,7 +36,7 @@ FASTER = 3.0
 
 
 def play(human, pol, monkeypatch):
-    import colearn_cli.worlds.pybullet as pbm
+    import colearn_cli.worlds.pybullet_motion as pbm
     from tests.worlds.pybullet_lab import PyBulletLab
 
     monkeypatch.setattr(pbm, "JOINT_SPEED", pbm.JOINT_SPEED * FASTER)

@@ -1,0 +1,268 @@
+"""The simulated person in the PyBullet scene: a human hand driven by a HumanModel's intent,
+and the person's secondary task (the button, the asteroid).
+
+The hand is a dynamic body pulled towards its target pose by a force-limited constraint at
+bounded speed, so it collides and pushes; a grasp is a constraint to the object created when
+the hand touches it. The HumanModel hears of a perceived change after its reaction time (as
+in worlds/events.py) and again whenever its intent asks to reconsider.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+from colearn_cli.core.humans import Intent, Perception
+from colearn_cli.core.signals import BUTTON, RUNNING, Signals, detect
+from colearn_cli.worlds.pybullet_kinematics import HANDOVER_TCP
+from colearn_cli.worlds.pybullet_scene import (
+    CATCH_BELOW,
+    CONTROL_DT,
+    HUMAN_FORCE_N,
+    HUMAN_GRIP_N,
+    HUMAN_HALF,
+    HUMAN_SPEED,
+    HUMAN_TURN,
+    MISS_M,
+    OBJECT_HALF,
+    PULL_M,
+    SIDE_GAP,
+    clamp,
+    human_quat,
+)
+
+if TYPE_CHECKING:
+    from colearn_cli.worlds.pybullet import PyBulletWorld
+
+
+class HumanPuppet:
+    """The human hand and the secondary task of one simulated participant."""
+
+    def __init__(self, world: PyBulletWorld) -> None:
+        self.world = world
+        self.scene = world.scene
+        self.motions = world.motions
+        self.reset()
+
+    def reset(self) -> None:
+        self.intent = Intent(hand_in_ws=False, hold_button=True)
+        self.hand_cmd: tuple[float, float, float] = self.scene.rest
+        self.hand_roll = math.pi
+        self.grip_anchor: tuple[float, float, float] | None = None
+        self.catch_offset = 0.0
+        self.stage = BUTTON
+        self.t0 = math.inf
+        self.tracking = True
+        self.lost_since: float | None = None
+        self.failed = False
+        self.consult_at = math.inf
+        self.last_seen: tuple | None = None
+
+    def begin(self, t: float, idle_s: float = 0.0) -> None:
+        """A new episode at `t`: the person's plan, where their hand will wait, the button stage
+        (pressed after `idle_s` and a reaction, released after hold_seconds and a reaction)."""
+        w = self.world
+        w.human.begin_episode(w.human_rng)
+        # the human's own handover spot in the workspace, where the hand goes before the robot comes
+        lo, hi = w.rules.workspace.lo, w.rules.workspace.hi
+        spot = (
+            0.62 + w.rng.uniform(-0.04, 0.04),
+            w.rng.uniform(-0.08, 0.08),
+            0.80 + w.rng.uniform(-0.04, 0.04),
+        )
+        self.spot = clamp(spot, tuple(a + 0.05 for a in lo), tuple(b - 0.05 for b in hi))
+        # a palm held up beneath the object fumbles the catch with the human's 1 - catch_skill (as
+        # the event world samples a catch): as the robot opens fully, the hand drifts off to one
+        # side, where the falling object misses it
+        skill = float(getattr(w.human, "catch_skill", 0.9))
+        miss = w.rng.random() >= skill
+        self.catch_offset = (MISS_M if w.rng.random() < 0.5 else -MISS_M) if miss else 0.0
+        down = w.human.reaction_time(w.human_rng)
+        self.release_at = (
+            t + idle_s + down + w.protocol.hold_seconds + w.human.reaction_time(w.human_rng)
+        )
+
+    def within_reach(self) -> bool:
+        """The human reaches for the object once the robot has brought it (as in worlds/events.py),
+        or when it lies free in the open hand."""
+        return self.motions.arrived or self.scene.grip is None
+
+    def drive(self) -> None:
+        """Move the human hand's target towards what the intent asks, at bounded speed."""
+        intent, scene, motions = self.intent, self.scene, self.motions
+        hand_in = intent.hand_in_ws and self.stage == RUNNING
+        palm_up = intent.palm_up
+        reach_x = OBJECT_HALF + HUMAN_HALF[0]  # palm centre to object centre, fingertips touching
+        if scene.human_grip is not None and self.grip_anchor is not None:
+            ax, ay, az = self.grip_anchor
+            target = (ax + PULL_M, ay, az) if intent.pull else (ax, ay, az)
+        elif hand_in and intent.grasp and self.within_reach():
+            # reach for the object's face on the person's side: level with it first, then in;
+            # where the robot still holds it, aim at where the arm carries it (a pushed hand
+            # must not be chased)
+            if scene.grip is not None:
+                rx, ry, rz = scene.carried[0]
+            else:
+                rx, ry, rz = scene.pose(scene.object)[0]
+            level = math.hypot(self.hand_cmd[1] - ry, self.hand_cmd[2] - rz) < 0.005
+            target = (rx + reach_x + (0.002 if level else SIDE_GAP), ry, rz)
+        elif hand_in and motions.arrived:  # the arm is there, still
+            tx, ty, tz = motions.handover or HANDOVER_TCP
+            fumble = self.catch_offset if motions.closure_target == 0.0 else 0.0
+            target = (
+                (tx, ty + fumble, tz - CATCH_BELOW)
+                if palm_up
+                else (tx + reach_x + SIDE_GAP, ty, tz)
+            )
+        elif hand_in:
+            target = self.spot
+        else:
+            target = scene.rest
+        roll_target = 0.0 if palm_up else math.pi
+        # out along x (towards the person) first, in along x last: the hand goes round the
+        # robot's hand instead of through it
+        cx, cy, cz = self.hand_cmd
+        if target[0] > cx + 1e-3:
+            target = (target[0], cy, cz)
+        elif math.hypot(target[1] - cy, target[2] - cz) > 1e-3:
+            target = (cx, target[1], target[2])
+        dx, dy, dz = target[0] - cx, target[1] - cy, target[2] - cz
+        dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+        droll = roll_target - self.hand_roll
+        if dist < 1e-6 and abs(droll) < 1e-6:
+            return
+        step = HUMAN_SPEED * CONTROL_DT
+        if dist <= step:
+            self.hand_cmd = (float(target[0]), float(target[1]), float(target[2]))
+        else:
+            f = step / dist
+            self.hand_cmd = (cx + dx * f, cy + dy * f, cz + dz * f)
+        turn = HUMAN_TURN * CONTROL_DT
+        self.hand_roll = (
+            roll_target if abs(droll) <= turn else self.hand_roll + math.copysign(turn, droll)
+        )
+        scene._pb.changeConstraint(
+            scene.driver,
+            self.hand_cmd,
+            jointChildFrameOrientation=human_quat(self.hand_roll),
+            maxForce=HUMAN_FORCE_N,
+            physicsClientId=scene.cid,
+        )
+
+    def grasp(self) -> None:
+        """The human grasps what the hand touches, and lets go when the intent says so."""
+        scene = self.scene
+        pb, cid = scene._pb, scene.cid
+        wants = self.intent.grasp and self.intent.hand_in_ws and self.stage == RUNNING
+        if wants and scene.human_grip is None and self.within_reach():
+            if pb.getContactPoints(
+                scene.human_hand, scene.object, physicsClientId=cid
+            ) or pb.getClosestPoints(scene.human_hand, scene.object, 0.004, physicsClientId=cid):
+                hp, ho = scene.pose(scene.human_hand)
+                op, oo = scene.pose(scene.object)
+                ip, io = pb.invertTransform(hp, ho)
+                rp, ro = pb.multiplyTransforms(ip, io, op, oo)
+                scene.human_grip = pb.createConstraint(
+                    scene.human_hand,
+                    -1,
+                    scene.object,
+                    -1,
+                    pb.JOINT_FIXED,
+                    (0, 0, 0),
+                    rp,
+                    (0, 0, 0),
+                    parentFrameOrientation=ro,
+                    physicsClientId=cid,
+                )
+                pb.changeConstraint(scene.human_grip, maxForce=HUMAN_GRIP_N, physicsClientId=cid)
+                self.grip_anchor = tuple(hp)
+        elif not wants and scene.human_grip is not None:
+            scene.release_human_grip()
+            self.grip_anchor = None
+
+    def task(self, t: float, ticks: int, every: int) -> None:
+        """The secondary task after a tick at `t`: the button released, the asteroid lost; the
+        person is asked every `every` ticks whether anything they perceive has changed."""
+        if self.stage == BUTTON and t >= self.release_at - 1e-9:
+            self.stage = RUNNING
+            self.t0 = t
+            self.consult()
+        elif self.stage == RUNNING:
+            if (
+                self.lost_since is not None
+                and t - self.lost_since > self.world.protocol.track_grace_seconds
+            ):
+                self.failed = True
+            if ticks % every == 0:
+                self.watch()
+
+    def perception(self, sig: Signals) -> Perception:
+        w, motions = self.world, self.motions
+        det = detect(sig, w.rules)
+        running = self.stage == RUNNING
+        t = w.now() - self.t0 if running else -1.0
+        episode = w.protocol.episode_seconds
+        grasping = self.scene.human_grip is not None
+        return Perception(
+            t=t,
+            time_left=max(0.0, episode - t) if running else episode,
+            robot_location=motions.loc,
+            robot_orientation=motions.orient,
+            closure=motions.closure,
+            object_state=det.object_state,
+            object_falling=self._falling(sig),
+            hand_in_ws=det.hand_in_ws,
+            palm_up=det.palm_up,
+            grasping=grasping,
+            pulling=grasping and self.intent.pull,
+            task_stage=self.stage,
+        )
+
+    def _falling(self, sig: Signals) -> bool:
+        if sig.object_contacts:
+            return False
+        scene = self.scene
+        v, _ = scene._pb.getBaseVelocity(scene.object, physicsClientId=scene.cid)
+        return v[2] < -0.1
+
+    def watch(self) -> None:
+        """A perceived change reaches the human after a reaction time (as in worlds/events.py);
+        `reconsider_after` asks again on the human's own schedule."""
+        w = self.world
+        p = self.perception(w.signals())
+        seen = (
+            p.robot_location,
+            p.robot_orientation,
+            round(p.closure, 1),
+            p.object_state,
+            p.object_falling,
+            p.hand_in_ws,
+            p.palm_up,
+            p.grasping,
+            p.pulling,
+            p.task_stage,
+        )
+        now = w.now()
+        if seen != self.last_seen:
+            self.last_seen = seen
+            when = now + w.human.reaction_time(w.human_rng)
+            if when < self.consult_at or self.consult_at <= now:
+                self.consult_at = when
+        if now >= self.consult_at - 1e-9:
+            self.consult_at = math.inf
+            self.consult(p)
+
+    def consult(self, perception: Perception | None = None) -> None:
+        w = self.world
+        p = perception or self.perception(w.signals())
+        intent = w.human.act(p, p.t)
+        self.intent = intent
+        now = w.now()
+        if intent.tracking != self.tracking:
+            self.tracking = intent.tracking
+            self.lost_since = None if intent.tracking else now
+        if intent.reconsider_after is not None:
+            when = now + max(intent.reconsider_after, 1e-3)
+            if when < self.consult_at:
+                self.consult_at = when
+        w.invalidate()
