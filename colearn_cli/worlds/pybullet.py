@@ -159,6 +159,7 @@ class PyBulletWorld(World):
             0.0  # wall seconds spent inside stepSimulation (the benchmark's baseline)
         )
         self._t = 0.0
+        self._idle_until = 0  # the control tick at which the robot is home after a reset
         self._sig: Signals | None = None
         self.motions = Motions(self.scene, protocol, self.rules)
         self.hand = HumanPuppet(self)
@@ -173,11 +174,20 @@ class PyBulletWorld(World):
         self.motions.reset()
         self.hand.reset()
         self._sig = None
-        self.hand.begin(self._t)
+        # the robot goes back home and takes the object (reset_seconds, as in the event world);
+        # the scene rests at home meanwhile, so that time passes without stepping the physics
+        reset_s = self.protocol.reset_seconds
+        self._idle_until = self._ticks + math.ceil(reset_s / CONTROL_DT - 1e-6)
+        self.hand.begin(self._t, idle_s=reset_s)
         return self.signals()
 
     def now(self) -> float:
         return self._t
+
+    @property
+    def ticks(self) -> int:
+        """Control ticks since the world was built (the world's clock, exactly)."""
+        return self._ticks
 
     def start(self, action: str) -> None:
         self._sig = None
@@ -192,6 +202,17 @@ class PyBulletWorld(World):
         sig = self.signals()
         if until(sig):
             return sig
+        idle = min(ticks, self._idle_until - self._ticks)
+        if idle > 0:  # the reset: nothing moves, the human waits for the robot to be home
+            self._ticks += idle
+            self._t = self._ticks * CONTROL_DT
+            ticks -= idle
+            self._sig = None
+            if self.realtime:
+                time.sleep(max(0.0, (self._t - sim0) - (time.monotonic() - wall0)))
+            sig = self.signals()
+            if until(sig):
+                return sig
         clock = time.perf_counter
         for _ in range(ticks):
             self.motions.control(self._t)

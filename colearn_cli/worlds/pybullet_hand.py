@@ -52,6 +52,7 @@ class HumanPuppet:
         self.catch_offset = 0.0
         self.stage = BUTTON
         self.t0 = math.inf
+        self.tick0 = 0  # the control tick at which the episode clock started
         self.tracking = True
         self.lost_since: float | None = None
         self.failed = False
@@ -185,7 +186,7 @@ class HumanPuppet:
         person is asked every `every` ticks whether anything they perceive has changed."""
         if self.stage == BUTTON and t >= self.release_at - 1e-9:
             self.stage = RUNNING
-            self.t0 = t
+            self.t0, self.tick0 = t, ticks
             self.consult()
         elif self.stage == RUNNING:
             if (
@@ -200,7 +201,8 @@ class HumanPuppet:
         w, motions = self.world, self.motions
         det = detect(sig, w.rules)
         running = self.stage == RUNNING
-        t = w.now() - self.t0 if running else -1.0
+        # episode time counted in ticks: exact, where now - t0 loses digits late in a study
+        t = (w.ticks - self.tick0) * CONTROL_DT if running else -1.0
         episode = w.protocol.episode_seconds
         grasping = self.scene.human_grip is not None
         return Perception(

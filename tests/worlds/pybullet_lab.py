@@ -53,8 +53,10 @@ class PyBulletLab:
         from colearn_cli.worlds.pybullet import CONTROL_DT, make_pybullet_world
 
         self.server, self.hw = server, hw
+        # the ROS world brings the robot home itself: the lab's physics adds no reset time
+        physics = protocol.with_overrides({"reset_seconds": 0.0})
         self.pb = make_pybullet_world(
-            protocol, human, np.random.default_rng(seed), human_rng=np.random.default_rng(seed + 1)
+            physics, human, np.random.default_rng(seed), human_rng=np.random.default_rng(seed + 1)
         )
         self.dt = CONTROL_DT
         self.setpoint = np.array(hw["poses.home_position"], float)

@@ -127,9 +127,10 @@ def test_the_episode_clock_starts_when_the_bar_is_full_and_the_button_released(w
     world.human = Absent()
     t_reset = world.reset().t
     sig = world.advance(lambda s: s.task.stage == RUNNING, 30.0)
-    # pressed after a reaction, held for hold_seconds, released after another reaction
-    assert sig.t - t_reset >= P.hold_seconds
-    assert sig.t - t_reset <= P.hold_seconds + 2.0
+    # the robot home (reset_seconds, as in the event world), the button pressed after a
+    # reaction, held for hold_seconds, released after another reaction
+    assert sig.t - t_reset >= P.reset_seconds + P.hold_seconds
+    assert sig.t - t_reset <= P.reset_seconds + P.hold_seconds + 2.0
 
 
 def test_a_motion_takes_simulated_time_and_reports_completion(world):
