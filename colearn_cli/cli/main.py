@@ -138,6 +138,7 @@ COMMANDS: tuple[str, ...] = (
     "doctor",
     "snapshot",
     "study",
+    "profiles",
 )
 
 for _name in COMMANDS:

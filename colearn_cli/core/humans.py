@@ -1,169 +1,117 @@
-"""Simulated participants: the HumanModel contract and the learning human profiles."""
+"""Simulated participants: the HumanModel contract and the six built-in profiles, one a thesis team.
+
+The contract lives in core/human_model.py, the learning human in core/human_profiles.py; this
+module names the profiles. Each stands for one of the six teams of the thesis' results
+(section V); protocols/profiles/thesis_teams.toml writes that team's pattern down as checks,
+and `colearn profiles check` runs them. The mistake chances and the moments of a change of
+mind were chosen by bench/calibrate_profiles.py (a seeded search; docs/profiles.md).
+"""
 
 from __future__ import annotations
 
-from abc import ABC, abstractmethod
-from dataclasses import dataclass
-from typing import Any, Final
+from colearn_cli.core.human_model import (
+    AT_HUMAN,
+    HOME,
+    MOVING,
+    HumanModel,
+    Intent,
+    Perception,
+)
+from colearn_cli.core.human_profiles import (
+    CATCH,
+    PULL,
+    STRATEGIES,
+    TAKE,
+    LearningHuman,
+    Profile,
+)
 
-import numpy as np
-
-# Where the robot hand is, as a person at the table sees it.
-HOME: Final = "home"
-MOVING: Final = "moving"
-AT_HUMAN: Final = "at_human"
-
-
-@dataclass(frozen=True, slots=True)
-class Perception:
-    """What a person at the table sees and feels at one instant."""
-
-    t: float  # seconds since the episode clock started (negative in the button stage)
-    time_left: float  # seconds left on the episode clock
-    robot_location: str  # home | moving | at_human
-    robot_orientation: str | None  # None, "drop" (robot palm down) or "serve" (palm up)
-    closure: float  # how closed the robot hand is: 1 closed .. 0 open
-    object_state: str  # one of core.signals' object states
-    object_falling: bool
-    hand_in_ws: bool  # the human's own hand, as the human knows it
-    palm_up: bool
-    grasping: bool
-    pulling: bool
-    task_stage: str  # button | running | done
-
-
-@dataclass(frozen=True, slots=True)
-class Intent:
-    """What the human means to do now; the world turns it into motion over time."""
-
-    hand_in_ws: bool = False
-    palm_up: bool = True
-    grasp: bool = False
-    pull: bool = False
-    tracking: bool = True  # keeps tracking the asteroid with the other hand
-    hold_button: bool = True  # keeps the button pressed (button stage only)
-    #: ask me again after this many seconds even if nothing changes (None: only on change)
-    reconsider_after: float | None = None
-
-
-class HumanModel(ABC):
-    """A simulated participant who learns from the shared score.
-
-    A live participant is not a HumanModel: in a live study the world senses the real
-    person. Worlds call `act` whenever the perception changes (after the model's reaction
-    time) and when `reconsider_after` has passed.
-    """
-
-    #: the profile's name, as `colearn simulate --profile` takes it
-    name: str = "human"
-    #: one line for `colearn simulate --list-profiles`
-    description: str = ""
-
-    @abstractmethod
-    def begin_episode(self, rng: np.random.Generator) -> None:
-        """A new episode: choose this episode's strategy and hand pose (may use `rng`)."""
-
-    @abstractmethod
-    def act(self, perception: Perception, t: float) -> Intent:
-        """The intent given what the human perceives at episode time `t`."""
-
-    @abstractmethod
-    def end_episode(self, score: float) -> None:
-        """Learn from the shared score of the episode just ended (+10..+30 or -10)."""
-
-    def reaction_time(self, rng: np.random.Generator) -> float:
-        """Seconds between a change the human perceives and the human's response."""
-        return 0.3
-
-    @property
-    def strategy(self) -> str | None:
-        """The strategy the human is trying in this episode (for logs), if it has one."""
-        return None
-
-    def state_dict(self) -> dict[str, Any]:
-        """What the model has learned, as plain data, so that a resumed study continues."""
-        return {}
-
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        return None
-
-
-# ---------------------------------------------------------------------------------------
-# The built-in profiles: learning humans that resemble the thesis' six teams in kind.
-# ---------------------------------------------------------------------------------------
-
-CATCH = "catch"  # hand under the object, palm up, waits to be given it (pairs with S1)
-PULL = "pull"  # grasps and pulls until the robot lets go (pairs with S2)
-TAKE = "take"  # waits for a half-open hand and takes the object out (pairs with S3)
-STRATEGIES = (CATCH, PULL, TAKE)
-
-
-@dataclass(frozen=True)
-class Profile:
-    """How one kind of participant behaves and learns. Times in seconds."""
-
-    name: str
-    description: str
-    strategies: tuple[str, ...] = STRATEGIES
-    prior: tuple[tuple[str, float], ...] = ()  # initial value of (strategy/palm) arms
-    learning_rate: float = 0.2  # value += lr * (score - value)
-    temperature: float = 3.0  # softmax over arm values, in score points
-    min_temperature: float = 1.0
-    temperature_decay: float = 0.97  # per episode: the person settles
-    reaction_mean: float = 0.35
-    reaction_sd: float = 0.1
-    enter_delay: tuple[float, float] = (0.3, 1.5)  # hand into the workspace after the start
-    lapse_rate: float = 0.03  # chance per episode of losing the asteroid
-    lapse_decay: float = 1.0  # lapse_rate multiplies by this each episode (practice)
-    lapse_s: tuple[float, float] = (0.5, 2.5)
-    catch_skill: float = 0.9  # chance of catching a dropped object with the palm beneath it
-    patience_s: float | None = 5.0  # at the human, still closed this long: pull (None: never)
-    switch_after: int | None = None  # episodes before the switcher turns to pulling
-    never_grasps_uninvited: bool = False  # takes the object only once the robot released it
-    fidget: float = 0.0  # chance per consultation of turning the palm for no reason
-
-
-def _arms(strategies: tuple[str, ...]) -> tuple[tuple[str, bool], ...]:
-    return tuple((s, up) for s in strategies for up in (True, False))
-
-
-def _arm_name(arm: tuple[str, bool]) -> str:
-    return f"{arm[0]}/{'up' if arm[1] else 'down'}"
-
+# Set 3 of the thesis protocol begins near episode 45 and set 4 near episode 67 (about 22
+# episodes a set): the changes of mind the thesis places there are given in episodes.
+SET3: int = 48
+SET4: int = 70
+#: the people of teams B, D and F found the object by touch while their eyes stayed on the
+#: asteroid (thesis V-E): slower to respond to what the robot does than one who looks
+TACTILE_REACTION_S: float = 0.5
+#: a change of mind between the last two sets shows in set 4 once the robot has followed it
+LATE_SET3: int = SET4 - 4
 
 PROFILES: dict[str, Profile] = {
     p.name: p
     for p in (
         Profile(
             "trainer",
-            "wants to train the robot to let go: holds a palm up and waits; never takes without permission",
+            "team A: catches only what the robot lets go, never takes without permission; from "
+            "set 3 keeps a palm down to teach the robot to serve it",
+            team="A",
             strategies=(CATCH,),
-            prior=(("catch/up", 12.0), ("catch/down", 4.0)),
+            prior=(("catch/up", 12.0), ("catch/down", 9.0)),
             learning_rate=0.25,
             temperature=2.0,
             patience_s=None,
             never_grasps_uninvited=True,
+            adapts_palm_until=SET3,
+            lapse_rate=0.05,
+            absent=0.1,
+            late=0.15,
+            early_release=0.15,
+            practice=0.97,
         ),
         Profile(
             "puller",
-            "prefers pulling: grasps the object and pulls until the robot lets go",
-            prior=(("pull/down", 14.0), ("pull/up", 10.0), ("catch/up", 4.0), ("take/down", 6.0)),
+            "team B: catching does not work for this person; pulls the object, and in the last "
+            "set prefers to take it from a half-open hand",
+            team="B",
+            strategies=(PULL, TAKE),
+            prior=(("pull/down", 14.0), ("pull/up", 6.0), ("take/down", 6.0), ("take/up", 2.0)),
             learning_rate=0.2,
             temperature=2.5,
             patience_s=2.0,
+            takes_from_open_palm=False,
+            reaction_mean=TACTILE_REACTION_S,
+            pulls_closed_only=True,
+            prefer_after=LATE_SET3,
+            prefer=TAKE,
+            lapse_rate=0.05,
+            absent=0.06,
+            late=0.12,
+            early_release=0.12,
+            fumble=0.08,
+            yank=0.12,
+            practice=0.98,
         ),
         Profile(
             "taker",
-            "takes the object from a half-open hand; pulls only when the robot keeps it closed long",
-            prior=(("take/down", 14.0), ("take/up", 10.0), ("catch/up", 6.0), ("pull/down", 4.0)),
+            "team F: takes the object from a half-open hand, by feel; in the last set prefers to "
+            "pull; loses the asteroid often at first",
+            team="F",
+            strategies=(TAKE, PULL),
+            # appendix B, Figure B.6: the palm down (never up from set 3 on)
+            palms=(False,),
+            prior=(("take/down", 14.0), ("pull/down", 6.0)),
             learning_rate=0.2,
             temperature=2.5,
             patience_s=6.0,
+            takes_from_open_palm=False,
+            reaction_mean=TACTILE_REACTION_S,
+            prefer_after=LATE_SET3,
+            prefer=PULL,
+            lapse_rate=0.2,
+            absent=0.06,
+            late=0.12,
+            early_release=0.12,
+            fumble=0.06,
+            yank=0.1,
+            practice=0.98,
         ),
         Profile(
             "overloaded",
-            "often loses the asteroid (the secondary task), reacts late and learns slowly",
-            prior=(("catch/up", 8.0), ("pull/down", 8.0), ("take/down", 8.0)),
+            "team C: overloaded by the asteroid: loses it often, comes late or not at all, palm "
+            "always up, never takes uninvited, and does not improve",
+            team="C",
+            strategies=(CATCH, PULL),
+            palms=(True,),
+            prior=(("catch/up", 8.0), ("pull/up", 8.0)),
             learning_rate=0.05,
             temperature=4.0,
             min_temperature=2.0,
@@ -171,184 +119,70 @@ PROFILES: dict[str, Profile] = {
             reaction_mean=0.7,
             reaction_sd=0.25,
             enter_delay=(0.8, 4.0),
+            catch_skill=0.95,
+            never_grasps_uninvited=True,
             lapse_rate=0.45,
-            lapse_decay=0.99,
-            catch_skill=0.7,
+            absent=0.1,
+            late=0.1,
+            early_release=0.2,
+            fumble=0.25,
+            yank=0.2,
+            practice=1.0,
         ),
         Profile(
             "switcher",
-            "learns fast, then fails on purpose (lets released objects fall) to train the robot to wait for a pull",
-            prior=(("catch/up", 12.0), ("take/down", 8.0), ("pull/down", 6.0)),
+            "team D: learns faster than the robot; in the last set fails on purpose (lets go of "
+            "anything but a release on a pull) to train the robot to wait for a pull",
+            team="D",
+            strategies=(TAKE, PULL),
+            prior=(("take/up", 12.0), ("pull/up", 10.0), ("take/down", 6.0), ("pull/down", 6.0)),
             learning_rate=0.5,
             temperature=1.5,
             min_temperature=0.5,
             temperature_decay=0.9,
-            switch_after=30,
+            switch_after=SET4,
             patience_s=3.0,
+            takes_from_open_palm=False,
+            reaction_mean=TACTILE_REACTION_S,
+            lapse_rate=0.06,
+            absent=0.1,
+            late=0.15,
+            early_release=0.1,
+            fumble=0.1,
+            yank=0.12,
+            practice=0.88,
         ),
         Profile(
             "explorer",
-            "never settles: keeps trying other strategies and palm orientations",
-            learning_rate=0.1,
-            temperature=25.0,
-            min_temperature=25.0,
+            "team E: never settles: keeps trying all three strategies and both palms; loses the "
+            "asteroid often at first",
+            team="E",
+            # the palm mostly down (appendix B, Figure B.5: the robot learned to serve a palm
+            # held down and to drop into one held up, and kept both)
+            prior=tuple(
+                (f"{s}/{palm}", 8.0 if palm == "down" else 0.0)
+                for s in STRATEGIES
+                for palm in ("up", "down")
+            ),
+            learning_rate=0.03,
+            temperature=10.0,
+            min_temperature=10.0,
             temperature_decay=1.0,
-            fidget=0.15,
-            patience_s=4.0,
+            fidget=0.05,
+            patience_s=2.0,
+            takes_from_open_palm=False,
+            reaction_mean=TACTILE_REACTION_S,
+            pulls_closed_only=True,
+            lapse_rate=0.12,
+            absent=0.06,
+            late=0.12,
+            early_release=0.12,
+            fumble=0.1,
+            yank=0.1,
+            practice=1.0,
         ),
     )
 }
-
-
-class LearningHuman(HumanModel):
-    """A participant who picks a strategy and a palm orientation per episode (softmax over
-    learned values of the shared score) and plays it out with reaction delays."""
-
-    def __init__(self, profile: Profile) -> None:
-        self.profile = profile
-        self.name = profile.name
-        self.description = profile.description
-        self.arms = _arms(profile.strategies)
-        prior = dict(profile.prior)
-        self.values = np.array([prior.get(_arm_name(a), 0.0) for a in self.arms], dtype=float)
-        self.temperature = profile.temperature
-        self.lapse_rate = profile.lapse_rate
-        self.episodes = 0
-        self._arm = 0
-        self._rng: np.random.Generator | None = None
-        self._enter_at = 0.0
-        self._lapse: tuple[float, float] | None = None
-        self._closed_since: float | None = None
-        self._palm_up = True
-        self._withdrawn = False
-
-    @property
-    def strategy(self) -> str | None:
-        s, up = self.arms[self._arm]
-        if self.switching:
-            return "pull (training)"
-        return s
-
-    @property
-    def switching(self) -> bool:
-        return self.profile.switch_after is not None and self.episodes >= self.profile.switch_after
-
-    @property
-    def catch_skill(self) -> float:
-        return self.profile.catch_skill
-
-    def begin_episode(self, rng: np.random.Generator) -> None:
-        p = self.profile
-        self._rng = rng
-        if self.switching:
-            self._arm = self.arms.index((PULL, False)) if (PULL, False) in self.arms else 0
-        else:
-            z = (self.values - self.values.max()) / max(self.temperature, 1e-9)
-            w = np.exp(z)
-            self._arm = int(rng.choice(len(self.arms), p=w / w.sum()))
-        self._palm_up = self.arms[self._arm][1]
-        self._enter_at = float(rng.uniform(*p.enter_delay))
-        self._lapse = None
-        if rng.random() < self.lapse_rate:
-            start = float(rng.uniform(0.0, 4.0))
-            self._lapse = (start, start + float(rng.uniform(*p.lapse_s)))
-        self._closed_since = None
-        self._withdrawn = False
-
-    def reaction_time(self, rng: np.random.Generator) -> float:
-        p = self.profile
-        return max(0.08, float(rng.normal(p.reaction_mean, p.reaction_sd)))
-
-    def act(self, perception: Perception, t: float) -> Intent:
-        p = self.profile
-        if perception.task_stage != "running":
-            return Intent(hand_in_ws=False, palm_up=self._palm_up, hold_button=True)
-        strategy, _ = self.arms[self._arm]
-        wake: list[float] = []
-        tracking = True
-        if self._lapse is not None:
-            a, b = self._lapse
-            if t < a:
-                wake.append(a - t)
-            elif t < b:
-                tracking = False
-                wake.append(b - t)
-        if self._rng is not None and p.fidget and self._rng.random() < p.fidget:
-            self._palm_up = not self._palm_up
-        in_ws = t >= self._enter_at
-        if not in_ws:
-            wake.append(self._enter_at - t)
-        at_human = perception.robot_location == AT_HUMAN
-        released = perception.object_state == "resting" or perception.object_falling
-        closed = perception.closure > 0.95
-        if at_human and closed and perception.object_state in ("held_by_robot", "held_by_both"):
-            if self._closed_since is None:
-                self._closed_since = t
-        else:
-            self._closed_since = None
-        impatient = (
-            p.patience_s is not None
-            and self._closed_since is not None
-            and t - self._closed_since >= p.patience_s
-        )
-        if p.patience_s is not None and self._closed_since is not None and not impatient:
-            wake.append(self._closed_since + p.patience_s - t)
-        grasp = pull = False
-        palm_up = self._palm_up
-        if self.switching:
-            # training the robot: only a pull may end in a handover; a release is let fall
-            if released and not perception.grasping:
-                self._withdrawn = True
-            if self._withdrawn:
-                in_ws = False
-            elif at_human and in_ws:
-                grasp = pull = True
-        elif strategy == CATCH:
-            palm_up = self._palm_up
-            if released and perception.object_state == "resting":
-                grasp = True  # the robot let go on its open palm: permission to take it
-            elif impatient and not p.never_grasps_uninvited:
-                grasp = pull = True
-        elif strategy == PULL:
-            if at_human and in_ws:
-                grasp = pull = True
-        elif strategy == TAKE:
-            if at_human and in_ws and (not closed or impatient):
-                grasp = pull = True
-            elif released and perception.object_state == "resting":
-                grasp = True
-        return Intent(
-            hand_in_ws=in_ws,
-            palm_up=palm_up,
-            grasp=grasp,
-            pull=pull,
-            tracking=tracking,
-            hold_button=False,
-            reconsider_after=min(wake) if wake else None,
-        )
-
-    def end_episode(self, score: float) -> None:
-        p = self.profile
-        lr = p.learning_rate
-        self.values[self._arm] += lr * (score - self.values[self._arm])
-        self.temperature = max(p.min_temperature, self.temperature * p.temperature_decay)
-        self.lapse_rate *= p.lapse_decay
-        self.episodes += 1
-
-    def state_dict(self) -> dict[str, Any]:
-        return {
-            "profile": self.profile.name,
-            "values": self.values.tolist(),
-            "temperature": self.temperature,
-            "lapse_rate": self.lapse_rate,
-            "episodes": self.episodes,
-        }
-
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        self.values = np.array(state["values"], dtype=float)
-        self.temperature = float(state["temperature"])
-        self.lapse_rate = float(state["lapse_rate"])
-        self.episodes = int(state["episodes"])
 
 
 def make_profile_human(name: str) -> LearningHuman:
@@ -358,3 +192,21 @@ def make_profile_human(name: str) -> LearningHuman:
         raise ValueError(
             f"unknown human profile {name!r}; allowed: {', '.join(PROFILES)}"
         ) from None
+
+
+__all__ = [
+    "AT_HUMAN",
+    "CATCH",
+    "HOME",
+    "MOVING",
+    "PROFILES",
+    "PULL",
+    "STRATEGIES",
+    "TAKE",
+    "HumanModel",
+    "Intent",
+    "LearningHuman",
+    "Perception",
+    "Profile",
+    "make_profile_human",
+]

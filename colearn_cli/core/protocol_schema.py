@@ -71,7 +71,7 @@ SCHEMA: dict[str, Spec] = {
         float,
         "s",
         DEFAULT,
-        12.0,
+        18.0,
         "robot back home with the object between episodes",
         lo=0,
         hi=600,

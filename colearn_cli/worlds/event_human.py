@@ -33,7 +33,7 @@ class SimulatedHand(EventState):
             if running
             else self.protocol.episode_seconds,
             robot_location=self.loc,
-            robot_orientation=self.orient,
+            robot_orientation=self.heading or self.orient,
             closure=self.closure,
             object_state=_OBJECT_STATE[self.obj],
             object_falling=self.obj == FALLING,

@@ -68,8 +68,11 @@ class Durations:
     hand_leave: tuple[float, float] = (0.4, 0.1)
     palm_turn: tuple[float, float] = (0.3, 0.05)
     grasp: tuple[float, float] = (0.25, 0.05)
-    pull_build: tuple[float, float] = (0.25, 0.05)  # until the end effector is displaced
-    slide_out: tuple[float, float] = (0.35, 0.08)  # pulled out of a partly open hand
+    pull_build: tuple[float, float] = (0.1, 0.03)  # until the end effector is displaced
+    slide_out: tuple[float, float] = (
+        0.15,
+        0.04,
+    )  # pulled out of a partly open hand (as in pybullet)
     fall: float = 0.45  # from the hand to the floor, about 1 m
     catch_fall: float = 0.15  # from the hand into a palm beneath it
     slip_mean: float = 4.0  # a partly open hand, palm down, loses the object after ~this
@@ -109,6 +112,7 @@ class EventState:
     def _reset_state(self) -> None:
         self.loc = HOME
         self.orient: str | None = None
+        self.heading: str | None = None  # the orientation the robot is turning to
         self.closure = 1.0
         self.motion_done = True
         self.obj = IN_ROBOT

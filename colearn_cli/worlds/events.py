@@ -75,6 +75,7 @@ class EventWorld(SimulatedHand, World):
                 self._schedule(0.1, "motion_end:none", "motion")
             return
         if action in ("drop", "serve"):
+            self.heading = action  # the wrist turns on the way: the person sees it coming
             if self.loc == HOME:
                 self._schedule(
                     self._motion(d.orient_at_home), f"motion_end:{action}@home", "motion"
@@ -170,9 +171,14 @@ class EventWorld(SimulatedHand, World):
             self._consult_at = math.inf
             self._consult()
         elif kind == "button_down":
-            self._schedule(self.protocol.hold_seconds, "button_full")
-        elif kind == "button_full":
-            self._schedule(self.human.reaction_time(self.human_rng), "button_up")
+            # held for hold_seconds the bar is full and the button comes up; released too soon
+            # the bar empties and the human presses again after a reaction
+            hold = self.protocol.hold_seconds
+            held = self.human.hold_attempt(self.human_rng, hold)
+            if held >= hold:
+                self._schedule(held, "button_up")
+            else:
+                self._schedule(held + self.human.reaction_time(self.human_rng), "button_down")
         elif kind == "button_up":
             self.stage = RUNNING
             self.t0 = self.t
@@ -208,9 +214,8 @@ class EventWorld(SimulatedHand, World):
                     self._schedule(self._sample(d.slide_out), "slide_out")
         elif kind == "slide_out":
             if self.pulling and self.obj == BOTH and self.closure <= 0.95:
-                self.obj = WITH_HUMAN
                 self.displacement = 0.0
-                self._changed()
+                self._receive(released=False)
         elif kind == "slip":
             if self.obj == IN_ROBOT and self.orient == "drop" and self.closure <= 0.95:
                 self._release_falling()
@@ -248,8 +253,9 @@ class EventWorld(SimulatedHand, World):
             self.closure = 0.0
             self.displacement = 0.0
             if self.obj == BOTH:
-                self.obj = WITH_HUMAN
-            elif self.obj == IN_ROBOT:
+                self._receive(released=True)
+                return
+            if self.obj == IN_ROBOT:
                 if self.orient == "serve" and self.loc == AT_HUMAN:
                     self.obj = RESTING
                     self._schedule(float(self.rng.exponential(self.d.roll_off_mean)), "roll_off")
@@ -257,10 +263,22 @@ class EventWorld(SimulatedHand, World):
                     self._release_falling()
         self._changed()
 
+    def _receive(self, released: bool) -> None:
+        """The object the human holds is theirs alone now, unless they fumble it."""
+        if self.human.holds_on(self.human_rng, released, self.pulling):
+            self.obj = WITH_HUMAN
+        else:  # it slips from the fingers that touched it: human liable
+            self.grasping = self.pulling = False
+            self.catch_ok = False
+            self.obj = FALLING
+            self._schedule(self.d.fall, "land")
+        self._changed()
+
     def _release_falling(self) -> None:
-        beneath = self.hand_in and self.palm_up and self.loc == AT_HUMAN
-        skill = getattr(self.human, "catch_skill", 0.9)
-        self.catch_ok = beneath and float(self.rng.random()) < skill
+        # a palm held up waits beneath the object, unless the hand is reaching to grasp it (it
+        # is beside the object then, as in the PyBullet world): what falls misses it
+        beneath = self.hand_in and self.palm_up and self.loc == AT_HUMAN and not self.intent.grasp
+        self.catch_ok = beneath and self.human.catches(self.rng, self.closure == 0.0)
         self.obj = FALLING
         self._schedule(self.d.catch_fall if beneath else self.d.fall, "land")
         self._changed()

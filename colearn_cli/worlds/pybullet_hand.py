@@ -50,6 +50,9 @@ class HumanPuppet:
         self.hand_roll = math.pi
         self.grip_anchor: tuple[float, float, float] | None = None
         self.catch_offset = 0.0
+        self.shared = False  # the person grasped the object while the robot held it
+        self.received = False  # then it became the person's alone this episode
+        self.fumbled = False  # and slipped from their fingers: they do not grasp again
         self.stage = BUTTON
         self.t0 = math.inf
         self.tick0 = 0  # the control tick at which the episode clock started
@@ -78,10 +81,13 @@ class HumanPuppet:
         skill = float(getattr(w.human, "catch_skill", 0.9))
         miss = w.rng.random() >= skill
         self.catch_offset = (MISS_M if w.rng.random() < 0.5 else -MISS_M) if miss else 0.0
-        down = w.human.reaction_time(w.human_rng)
-        self.release_at = (
-            t + idle_s + down + w.protocol.hold_seconds + w.human.reaction_time(w.human_rng)
-        )
+        # pressed after a reaction; held for hold_seconds the bar is full and the button comes
+        # up; released too soon the bar empties and the person presses again after a reaction
+        hold = w.protocol.hold_seconds
+        pressed = t + idle_s + w.human.reaction_time(w.human_rng)
+        while (held := w.human.hold_attempt(w.human_rng, hold)) < hold:
+            pressed += held + w.human.reaction_time(w.human_rng)
+        self.release_at = pressed + held
 
     def within_reach(self) -> bool:
         """The human reaches for the object once the robot has brought it (as in worlds/events.py),
@@ -154,7 +160,27 @@ class HumanPuppet:
         """The human grasps what the hand touches, and lets go when the intent says so."""
         scene = self.scene
         pb, cid = scene._pb, scene.cid
-        wants = self.intent.grasp and self.intent.hand_in_ws and self.stage == RUNNING
+        if (
+            self.shared
+            and scene.human_grip is not None
+            and scene.grip is None
+            and not self.received
+        ):
+            # the robot's hand no longer holds what the person holds: theirs, unless fumbled
+            self.received = True
+            w = self.world
+            if not w.human.holds_on(
+                w.human_rng, self.motions.closure_target == 0.0, self.intent.pull
+            ):
+                scene.release_human_grip()
+                self.grip_anchor = None
+                self.fumbled = True
+        wants = (
+            self.intent.grasp
+            and self.intent.hand_in_ws
+            and self.stage == RUNNING
+            and not self.fumbled
+        )
         if wants and scene.human_grip is None and self.within_reach():
             if pb.getContactPoints(
                 scene.human_hand, scene.object, physicsClientId=cid
@@ -177,6 +203,7 @@ class HumanPuppet:
                 )
                 pb.changeConstraint(scene.human_grip, maxForce=HUMAN_GRIP_N, physicsClientId=cid)
                 self.grip_anchor = tuple(hp)
+                self.shared = scene.grip is not None  # taken while the robot holds it too
         elif not wants and scene.human_grip is not None:
             scene.release_human_grip()
             self.grip_anchor = None
@@ -209,7 +236,7 @@ class HumanPuppet:
             t=t,
             time_left=max(0.0, episode - t) if running else episode,
             robot_location=motions.loc,
-            robot_orientation=motions.orient,
+            robot_orientation=motions.heading,
             closure=motions.closure,
             object_state=det.object_state,
             object_falling=self._falling(sig),

@@ -70,6 +70,13 @@ class Motions:
         self.handover: tuple[float, float, float] | None = None
 
     @property
+    def heading(self) -> str | None:
+        """The orientation the hand has or is turning to (a person sees the wrist turn)."""
+        if self.motion is not None and self.after_motion is not None:
+            return self.after_motion[1] or self.orient
+        return self.orient
+
+    @property
     def arrived(self) -> bool:
         """The arm is at the human and still."""
         return self.loc == AT_HUMAN and self.motion is None

@@ -7,7 +7,7 @@ from collections import Counter
 import numpy as np
 import pytest
 
-from colearn_cli.core.humans import PROFILES, HumanModel, Intent, make_profile_human
+from colearn_cli.core.humans import PROFILES, SET4, HumanModel, Intent, make_profile_human
 from colearn_cli.core.protocol import load_protocol
 from colearn_cli.store import Store
 from colearn_cli.wiring import WiringError, load_human, simulated_participant
@@ -103,14 +103,76 @@ def test_the_explorer_never_settles_and_the_trainer_does():
     assert shares("explorer") < 0.5
 
 
-def test_the_switcher_turns_to_pulling_after_thirty_episodes():
+def test_the_switcher_turns_to_training_the_robot_at_the_start_of_set_four():
+    # thesis V-C: team D changed its objective between the third and the fourth session
     h = make_profile_human("switcher")
     rng = np.random.default_rng(0)
-    for _ in range(30):
+    for _ in range(SET4 - 1):
         h.begin_episode(rng)
         h.end_episode(20.0)
     h.begin_episode(rng)
+    assert not h.switching
+    h.end_episode(20.0)
+    h.begin_episode(rng)
     assert h.switching and h.strategy == "pull (training)"
+    # training: only a release on a pull is accepted, anything else is let fall
+    assert h.holds_on(rng, released=True, pulling=True)
+    assert not h.holds_on(rng, released=False, pulling=True)
+
+
+def test_every_mistake_falls_with_practice_except_in_the_teams_that_did_not_improve():
+    # thesis V-B: team C's human 'did not improve its policy at all'; VI-A: team E showed no
+    # increase in performance
+    for name, p in PROFILES.items():
+        h = make_profile_human(name)
+        first = [h.chance(x) for x in (p.absent, p.late, p.early_release, p.fumble, p.yank)]
+        h.episodes = 60
+        later = [h.chance(x) for x in (p.absent, p.late, p.early_release, p.fumble, p.yank)]
+        if name in ("overloaded", "explorer"):
+            assert later == first
+        else:
+            assert all(b < a for a, b in zip(first, later) if a > 0), name
+
+
+def test_a_fumble_happens_at_the_profiles_chance_and_a_pull_adds_the_yank():
+    h = make_profile_human("overloaded")  # practice 1: the chances stay put
+    rng = np.random.default_rng(4)
+    n = 4000
+    plain = sum(not h.holds_on(rng, released=True, pulling=False) for _ in range(n)) / n
+    pulled = sum(not h.holds_on(rng, released=False, pulling=True) for _ in range(n)) / n
+    p = h.profile
+    assert plain == pytest.approx(p.fumble, abs=0.03)
+    assert pulled == pytest.approx(p.fumble + p.yank, abs=0.03)
+
+
+def test_a_button_released_too_soon_is_shorter_than_the_bar():
+    h = make_profile_human("overloaded")
+    rng = np.random.default_rng(5)
+    holds = [h.hold_attempt(rng, 3.0) for _ in range(2000)]
+    early = [x for x in holds if x < 3.0]
+    assert len(early) / len(holds) == pytest.approx(h.profile.early_release, abs=0.03)
+    assert all(0.2 * 3.0 <= x <= 0.8 * 3.0 for x in early)
+    assert min(x for x in holds if x >= 3.0) >= 3.0 + 0.08  # the full hold, then a reaction
+
+
+def test_the_contract_defaults_make_no_mistakes():
+    h = ToyHuman()
+    rng = np.random.default_rng(0)
+    assert h.hold_attempt(rng, 3.0) == pytest.approx(3.0 + h.reaction_time(rng))
+    assert h.holds_on(rng, released=True, pulling=True)
+
+
+def test_a_trainer_lets_a_slipping_object_fall_and_catches_one_let_go():
+    # thesis V-C: team A 'never let the task succeed if the robot did not let go'
+    h = make_profile_human("trainer")
+    rng = np.random.default_rng(1)
+    assert not any(h.catches(rng, let_go=False) for _ in range(50))
+    assert sum(h.catches(rng, let_go=True) for _ in range(1000)) > 800
+
+
+def test_each_profile_stands_for_a_thesis_team():
+    assert sorted(p.team for p in PROFILES.values()) == list("ABCDEF")
+    assert all(p.description.startswith(f"team {p.team}:") for p in PROFILES.values())
 
 
 def test_human_state_round_trips_for_resume():

@@ -40,8 +40,10 @@ def test_learning_pace_is_the_episode_the_window_first_reaches_the_criterion():
     assert run_measures(rows("sf" * 20), "trainer")["learning_pace"] is None  # 50 %: never
 
 
-def test_the_switcher_switches_after_30_episodes_and_only_it():
-    assert switch_episode("switcher") == 31
+def test_the_switcher_switches_at_the_start_of_set_four_and_only_it():
+    from colearn_cli.core.humans import SET4
+
+    assert switch_episode("switcher") == SET4 + 1
     assert switch_episode("trainer") is None
 
 

@@ -16,7 +16,11 @@ from colearn_cli.store import Store
 from colearn_cli.sweeps.sweep import parse_vary, plan_sweep, run_sweep
 
 # sets of 240 s instead of 600 s (about 50 episodes a run): the switcher still switches (after 30)
-SHORT = load_protocol("thesis").with_overrides({"set_seconds": 240}, origin="test")
+# short sets with a short reset: about 100 episodes, so that the switcher (who turns at the
+# start of set 4 of the thesis protocol, episode 69) switches
+SHORT = load_protocol("thesis").with_overrides(
+    {"set_seconds": 240, "reset_seconds": 2.0}, origin="test"
+)
 VARY = ["lambda=0,0.8"]
 PROFILES = ["switcher", "trainer"]
 
@@ -76,7 +80,7 @@ def test_a_sweep_records_every_run_with_its_variant(serial):
         "SELECT COUNT(DISTINCT participant_id), COUNT(*) FROM run_measures"
     ).fetchone()
     assert measures[0] == 12
-    # the switcher switches after 30 episodes: its re-adaptation is defined, the trainer's is not
+    # the switcher switches at episode 69: its re-adaptation is defined, the trainer's is not
     readapt = dict(
         conn.execute(
             "SELECT p.human, COUNT(m.value) FROM run_measures m JOIN participants p ON p.id = m.participant_id"
