@@ -253,10 +253,12 @@ class PyBulletWorld(World):
         normal = (m[2], m[5], m[8])
         actual, _ = scene.pose(scene.robot_hand)
         carried, _ = scene.carried
+        names = scene.names
         contacts = {
-            scene.names.get(c[2]) for c in pb.getContactPoints(scene.object, physicsClientId=cid)
+            names[c[2]]
+            for c in pb.getContactPoints(scene.object, physicsClientId=cid)
+            if c[2] in names
         }
-        contacts.discard(None)
         if scene.grip is not None:
             contacts.add(ROBOT_HAND)  # the soft hand wraps the object: a grasp is a contact
         if scene.human_grip is not None:
@@ -271,7 +273,7 @@ class PyBulletWorld(World):
             )
         sig = Signals(
             t=self._t,
-            hand_position=tuple(hand_pos),
+            hand_position=(float(hand_pos[0]), float(hand_pos[1]), float(hand_pos[2])),
             palm_normal=normal,
             ee_displacement_m=math.dist(actual, carried),
             closure=closure,

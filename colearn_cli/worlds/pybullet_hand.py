@@ -202,7 +202,7 @@ class HumanPuppet:
                     physicsClientId=cid,
                 )
                 pb.changeConstraint(scene.human_grip, maxForce=HUMAN_GRIP_N, physicsClientId=cid)
-                self.grip_anchor = tuple(hp)
+                self.grip_anchor = (float(hp[0]), float(hp[1]), float(hp[2]))
                 self.shared = scene.grip is not None  # taken while the robot holds it too
         elif not wants and scene.human_grip is not None:
             scene.release_human_grip()

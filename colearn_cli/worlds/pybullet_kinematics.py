@@ -185,7 +185,7 @@ class Kinematics:
         pos = np.array(state[4]) + got[:, 2] * TCP_OFFSET
         cos = (np.trace(got.T @ rot) - 1.0) / 2.0
         reach = Reach(
-            tuple(float(x) for x in tcp),
+            (float(tcp[0]), float(tcp[1]), float(tcp[2])),
             orientation,
             float(np.linalg.norm(pos - np.asarray(tcp))),
             float(math.acos(max(-1.0, min(1.0, cos)))),

@@ -133,7 +133,8 @@ class Motions:
         loc: str,
         orient_after: str | None,
     ) -> None:
-        q1, _ = self.scene.kin.ik(tcp, orientation, turned(self.q_cmd, self.orient, orientation))
+        point = (float(tcp[0]), float(tcp[1]), float(tcp[2]))
+        q1, _ = self.scene.kin.ik(point, orientation, turned(self.q_cmd, self.orient, orientation))
         q0 = self.q_cmd.copy()
         span = float(np.max(np.abs(q1 - q0)))
         speed = JOINT_SPEED * self.protocol.motion_speed  # the protocol's motion_speed <= 1
