@@ -25,11 +25,15 @@ sets = 1
 [conditions.a]
 extends = "quick"
 set_seconds = {seconds}
+reset_seconds = 2.0
 [conditions.b]
 extends = "quick"
 set_seconds = {seconds}
+reset_seconds = 2.0
 {b}
 """
+# (a short reset: a block of these short sets holds several episodes, as with the thesis'
+# 22 a set; the default reset of 18 s would leave two or three)
 
 
 def study(tmp_path: Path, name: str, b: str = "", seconds: float = 90.0):

@@ -34,6 +34,8 @@ def simulate(db, seed: int = 2):
             "sets=1",
             "--set",
             "set_seconds=30",
+            "--set",
+            "reset_seconds=2",  # several episodes in a 30 s set (the default reset is 18 s)
             "--seed",
             str(seed),
         ],
