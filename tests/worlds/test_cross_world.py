@@ -1,0 +1,76 @@
+"""One physical meaning in every world: the same scripted human and the same scripted robot
+give the same strategies and about as many episodes a set in the event and the PyBullet world
+(the reset, the button stage and every protocol timing are honoured by both)."""
+
+from __future__ import annotations
+
+from collections import Counter
+
+import numpy as np
+import pytest
+
+from colearn_cli.core.episode import run_episode
+from colearn_cli.core.protocol import load_protocol
+from colearn_cli.core.signals import DetectRules
+from tests.worlds.scripted import Catcher, Puller, ScriptedRobot, policy
+
+pytestmark = pytest.mark.physics
+pytest.importorskip("pybullet")
+
+#: one 5-minute set of the thesis protocol (its 18 s reset, 3 s button, 20 s episodes)
+P = load_protocol("thesis").with_overrides({"set_seconds": 300.0}, origin="test")
+RULES = DetectRules.from_protocol(P)
+#: episodes a set may differ by this fraction between the worlds (their motions differ in
+#: duration: sampled in the event world, the arm's joint travel in PyBullet)
+EPISODE_TOLERANCE = 0.15
+
+
+def one_set(world_name: str, human, pol) -> list:
+    rng, hrng = np.random.default_rng(3), np.random.default_rng(4)
+    if world_name == "events":
+        from colearn_cli.worlds.events import EventWorld
+
+        world = EventWorld(P, human, rng, hrng)
+    else:
+        from colearn_cli.worlds.pybullet import make_pybullet_world
+
+        world = make_pybullet_world(P, human, rng, human_rng=hrng)
+    robot = ScriptedRobot(pol)
+    results, start = [], world.now()
+    try:
+        while world.now() - start < P.set_seconds:
+            results.append(run_episode(world, robot, P, RULES))
+    finally:
+        world.close()
+    return results
+
+
+@pytest.mark.parametrize(
+    "human, pol, strategy",
+    [
+        (Catcher, policy(approach="drop", transfer="open_full"), "S1"),
+        (
+            Puller,
+            policy(
+                approach="serve", transfer="wait", transfer_after={"pulled_closed": "open_full"}
+            ),
+            "S2",
+        ),
+    ],
+    ids=["catch-S1", "pull-S2"],
+)
+def test_the_same_scripted_team_plays_the_same_way_in_both_worlds(human, pol, strategy):
+    events = one_set("events", human(), pol)
+    physics = one_set("pybullet", human(), pol)
+    n_ev, n_pb = len(events), len(physics)
+    # 300 s at about 27 s an episode: 10-12 in each world, within the stated tolerance
+    assert 8 <= n_ev <= 14 and 8 <= n_pb <= 14, (n_ev, n_pb)
+    assert abs(n_ev - n_pb) <= max(1, EPISODE_TOLERANCE * n_ev), (n_ev, n_pb)
+    for results in (events, physics):
+        strategies = Counter(r.strategy for r in results if r.outcome == "success")
+        assert strategies[strategy] >= 0.9 * len(results), strategies
+    # the reset and the button stage take the same protocol time in both worlds
+    for results in (events, physics):
+        waits = [r.t_start - r.t_reset for r in results]
+        assert min(waits) >= P.reset_seconds + P.hold_seconds
+        assert max(waits) <= P.reset_seconds + P.hold_seconds + 1.0
