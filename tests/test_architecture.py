@@ -20,11 +20,9 @@ MAX_MODULE_LINES = 500
 #: Still being split (issue 15). Each entry goes when its split lands; nothing is ever added.
 OVER_LONG_MODULES = {
     "colearn_cli/store/store.py",
-    "colearn_cli/worlds/pybullet.py",
 }
 OVER_LONG_CLASSES = {
     "colearn_cli/store/store.py::Store",
-    "colearn_cli/worlds/pybullet.py::PyBulletWorld",
 }
 
 

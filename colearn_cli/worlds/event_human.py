@@ -17,6 +17,7 @@ from colearn_cli.worlds.event_state import (
     FALLING,
     IN_ROBOT,
     RESTING,
+    WITH_HUMAN,
     EventState,
 )
 
@@ -46,6 +47,17 @@ class SimulatedHand(EventState):
 
     def _can_touch(self) -> bool:
         return self.hand_in and self.loc == AT_HUMAN and self.obj in (IN_ROBOT, RESTING, BOTH)
+
+    def _receive(self, released: bool) -> None:
+        """The object the human holds is theirs alone now, unless they fumble it."""
+        if self.human.holds_on(self.human_rng, released, self.pulling):
+            self.obj = WITH_HUMAN
+        else:  # it slips from the fingers that touched it: human liable
+            self.grasping = self.pulling = False
+            self.catch_ok = False
+            self.obj = FALLING
+            self._schedule(self.d.fall, "land")
+        self._changed()
 
     def _apply_pull(self) -> None:
         if self.pulling and self.obj == BOTH:

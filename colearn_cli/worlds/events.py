@@ -263,17 +263,6 @@ class EventWorld(SimulatedHand, World):
                     self._release_falling()
         self._changed()
 
-    def _receive(self, released: bool) -> None:
-        """The object the human holds is theirs alone now, unless they fumble it."""
-        if self.human.holds_on(self.human_rng, released, self.pulling):
-            self.obj = WITH_HUMAN
-        else:  # it slips from the fingers that touched it: human liable
-            self.grasping = self.pulling = False
-            self.catch_ok = False
-            self.obj = FALLING
-            self._schedule(self.d.fall, "land")
-        self._changed()
-
     def _release_falling(self) -> None:
         # a palm held up waits beneath the object, unless the hand is reaching to grasp it (it
         # is beside the object then, as in the PyBullet world): what falls misses it

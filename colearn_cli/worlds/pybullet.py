@@ -155,9 +155,7 @@ class PyBulletWorld(World):
         self.robot_hand = self.scene.robot_hand
         self.human_hand = self.scene.human_hand
         self._ticks = 0  # control ticks since the world was built: the world's clock
-        self.physics_wall_s = (
-            0.0  # wall seconds spent inside stepSimulation (the benchmark's baseline)
-        )
+        self.physics_wall_s = 0.0  # wall s inside stepSimulation (the benchmark's baseline)
         self._t = 0.0
         self._idle_until = 0  # the control tick at which the robot is home after a reset
         self._sig: Signals | None = None
@@ -165,8 +163,7 @@ class PyBulletWorld(World):
         self.hand = HumanPuppet(self)
 
     def invalidate(self) -> None:
-        """Something changed: the next `signals()` reads the scene afresh."""
-        self._sig = None
+        self._sig = None  # something changed: the next signals() reads the scene afresh
 
     # -- the seam ---------------------------------------------------------------------------
     def reset(self) -> Signals:
@@ -331,8 +328,7 @@ class PyBulletWorld(World):
         return self.scene.kin.reach(tcp, orientation)
 
     def reach_report(self) -> dict[str, float]:
-        """The IK solutions used so far (the last 1000): how many, and the worst errors."""
-        return self.scene.kin.reach_report()
+        return self.scene.kin.reach_report()  # the IK solutions used lately, worst errors
 
     def render(
         self,
@@ -346,9 +342,8 @@ class PyBulletWorld(World):
 
     def bare_steps(self, n: int) -> None:
         """`n` plain stepSimulation calls over this scene (the benchmark's baseline)."""
-        pb, cid = self._pb, self.cid
         for _ in range(n):
-            pb.stepSimulation(physicsClientId=cid)
+            self._pb.stepSimulation(physicsClientId=self.cid)
 
 
 def make_pybullet_world(

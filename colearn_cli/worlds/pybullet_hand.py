@@ -12,7 +12,9 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
-from colearn_cli.core.humans import Intent, Perception
+import numpy as np
+
+from colearn_cli.core.humans import HumanModel, Intent, Perception
 from colearn_cli.core.signals import BUTTON, RUNNING, Signals, detect
 from colearn_cli.worlds.pybullet_kinematics import HANDOVER_TCP
 from colearn_cli.worlds.pybullet_scene import (
@@ -27,12 +29,31 @@ from colearn_cli.worlds.pybullet_scene import (
     OBJECT_HALF,
     PULL_M,
     SIDE_GAP,
+    Scene,
     clamp,
     human_quat,
 )
 
 if TYPE_CHECKING:
     from colearn_cli.worlds.pybullet import PyBulletWorld
+
+
+def button_released_at(
+    human: HumanModel, rng: np.random.Generator, t: float, hold_seconds: float
+) -> float:
+    """When the button comes up with the bar full: pressed after a reaction from `t`; a press
+    released too soon empties the bar and the person presses again after a reaction."""
+    pressed = t + human.reaction_time(rng)
+    while (held := human.hold_attempt(rng, hold_seconds)) < hold_seconds:
+        pressed += held + human.reaction_time(rng)
+    return pressed + held
+
+
+def _falling(scene: Scene, sig: Signals) -> bool:
+    if sig.object_contacts:
+        return False
+    v, _ = scene._pb.getBaseVelocity(scene.object, physicsClientId=scene.cid)
+    return bool(v[2] < -0.1)
 
 
 class HumanPuppet:
@@ -81,13 +102,9 @@ class HumanPuppet:
         skill = float(getattr(w.human, "catch_skill", 0.9))
         miss = w.rng.random() >= skill
         self.catch_offset = (MISS_M if w.rng.random() < 0.5 else -MISS_M) if miss else 0.0
-        # pressed after a reaction; held for hold_seconds the bar is full and the button comes
-        # up; released too soon the bar empties and the person presses again after a reaction
-        hold = w.protocol.hold_seconds
-        pressed = t + idle_s + w.human.reaction_time(w.human_rng)
-        while (held := w.human.hold_attempt(w.human_rng, hold)) < hold:
-            pressed += held + w.human.reaction_time(w.human_rng)
-        self.release_at = pressed + held
+        self.release_at = button_released_at(
+            w.human, w.human_rng, t + idle_s, w.protocol.hold_seconds
+        )
 
     def within_reach(self) -> bool:
         """The human reaches for the object once the robot has brought it (as in worlds/events.py),
@@ -239,20 +256,13 @@ class HumanPuppet:
             robot_orientation=motions.heading,
             closure=motions.closure,
             object_state=det.object_state,
-            object_falling=self._falling(sig),
+            object_falling=_falling(self.scene, sig),
             hand_in_ws=det.hand_in_ws,
             palm_up=det.palm_up,
             grasping=grasping,
             pulling=grasping and self.intent.pull,
             task_stage=self.stage,
         )
-
-    def _falling(self, sig: Signals) -> bool:
-        if sig.object_contacts:
-            return False
-        scene = self.scene
-        v, _ = scene._pb.getBaseVelocity(scene.object, physicsClientId=scene.cid)
-        return v[2] < -0.1
 
     def watch(self) -> None:
         """A perceived change reaches the human after a reaction time (as in worlds/events.py);
