@@ -22,6 +22,12 @@ from tests.worlds.rosbridge_server import Lab
 SIZE = (160, 50)
 PID = "P-RC7T"
 SLOW_END = {"limits.closure_s": 2.0, "outcome.fall_s": 1.0}  # no episode ends before its 2 s
+# The test lab (rosbridge, arm, glove) runs in threads of this process, beside the console; on a
+# loaded CI machine the console can hold the lab's threads back for half a second (683 ms seen),
+# which the real driver and tracker, in their own processes, never are. These tests are about
+# what the console shows and sends, not the watchdog's timing (tests/worlds/test_ros_watchdog*
+# and tests/e2e/test_run_ros_watchdog.py hold that to 300 ms): a lab that lags is not a fault here.
+LAB_MAY_LAG = {"watchdog.quiet_limit_s": 2.0, "watchdog.max_ee_jump_m": 0.5}
 
 
 def _free_port() -> int:
@@ -60,7 +66,7 @@ def silence_when_the_episode_starts(run, lab) -> None:
 @pytest.fixture
 def ros_run(tmp_path: Path, request):
     episode_seconds = getattr(request, "param", 2.0)
-    lab = Lab(world=False, updates=SLOW_END)
+    lab = Lab(world=False, updates=SLOW_END | LAB_MAY_LAG)
     (tmp_path / "hw.toml").write_text(lab.hw.to_toml())
     (tmp_path / "p.toml").write_text(
         f'name = "rc"\nextends = "thesis"\n[study]\nsets = 1\nset_seconds = 60.0\nepisode_seconds = {episode_seconds}\n'
@@ -115,6 +121,7 @@ async def test_the_mark_keys_reach_the_worlds_operator_mark(ros_run) -> None:
         assert "robot: " in str(app.query_one("#robot").render())
 
 
+@pytest.mark.parametrize("ros_run", [15.0], indirect=True)  # the silence trips inside it
 async def test_a_watchdog_stop_is_shown_and_space_acknowledges_it(ros_run) -> None:
     lab, run = ros_run
     acks: list[int] = []
@@ -137,7 +144,7 @@ async def test_a_watchdog_stop_is_shown_and_space_acknowledges_it(ros_run) -> No
         await pilot.press("space")
         assert acks == [1] and run.state == RUNNING
         n = len(app.rows)
-        await until(pilot, lambda: len(app.rows) > n)
+        await until(pilot, lambda: len(app.rows) > n, timeout=40.0)  # a 15 s episode at most
         assert app.rows[-1]["outcome"] in ("success", "failure")
         await pilot.pause(0.2)
         assert "WATCHDOG" not in str(app.query_one("#robot").render())
