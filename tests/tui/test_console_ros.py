@@ -143,9 +143,14 @@ async def test_a_watchdog_stop_is_shown_and_space_acknowledges_it(ros_run) -> No
         lab.robot.glove_mode = "ok"
         await pilot.press("space")
         assert acks == [1] and run.state == RUNNING
-        n = len(app.rows)
-        await until(pilot, lambda: len(app.rows) > n, timeout=40.0)  # a 15 s episode at most
-        assert app.rows[-1]["outcome"] in ("success", "failure")
+        n, stopped = len(app.rows), run.episode
+        # the robot moves again: the next episode runs, and the experimenter's mark ends it
+        await until(
+            pilot, lambda: run.in_episode and run.stage == "running" and run.episode != stopped
+        )
+        await pilot.press("s")
+        await until(pilot, lambda: len(app.rows) > n)
+        assert app.rows[-1]["outcome"] == "success"
         await pilot.pause(0.2)
         assert "WATCHDOG" not in str(app.query_one("#robot").render())
 
