@@ -68,6 +68,7 @@ class RosbridgeServer:
         self._loop = asyncio.new_event_loop()
         self._ready = threading.Event()
         self._server: Any = None
+        self._deliverer: Any = None
         self._thread = threading.Thread(target=self._run, name="test-rosbridge", daemon=True)
         self._thread.start()
         if not self._ready.wait(10):
@@ -83,7 +84,7 @@ class RosbridgeServer:
     async def _start(self) -> None:
         self._running = asyncio.Event()
         self._running.set()
-        asyncio.ensure_future(self._deliver())
+        self._deliverer = asyncio.ensure_future(self._deliver())
         self._server = await websockets.serve(self._handle, self.host, 0)
         self.port = self._server.sockets[0].getsockname()[1]
 
@@ -262,6 +263,13 @@ class RosbridgeServer:
             self._server.close()
             for ws in list(self._clients):
                 await ws.close()
+            # the queue deliverer runs forever: cancelled and awaited here, or asyncio reports
+            # "Task was destroyed but it is pending!" when the loop is collected
+            self._deliverer.cancel()
+            try:
+                await self._deliverer
+            except asyncio.CancelledError:
+                pass
 
         try:
             asyncio.run_coroutine_threadsafe(_close(), self._loop).result(5)

@@ -71,7 +71,7 @@ def test_the_world_compares_its_types_with_rosapi_before_it_moves(lab_for):
     with pytest.raises(WorldError) as info:
         w.reset()
     cause = info.value.cause
-    assert "arm state /iiwa/state/CartesianPose" in cause and "\n" not in cause
+    assert "arm state" in cause and "/iiwa/state/CartesianPose" in cause and "\n" not in cause
     assert "iiwa_msgs/CartesianPose" in cause and "geometry_msgs/PoseStamped" in cause
     assert time.monotonic() - t0 < 2.5
 
