@@ -3,8 +3,10 @@ libraries' log messages stay quiet unless --verbose."""
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
+from pathlib import Path
 
 from typer.main import get_command
 from typer.testing import CliRunner
@@ -93,3 +95,37 @@ def _imported_after(code: str) -> set[str]:
 def test_the_cli_imports_only_what_a_command_uses() -> None:
     # building the app (what `colearn --help` does) touches no store, numpy or UI library
     assert _imported_after("import colearn_cli.cli.main") == set()
+
+
+def _run_cli_then(args: list[str], db: str) -> str:
+    # the command runs in-process as the console script does, then the probe lists what loaded
+    return (
+        "import os\n"
+        f"os.environ['COLEARN_DB'] = {db!r}\n"
+        "from colearn_cli.cli.main import main\n"
+        f"sys.argv = ['colearn', *{args!r}]\n"
+        "import contextlib, io\n"
+        "with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):\n"
+        "    try:\n        main()\n    except SystemExit:\n        pass\n"
+    )
+
+
+def test_help_and_participant_list_load_no_data_frame_or_ui(tmp_path: Path) -> None:
+    db = str(tmp_path / "s.db")
+    subprocess.run(
+        [sys.executable, "-m", "colearn_cli.cli.main", "participant", "add", "P-7K3Q"],
+        env={**os.environ, "COLEARN_DB": db},
+        capture_output=True,
+        check=True,
+    )
+    # printing the help (rich formats it) still opens no store, numpy, UI or simulator
+    assert _imported_after(_run_cli_then(["--help"], db)) == set()
+    # listing opens the store (sqlite-utils and its numpy) but not the data-frame library
+    # sqlite-utils would import for a type it maps, nor the console or the simulator
+    assert _imported_after(_run_cli_then(["participant", "list"], db)) == {"sqlite_utils", "numpy"}
+
+
+def test_the_store_still_imports_pandas_when_asked(tmp_path: Path) -> None:
+    # masking pandas while sqlite-utils imports leaves it importable for the statistics
+    code = "import colearn_cli.store\nimport pandas\nassert pandas.DataFrame({'a': [1]}).shape == (1, 1)"
+    assert "pandas" in _imported_after(code)
