@@ -112,8 +112,11 @@ class PyBulletWorld(World):
         rules: DetectRules | None = None,
         realtime: bool = False,
     ) -> None:
-        import pybullet as pb
         import pybullet_data
+
+        from colearn_cli.worlds.pybullet_import import import_pybullet
+
+        pb = import_pybullet()
 
         self.protocol = protocol
         self.human = human

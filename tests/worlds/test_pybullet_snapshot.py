@@ -37,3 +37,21 @@ def test_snapshot_refuses_bad_input_in_one_line(tmp_path, args, says):
     res = CliRunner().invoke(app, ["snapshot", *args])
     assert res.exit_code == 2
     assert says in res.output
+
+
+def test_pybullet_prints_no_build_banner_and_stdout_still_works():
+    # the C module prints "pybullet build time: ..." at import (C stdio, not Python's streams),
+    # so the probe is a separate process writing into pipes, as `colearn snapshot | ...` does
+    import subprocess
+    import sys
+
+    code = (
+        "print('before', flush=True)\n"
+        "from colearn_cli.worlds.pybullet_import import import_pybullet\n"
+        "pb = import_pybullet()\n"
+        "print('after', pb.isNumpyEnabled() in (0, 1))\n"
+        "import sys; print('errors still shown', file=sys.stderr)\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert res.stdout == "before\nafter True\n"
+    assert res.stderr == "errors still shown\n"
