@@ -7,7 +7,7 @@
 2. The set clock's end against time.monotonic over a real set: when SetClock.expired() first
    holds (polled every 1 ms by a watcher thread) against the start of the set + its length,
    and when the console first shows 00:00. Target: within 10 ms of the deadline. The set's
-   last episode is finished after the deadline by design (METHOD.md 1); that overrun is shown too.
+   last episode is finished after the deadline by design (docs/method.md section 1); that overrun is shown too.
 
 Usage: python bench/console_latency.py [--seconds 60] [--human puller]
 """

@@ -32,7 +32,7 @@ def colearn_version() -> str:
 @dataclass(frozen=True)
 class Streams:
     """Separate seeded random streams, so that changing the human does not change the
-    robot's exploration draws (DESIGN.md)."""
+    robot's exploration draws (ARCHITECTURE.md, seeded streams)."""
 
     agent: np.random.Generator
     world: np.random.Generator

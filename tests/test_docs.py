@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import subprocess
 from pathlib import Path
 
 from typer.main import get_command
@@ -66,7 +67,7 @@ OUTSIDE = re.compile(
 #: the repository's own folders (a path into one of them must exist; outputs and a lab's own
 #: files, like report/summary.md or protocols/hardware/mylab.toml, are not checked)
 OWN = "colearn_cli|tests|bench|db|docs|studies|core|worlds|store|live|analysis|sweeps|tui|cli|game"
-#: a file the docs cite: a path into the repository's folders, or a capitalised page (METHOD.md)
+#: a file the docs cite: a path into the repository's folders, or a capitalised page (README.md)
 CITED = re.compile(
     rf"(?<![\w/.-])((?:{OWN})/(?:[\w.-]+/)*[\w.-]+\.(?:md|py|toml|sql|png)|[A-Z][A-Z_]+\.md)\b"
 )
@@ -113,14 +114,40 @@ def test_every_link_and_path_in_the_docs_resolves_inside_the_repository() -> Non
 
 def test_the_docs_check_catches_what_a_clone_would_not_have() -> None:
     doc = ROOT / "docs" / "example.md"
-    assert doc_problems(doc, "The method is `../shared/METHOD.md`.") == [
-        "docs/example.md:1: path outside the repository: ../shared/METHOD.md"
+    method = f"../{SHARED}/{METHOD}"  # spelt in parts: no file of the repository names them
+    assert doc_problems(doc, f"The method is `{method}`.") == [
+        f"docs/example.md:1: path outside the repository: {method}"
     ]
-    assert doc_problems(doc, "see [the method](../../shared/METHOD.md)")
+    assert doc_problems(doc, f"see [the method](../{method})")
     assert doc_problems(doc, "run `/tmp/venv/bin/python bench/x.py`")
-    assert doc_problems(doc, "(METHOD.md section 3)")
+    assert doc_problems(doc, f"({METHOD} section 3)")
     assert doc_problems(doc, "the thesis in `seeds/000_6c06255d4edc41ac.txt`")
     assert (
         doc_problems(doc, "see [the worlds](worlds.md#events) and docs/method.md section 3") == []
     )
     assert doc_problems(doc, "[missing](nowhere.md)")
+
+
+#: the team's notes beside the repository, where the project was written: a clone has none
+SHARED = "sha" + "red"
+METHOD, DESIGN, STYLE = ("METH" + "OD.md", "DES" + "IGN.md", "STY" + "LE.md")
+
+
+def test_no_file_of_the_repository_points_at_the_notes_beside_it() -> None:
+    # code, comments, protocols and migrations cite docs/method.md and ARCHITECTURE.md
+    tracked = subprocess.run(
+        ["git", "ls-files", "-z"], cwd=ROOT, capture_output=True, text=True, check=True
+    ).stdout.split("\0")
+    needles = (f"../{SHARED}", METHOD, DESIGN, STYLE)
+    hits = []
+    for name in filter(None, tracked):
+        path = ROOT / name
+        if not path.is_file():
+            continue
+        try:
+            text = path.read_text("utf-8")
+        except UnicodeDecodeError:
+            continue  # a picture or another binary file
+        for n, line in enumerate(text.splitlines(), 1):
+            hits += [f"{name}:{n}: {needle}" for needle in needles if needle in line]
+    assert not hits, "\n".join(hits)

@@ -1,4 +1,4 @@
-"""Tidy CSV export: one table a file, a row per fact, names as in METHOD.md section 3."""
+"""Tidy CSV export: one table a file, a row per fact, names as in docs/method.md section 3."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """The robot's learner: phase-decomposed (or flat) Q(lambda) with epsilon-greedy exploration.
 
-METHOD.md section 5, equation numbers as there. A Q-table is one numpy vector over every
+docs/method.md section 5, equation numbers as there. A Q-table is one numpy vector over every
 (phase, state, action) entry of a TableShape; the traces E have the same layout.
 """
 
@@ -51,7 +51,7 @@ class Hyper:
     epsilon_cap: float = 0.5
     epsilon_rule: str = TEXT_RULE
     q_init: float = 0.0
-    initial_preference: float = 0.0  # P_s at the start: drop minus serve (METHOD.md section 7)
+    initial_preference: float = 0.0  # P_s at the start: drop minus serve (docs/method.md section 7)
 
     @classmethod
     def from_protocol(cls, p: Protocol) -> Hyper:
@@ -181,7 +181,7 @@ class QLearner:
 
     # -- learning ---------------------------------------------------------------------
     def begin_episode(self) -> None:
-        """Traces are reset to zero at the start of every episode (METHOD.md section 5)."""
+        """Traces are reset to zero at the start of every episode (docs/method.md section 5)."""
         eb = self._eb
         for i in self._traced:  # the only non-zero traces (`e` is written by the learner, or
             eb[i] = 0.0  # through its setter, which finds them)
@@ -248,7 +248,7 @@ class QLearner:
         }
 
     def preference(self, state: str) -> float | None:
-        """P_s = Q(approach, s, drop) - Q(approach, s, serve) (METHOD.md section 7)."""
+        """P_s = Q(approach, s, drop) - Q(approach, s, serve) (docs/method.md section 7)."""
         if self.decomposed:
             return self.value("approach", state, "drop") - self.value("approach", state, "serve")
         return None

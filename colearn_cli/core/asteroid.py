@@ -1,5 +1,5 @@
 """The participant's secondary task as pure logic: the asteroid's path, the tracking judge,
-the button's loading bar, the episode countdown and the score (METHOD.md section 1).
+the button's loading bar, the episode countdown and the score (docs/method.md section 1).
 
 The Textual game (tui/game.py) draws this and feeds it pointer and button input; the tests
 drive it with plain numbers. Times are seconds on any monotonic clock the caller chooses;
@@ -225,7 +225,7 @@ class TaskSettings:
 def episode_score(
     success: bool, seconds_left: float, success_reward: float = 10.0, failure_reward: float = -10.0
 ) -> float:
-    """The score the participant sees (METHOD.md section 1): success 10 + seconds left,
+    """The score the participant sees (docs/method.md section 1): success 10 + seconds left,
     failure -10, whatever the robot's reward mode (core/episode.py Rewards.score agrees)."""
     return success_reward + max(0.0, seconds_left) if success else failure_reward
 

@@ -1,8 +1,8 @@
 """One episode as a state machine over a World and an Agent: steps, rewards, outcome, labels.
 
-METHOD.md sections 3-5 and DESIGN.md "One episode, in time". The episode does not know which
-world it runs in: the event-level simulation, PyBullet and the real robot are all driven
-through the World seam and judged by the one `detect()`. What an episode yields (the result,
+docs/method.md sections 3-5 and ARCHITECTURE.md "One episode, from a key press to a CSV row".
+The episode does not know which world it runs in: the event-level simulation, PyBullet and
+the real robot are all driven through the World seam and judged by the one `detect()`. What an episode yields (the result,
 its steps, rewards and labels) is in core/outcome.py, the stages over the world in
 core/stepper.py.
 """

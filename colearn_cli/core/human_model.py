@@ -78,7 +78,7 @@ class HumanModel(ABC):
     def hold_attempt(self, rng: np.random.Generator, hold_seconds: float) -> float:
         """Seconds the button stays down on one press. At least `hold_seconds`: the bar fills
         and the button comes up then (the episode clock starts); less: released too soon, the
-        bar empties and the human presses again after a reaction (METHOD.md section 1)."""
+        bar empties and the human presses again after a reaction (docs/method.md section 1)."""
         return hold_seconds + self.reaction_time(rng)
 
     def holds_on(self, rng: np.random.Generator, released: bool, pulling: bool) -> bool:

@@ -1,4 +1,4 @@
-"""The study's measures (METHOD.md section 7), per set and per participant, from episode rows.
+"""The study's measures (docs/method.md section 7), per set and per participant, from episode rows.
 
 Rows are mappings with at least: participant_id, set_index, episode, outcome, strategy,
 liability, and optionally liability_override, p_palm_up, p_palm_down, score. Aborted episodes

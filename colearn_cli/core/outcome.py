@@ -1,5 +1,5 @@
 """An episode's outcome: the result and its steps, the rewards and score, the strategy and
-liability labels (METHOD.md sections 1 and 4).
+liability labels (docs/method.md sections 1 and 4).
 
 core/episode.py runs the episode and fills these in; the store, the export and the report read
 them. Nothing here moves a world: it is the vocabulary of what happened.
@@ -99,7 +99,7 @@ class Rewards:
         return rewards
 
     def score(self, success: bool, seconds_left: float) -> float:
-        """The score the human sees (METHOD.md section 1)."""
+        """The score the human sees (docs/method.md section 1)."""
         return self.success + seconds_left if success else self.failure
 
     def terminal(self, success: bool, seconds_left: float) -> float:
@@ -117,7 +117,7 @@ _last_rewards: list[tuple[Protocol, Rewards]] = []
 def label_strategy(
     last_action: str, at_decision: Observation, partly_open_at_end: bool
 ) -> str | None:
-    """Strategy of a success from the last phase-3 state-action pair (METHOD.md section 4).
+    """Strategy of a success from the last phase-3 state-action pair (docs/method.md section 4).
 
     S1/S2 look at `displaced` when open_full was chosen; S3 is an object that left the hand
     while the last action was not open_full, the hand partly open (by then, or before).
@@ -130,7 +130,7 @@ def label_strategy(
 
 
 def label_liability(cause: str, det: Detection, human_touched: bool, robot_released: bool) -> str:
-    """Relative liability of a failure (METHOD.md section 4)."""
+    """Relative liability of a failure (docs/method.md section 4)."""
     if cause == TIMEOUT:
         return ROBOT if (det.hand_in_ws or det.displaced) else HUMAN
     if cause == DROPPED:

@@ -1,6 +1,6 @@
 """The protocol's schema: every key a study protocol may hold, with its unit, source and range.
 
-`SCHEMA` is the one list of protocol values (METHOD.md's numbers, each with where it comes
+`SCHEMA` is the one list of protocol values (docs/method.md's numbers, each with where it comes
 from); core/protocol.py loads TOML files against it and reports a value out of range in one
 line that names the key, the file and what is allowed (`Spec.allowed`).
 """
@@ -50,7 +50,7 @@ def _s(section: str, kind: type, unit: str, source: str, default: Any, doc: str,
 
 #: every protocol key; names are unique across sections so `--vary lambda=0` needs no section
 SCHEMA: dict[str, Spec] = {
-    # study: the sets and the episodes (METHOD.md section 1)
+    # study: the sets and the episodes (docs/method.md section 1)
     "sets": _s("study", int, "count", THESIS, 4, "sets per participant", lo=1, hi=20),
     "set_seconds": _s(
         "study", float, "s", THESIS, 600.0, "length of one set", lo=0, open_lo=True, hi=7200
@@ -76,7 +76,7 @@ SCHEMA: dict[str, Spec] = {
         lo=0,
         hi=600,
     ),
-    # the secondary task (METHOD.md section 1, thesis III-B.2)
+    # the secondary task (docs/method.md section 1, thesis III-B.2)
     "hold_seconds": _s(
         "task", float, "s", DEFAULT, 3.0, "button held until the loading bar fills", lo=0, hi=60
     ),
@@ -116,7 +116,7 @@ SCHEMA: dict[str, Spec] = {
         lo=1024,
         hi=65535,
     ),
-    # rewards (METHOD.md section 5)
+    # rewards (docs/method.md section 5)
     "success_reward": _s(
         "reward",
         float,
@@ -142,7 +142,7 @@ SCHEMA: dict[str, Spec] = {
         "shared: success + seconds left; binary: no time bonus",
         choices=("shared", "binary"),
     ),
-    # the learner (METHOD.md section 5)
+    # the learner (docs/method.md section 5)
     "decomposition": _s(
         "learning",
         bool,
@@ -169,7 +169,7 @@ SCHEMA: dict[str, Spec] = {
         lo=-100,
         hi=100,
     ),
-    # exploration (METHOD.md section 5, equation 6)
+    # exploration (docs/method.md section 5, equation 6)
     "epsilon_start": _s(
         "exploration", float, "1", THESIS, 1.0, "exploration rate of the first episode", lo=0, hi=1
     ),
@@ -196,7 +196,7 @@ SCHEMA: dict[str, Spec] = {
         "text: success exploits more; as_printed: equation 6 as printed",
         choices=("text", "as_printed"),
     ),
-    # the robot (METHOD.md sections 2-3)
+    # the robot (docs/method.md sections 2-3)
     "decision_timeout_s": _s(
         "robot",
         float,

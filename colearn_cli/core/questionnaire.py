@@ -1,4 +1,4 @@
-"""The post-set questionnaire as data: loading, answer validation, reverse scoring, subscales (METHOD.md 6)."""
+"""The post-set questionnaire as data: loading, answer validation, reverse scoring, subscales (docs/method.md section 6)."""
 
 from __future__ import annotations
 
@@ -53,7 +53,7 @@ class Subscale:
 
 @dataclass(frozen=True, slots=True)
 class Item:
-    id: int  # 1-based, the item number of METHOD.md section 6
+    id: int  # 1-based, the item number of docs/method.md section 6
     text: str
     subscales: tuple[str, ...]  # Subscale keys
     reversed: bool

@@ -1,4 +1,4 @@
-"""Physical signals every world reports, and the one `detect()` that judges them (DESIGN.md seams)."""
+"""Physical signals every world reports, and the one `detect()` that judges them (ARCHITECTURE.md, a world)."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ HUMAN_HAND: Final = "human_hand"
 FLOOR: Final = "floor"
 TABLE: Final = "table"
 
-# Secondary-task stages (METHOD.md section 1).
+# Secondary-task stages (docs/method.md section 1).
 BUTTON: Final = "button"  # holding the button, the episode clock is not running yet
 RUNNING: Final = "running"  # the 20 s clock runs
 DONE: Final = "done"  # the score is shown
@@ -199,7 +199,7 @@ _DETECTIONS: dict[tuple[bool, bool, bool, bool, str], Detection] = {}
 
 
 def is_success(det: Detection) -> bool:
-    """The human holds the object and the robot no longer does (METHOD.md section 4)."""
+    """The human holds the object and the robot no longer does (docs/method.md section 4)."""
     return det.object_state == HELD_BY_HUMAN
 
 

@@ -1,4 +1,4 @@
-"""The robot's phases, observation variables, states, actions and table shapes (METHOD.md 2-3)."""
+"""The robot's phases, observation variables, states, actions and table shapes (docs/method.md section 2-3)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ from dataclasses import dataclass
 from itertools import product
 from typing import Final
 
-# Phase identifiers, in the order the task goes through them (METHOD.md section 3).
+# Phase identifiers, in the order the task goes through them (docs/method.md section 3).
 START: Final = "start"
 APPROACH: Final = "approach"
 TRANSFER: Final = "transfer"
@@ -17,7 +17,7 @@ FLAT: Final = "flat"
 FINAL: Final = "final"
 INITIAL: Final = "initial"
 
-# The four binary observation variables (METHOD.md section 2), in bit order of the flat table.
+# The four binary observation variables (docs/method.md section 2), in bit order of the flat table.
 VARIABLES: Final[tuple[str, ...]] = ("hand_in_ws", "palm_up", "displaced", "partly_open")
 
 # Actions (seven in all: `wait` exists in start and transfer).
@@ -101,7 +101,7 @@ def observation(
 
 
 def phase_state(phase: str, obs: Observation, initial_rows: bool = True) -> str:
-    """The state name a phase's table sees for an observation (METHOD.md section 3)."""
+    """The state name a phase's table sees for an observation (docs/method.md section 3)."""
     if initial_rows and obs.initial:
         return INITIAL
     if phase == START:

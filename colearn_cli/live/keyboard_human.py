@@ -69,7 +69,7 @@ class KeyboardHuman(HumanModel):
         return value
 
     def begin_episode(self, rng: np.random.Generator) -> None:
-        # every episode starts with the hand out of the workspace (DESIGN.md, one episode in time)
+        # every episode starts with the hand out of the workspace (docs/method.md section 1)
         palm = self.keys.palm_up
         self.keys = KeyState(palm_up=palm)
 

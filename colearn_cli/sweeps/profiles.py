@@ -33,7 +33,7 @@ OPS: dict[str, Callable[[float, float], bool]] = {
     ">": lambda a, b: a > b,
     "<": lambda a, b: a < b,
 }
-#: episodes of the initial epsilon decay (METHOD.md section 5: below 0.5 after seven)
+#: episodes of the initial epsilon decay (docs/method.md section 5: below 0.5 after seven)
 INITIAL_DECAY: Final = 7
 
 Rows = Sequence[Mapping[str, Any]]

@@ -18,7 +18,8 @@ ones every world shares (docs/pybullet.md, and worlds/events.py for the event-le
 
 The parts: worlds/pybullet_scene.py (bodies, constants), pybullet_kinematics.py (IK on a
 kinematic twin), pybullet_motion.py (the robot's actions), pybullet_hand.py (the human hand and
-the secondary task). pybullet is imported inside the constructor only (DESIGN.md: optional heavy imports are lazy).
+the secondary task). pybullet is imported inside the constructor only (heavy imports are lazy, so every
+command starts quickly).
 """
 
 from __future__ import annotations
@@ -83,7 +84,7 @@ from colearn_cli.worlds.pybullet_scene import (  # noqa: F401  (the world's publ
 def _rngs(
     rng: int | np.random.Generator | None, human_rng: np.random.Generator | None
 ) -> tuple[np.random.Generator, np.random.Generator]:
-    """The world's and the human's random streams, separate (DESIGN.md: seeded streams)."""
+    """The world's and the human's random streams, separate (ARCHITECTURE.md, seeded streams)."""
     if isinstance(rng, np.random.Generator):
         world = rng
         human = human_rng if human_rng is not None else rng.spawn(1)[0]

@@ -1,4 +1,4 @@
--- The questionnaire after each set and the interview after the last (METHOD.md section 6).
+-- The questionnaire after each set and the interview after the last (docs/method.md section 6).
 -- Times as in 0001: *_wall seconds since the epoch (UTC), *_mono monotonic seconds of the
 -- machine that took the answers.
 
@@ -16,7 +16,7 @@ CREATE TABLE questionnaire_versions (
 CREATE TABLE questionnaire_answers (
     participant_id TEXT NOT NULL REFERENCES participants(id) ON DELETE CASCADE,
     set_index INTEGER NOT NULL,          -- the set the answers are about (1..sets)
-    item INTEGER NOT NULL,               -- 1..15, the item number of METHOD.md section 6
+    item INTEGER NOT NULL,               -- 1..15, the item number of docs/method.md section 6
     raw INTEGER NOT NULL,                -- 1 strongly disagree .. 7 strongly agree
     scored INTEGER NOT NULL,             -- 8 - raw for reversed items, else raw
     questionnaire_version TEXT NOT NULL REFERENCES questionnaire_versions(version),

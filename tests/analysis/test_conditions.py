@@ -59,7 +59,7 @@ def test_blocks_carry_condition_position_measures_and_the_blocks_questionnaire(c
         if r.condition == "closed":  # the hand never opens: nothing is handed over
             assert r.values["performance"] == 0.0
             assert r.values["robot_liability"] is not None
-        # by hand (METHOD.md section 6): all items 6, the reversed 10, 12, 14 score 2, so
+        # by hand (docs/method.md section 6): all items 6, the reversed 10, 12, 14 score 2, so
         # relative contribution (2+6+2+6)/4 = 4 and shared goal (2+6)/2 = 4, the other four
         # subscales 6: overall 32/6. All items 2: those two are 4 again, the others 2: 16/6.
         want = 32 / 6 if r.condition == "open" else 16 / 6

@@ -1,4 +1,4 @@
-"""The learner of METHOD.md section 5: hand-worked updates, table sizes, epsilon sequences."""
+"""The learner of docs/method.md section 5: hand-worked updates, table sizes, epsilon sequences."""
 
 from __future__ import annotations
 

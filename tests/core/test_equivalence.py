@@ -3,7 +3,7 @@
 The learner updates only the entries whose trace is live and reads single Q-values as Python
 floats; the episode works out each Signals object's detection once; detect() and the
 observations hand out shared instances. Each is checked here against the plain formulation
-(METHOD.md section 5 over whole numpy vectors; a world that never hands out the same Signals
+(docs/method.md section 5 over whole numpy vectors; a world that never hands out the same Signals
 object twice), with exact equality, not a tolerance.
 """
 
@@ -28,7 +28,7 @@ RULES = DetectRules.from_protocol(P)
 
 
 class WholeVectorLearner:
-    """METHOD.md section 5 as written: every update over the whole Q and E vectors (numpy),
+    """docs/method.md section 5 as written: every update over the whole Q and E vectors (numpy),
     greedy values as numpy scalars; the same random draws as QLearner."""
 
     def __init__(self, agent: QLearner, rng: np.random.Generator) -> None:

@@ -39,7 +39,7 @@ def test_every_value_in_the_thesis_file_carries_unit_and_source():
             assert entry["source"] in ("thesis", "default")
             seen.add(key)
     assert seen == set(SCHEMA)
-    # METHOD.md: alpha, gamma, lambda are not given by the thesis
+    # docs/method.md: alpha, gamma, lambda are not given by the thesis
     assert {
         k for k in ("alpha", "gamma", "lambda") if data["learning"][k]["source"] == "default"
     } == {"alpha", "gamma", "lambda"}

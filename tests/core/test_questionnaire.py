@@ -1,4 +1,4 @@
-"""The fluency questionnaire: the file matches METHOD.md section 6, and scoring is worked by hand."""
+"""The fluency questionnaire: the file matches docs/method.md section 6, and scoring is worked by hand."""
 
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ Q = load_questionnaire("fluency-15")
 SUB = [s.key for s in Q.subscales]
 answers_15 = st.lists(st.integers(1, 7), min_size=15, max_size=15)
 
-# METHOD.md section 6, item number -> (subscale numbers, reversed)
+# docs/method.md section 6, item number -> (subscale numbers, reversed)
 METHOD_ITEMS = {
     1: ({5}, False),
     2: ({1}, False),

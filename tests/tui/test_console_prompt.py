@@ -12,7 +12,7 @@ from colearn_cli.tui.console_state import ConsoleState
 from colearn_cli.tui.panels.episode import bar
 from colearn_cli.tui.panels.prompt import KEYBOARD, PERSON, SIMULATED, Situation, prompt_text
 
-THESIS = dict(sets=4, hold_seconds=3.0, reset_seconds=12.0)  # METHOD.md section 1
+THESIS = dict(sets=4, hold_seconds=3.0, reset_seconds=12.0)  # docs/method.md section 1
 
 
 def state(**kw) -> ConsoleState:  # noqa: ANN003
