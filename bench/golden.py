@@ -8,7 +8,11 @@ sha256 per table, over the rows as CSV in rowid order, wall-clock stamps left ou
 
     python bench/golden.py                 # print the hashes
     python bench/golden.py --save FILE     # keep them as the reference
-    python bench/golden.py --check FILE    # compare with a reference; exit 1 if any differs
+    python bench/golden.py --check [FILE]  # compare with a reference; exit 1 if any differs
+
+FILE defaults to bench/golden.json, the hashes of the code on main (numpy 2.4, CPython 3.11,
+x86-64). A change that alters a random stream on purpose saves new ones in the same commit and
+says why in its message.
 """
 
 from __future__ import annotations
@@ -30,6 +34,8 @@ from colearn_cli.study import PER_EPISODE
 from colearn_cli.sweeps.simulate import simulate
 from colearn_cli.sweeps.sweep import plan_sweep, run_sweep
 from colearn_cli.wiring import simulated_participant
+
+REFERENCE = Path(__file__).with_name("golden.json")
 
 # stamped with the machine's clock (time.time()) or the script's command line, so they differ
 # between two runs of the same study
@@ -103,7 +109,13 @@ def main() -> int:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     ap.add_argument("--save", type=Path, help="write the hashes to this JSON file")
-    ap.add_argument("--check", type=Path, help="compare with the hashes in this JSON file")
+    ap.add_argument(
+        "--check",
+        type=Path,
+        nargs="?",
+        const=REFERENCE,
+        help=f"compare with the hashes in this JSON file (default {REFERENCE.name})",
+    )
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         got = studies(Path(tmp))

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from colearn_cli.core import draws
 from colearn_cli.core.human_model import AT_HUMAN, HumanModel, Intent, Perception
 
 CATCH = "catch"  # hand under the object, palm up, waits to be given it (pairs with S1)
@@ -141,28 +142,28 @@ class LearningHuman(HumanModel):
         else:
             z = (self.values - self.values.max()) / max(self.temperature, 1e-9)
             w = np.exp(z)
-            self._arm = int(rng.choice(len(self.arms), p=w / w.sum()))
+            self._arm = draws.choice(rng, w / w.sum())
         self._palm_up = self.arms[self._arm][1]
-        self._enter_at = float(rng.uniform(*p.enter_delay))
+        self._enter_at = draws.uniform(rng, *p.enter_delay)
         self._lapse = None
         if rng.random() < self.lapse_rate:
-            start = float(rng.uniform(0.0, 4.0))
-            self._lapse = (start, start + float(rng.uniform(*p.lapse_s)))
+            start = draws.uniform(rng, 0.0, 4.0)
+            self._lapse = (start, start + draws.uniform(rng, *p.lapse_s))
         if p.absent and rng.random() < self.chance(p.absent):
             self._enter_at = math.inf
         elif p.late and rng.random() < self.chance(p.late):
-            self._enter_at = float(rng.uniform(*p.late_s))
+            self._enter_at = draws.uniform(rng, *p.late_s)
         self._closed_since = None
         self._withdrawn = False
 
     def reaction_time(self, rng: np.random.Generator) -> float:
         p = self.profile
-        return max(0.08, float(rng.normal(p.reaction_mean, p.reaction_sd)))
+        return max(0.08, draws.normal(rng, p.reaction_mean, p.reaction_sd))
 
     def hold_attempt(self, rng: np.random.Generator, hold_seconds: float) -> float:
         p = self.profile
         if p.early_release and rng.random() < self.chance(p.early_release):
-            return float(rng.uniform(0.2, 0.8)) * hold_seconds
+            return draws.uniform(rng, 0.2, 0.8) * hold_seconds
         return hold_seconds + self.reaction_time(rng)
 
     def holds_on(self, rng: np.random.Generator, released: bool, pulling: bool) -> bool:

@@ -1,0 +1,36 @@
+"""numpy Generator draws, value for value, without numpy's per-call overhead.
+
+`Generator.choice(n, p=p)`, `.uniform(lo, hi)` and `.normal(mean, sd)` for one value each cost
+1-35 microseconds in argument checks and array wrapping; a simulated episode draws several.
+These functions consume the same bits of the same stream and do the same floating-point
+arithmetic (numpy's own: the cumulative sum in order, divided by its last entry, a right-sided
+search of one `random()`; `lo + (hi - lo) * random()`; `mean + sd * standard_normal()`), so a
+seed gives the same values: tests/core/test_draws.py holds them to numpy's on many parameters.
+"""
+
+from __future__ import annotations
+
+from bisect import bisect_right
+
+import numpy as np
+
+
+def choice(rng: np.random.Generator, p: np.ndarray) -> int:
+    """`int(rng.choice(len(p), p=p))` for valid probabilities `p` (1-D, summing to 1)."""
+    cdf = []
+    acc = 0.0
+    for x in p.tolist():
+        acc += x
+        cdf.append(acc)
+    last = cdf[-1]
+    return bisect_right([c / last for c in cdf], rng.random())
+
+
+def uniform(rng: np.random.Generator, lo: float, hi: float) -> float:
+    """`float(rng.uniform(lo, hi))`."""
+    return lo + (hi - lo) * rng.random()
+
+
+def normal(rng: np.random.Generator, mean: float, sd: float) -> float:
+    """`float(rng.normal(mean, sd))`."""
+    return mean + sd * rng.standard_normal()
