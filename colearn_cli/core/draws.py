@@ -10,6 +10,7 @@ seed gives the same values: tests/core/test_draws.py holds them to numpy's on ma
 
 from __future__ import annotations
 
+import math
 from bisect import bisect_right
 
 import numpy as np
@@ -21,6 +22,32 @@ def choice(rng: np.random.Generator, p: np.ndarray) -> int:
     acc = 0.0
     for x in p.tolist():
         acc += x
+        cdf.append(acc)
+    last = cdf[-1]
+    return bisect_right([c / last for c in cdf], rng.random())
+
+
+def softmax_choice(rng: np.random.Generator, values: list[float], temperature: float) -> int:
+    """`choice(rng, w / w.sum())` with `w = np.exp((v - v.max()) / temperature)`.
+
+    numpy sums fewer than 8 numbers in order, as this does (more: pairwise, so those go through
+    numpy); its float64 exp is the C library's on builds without AVX-512, as here. Where a
+    build's exp differs in the last bit, a draw differs only when `random()` falls within
+    that bit of a boundary between two arms.
+    """
+    if len(values) >= 8:
+        v = np.asarray(values, dtype=float)
+        w = np.exp((v - v.max()) / temperature)
+        return choice(rng, w / w.sum())
+    top = max(values)
+    w = [math.exp((x - top) / temperature) for x in values]
+    total = 0.0
+    for x in w:
+        total += x
+    cdf = []
+    acc = 0.0
+    for x in w:
+        acc += x / total
         cdf.append(acc)
     last = cdf[-1]
     return bisect_right([c / last for c in cdf], rng.random())

@@ -8,12 +8,15 @@ from typing import Any, Final
 
 import numpy as np
 
+from colearn_cli.core.records import fast_init
+
 # Where the robot hand is, as a person at the table sees it.
 HOME: Final = "home"
 MOVING: Final = "moving"
 AT_HUMAN: Final = "at_human"
 
 
+@fast_init
 @dataclass(frozen=True, slots=True)
 class Perception:
     """What a person at the table sees and feels at one instant."""
@@ -32,6 +35,7 @@ class Perception:
     task_stage: str  # button | running | done
 
 
+@fast_init
 @dataclass(frozen=True, slots=True)
 class Intent:
     """What the human means to do now; the world turns it into motion over time."""

@@ -140,9 +140,7 @@ class LearningHuman(HumanModel):
         if self.switching:
             self._arm = self.arms.index((PULL, False)) if (PULL, False) in self.arms else 0
         else:
-            z = (self.values - self.values.max()) / max(self.temperature, 1e-9)
-            w = np.exp(z)
-            self._arm = draws.choice(rng, w / w.sum())
+            self._arm = draws.softmax_choice(rng, self.values.tolist(), max(self.temperature, 1e-9))
         self._palm_up = self.arms[self._arm][1]
         self._enter_at = draws.uniform(rng, *p.enter_delay)
         self._lapse = None

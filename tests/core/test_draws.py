@@ -48,3 +48,16 @@ def test_uniform_and_normal_are_numpys(seed: int) -> None:
         mean, sd = float(src.normal(0.0, 3.0)), float(src.uniform(0.0, 2.0))
         assert draws.normal(b, mean, sd) == float(a.normal(mean, sd))
     assert a.random() == b.random()
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 6, 9])
+def test_softmax_choice_is_numpys(n: int) -> None:
+    src = np.random.default_rng(n)
+    for _ in range(400):
+        values = np.round(src.normal(0.0, 10.0, size=n), int(src.integers(0, 4)))
+        temperature = float(src.uniform(0.5, 4.0))
+        s = int(src.integers(1 << 40))
+        a, b = np.random.default_rng(s), np.random.default_rng(s)
+        for _ in range(3):
+            want = int(a.choice(n, p=_softmax(values, temperature)))
+            assert draws.softmax_choice(b, values.tolist(), temperature) == want
