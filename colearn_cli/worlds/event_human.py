@@ -26,23 +26,27 @@ class SimulatedHand(EventState):
     """The human's side of the event world: perception in, scheduled hand events out."""
 
     def _perception(self) -> Perception:
-        running = self.stage == RUNNING
-        t = self.t - self.t0 if running else -1.0
+        stage = self.stage
+        episode_s = self._episode_s
+        obj = self.obj
+        if stage == RUNNING:
+            t = self.t - self.t0
+            left = max(0.0, episode_s - t)
+        else:
+            t, left = -1.0, episode_s
         return Perception(
-            t=t,
-            time_left=max(0.0, self.protocol.episode_seconds - t)
-            if running
-            else self.protocol.episode_seconds,
-            robot_location=self.loc,
-            robot_orientation=self.heading or self.orient,
-            closure=self.closure,
-            object_state=_OBJECT_STATE[self.obj],
-            object_falling=self.obj == FALLING,
-            hand_in_ws=self.hand_in,
-            palm_up=self.palm_up,
-            grasping=self.grasping,
-            pulling=self.pulling,
-            task_stage=self.stage,
+            t,  # t
+            left,  # time_left
+            self.loc,  # robot_location
+            self.heading or self.orient,  # robot_orientation
+            self.closure,  # closure
+            _OBJECT_STATE[obj],  # object_state
+            obj == FALLING,  # object_falling
+            self.hand_in,  # hand_in_ws
+            self.palm_up,  # palm_up
+            self.grasping,  # grasping
+            self.pulling,  # pulling
+            stage,  # task_stage
         )
 
     def _can_touch(self) -> bool:

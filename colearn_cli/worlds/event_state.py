@@ -101,6 +101,7 @@ class EventState:
     def use_protocol(self, protocol: Protocol) -> None:
         """The values the world takes from the protocol (a study's next block may change them)."""
         self.protocol = protocol
+        self._episode_s: float = protocol.episode_seconds
         lo, hi = protocol.workspace_lo, protocol.workspace_hi
         self._in_pos = tuple((a + b) / 2 for a, b in zip(lo, hi))
         self._out_pos = (lo[0] - 0.3, hi[1] + 0.3, lo[2])

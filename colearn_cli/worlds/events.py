@@ -10,6 +10,7 @@ orientation, slides out of a partly open hand when pulled, and displaces a close
 from __future__ import annotations
 
 import math
+from heapq import heappop
 
 from colearn_cli.core.humans import AT_HUMAN, HOME, MOVING
 from colearn_cli.core.signals import (
@@ -100,24 +101,28 @@ class EventWorld(SimulatedHand, World):
 
     def advance(self, until: Until, timeout: float) -> Signals:
         t_end = self.t + max(0.0, timeout)
-        heap, gens = self._heap, self._gen
-        sig = self.signals()
+        heap, gens, queued = self._heap, self._gen, self._queued
+        handle, signals = self._handle, self.signals
+        sig = signals()
         if until(sig):
             return sig
         while True:
             if not heap or heap[0][0] > t_end:
                 self.t = t_end
                 self._sig = None
-                sig = self.signals()
+                sig = signals()
                 until(sig)
                 return sig
-            t, _, kind, key, gen = self._pop()
+            t, _, kind, key, gen = heappop(heap)  # EventState._pop, inline
+            if queued.get(key) == gen:
+                del queued[key]
             if gens.get(key) != gen:
                 continue  # superseded or cancelled: nothing changed, `until` has seen it all
-            self.t = max(self.t, t)
+            if t > self.t:
+                self.t = t
             self._sig = None
-            self._handle(kind)
-            sig = self.signals()
+            handle(kind)
+            sig = signals()
             if until(sig):
                 return sig
 
@@ -165,11 +170,11 @@ class EventWorld(SimulatedHand, World):
     # -- events -----------------------------------------------------------------------
     def _handle(self, kind: str) -> None:
         d = self.d
-        if kind.startswith("motion_end:"):
-            self._motion_end(kind[len("motion_end:") :])
-        elif kind == "consult":
+        if kind == "consult":  # a third of all events: first
             self._consult_at = math.inf
             self._consult()
+        elif kind.startswith("motion_end:"):
+            self._motion_end(kind[len("motion_end:") :])
         elif kind == "button_down":
             # held for hold_seconds the bar is full and the button comes up; released too soon
             # the bar empties and the human presses again after a reaction
