@@ -234,15 +234,15 @@ def power_command(
                 err=True,
             ),
         )
-    rows = power_curve(
-        design,
-        outcome.results,
-        ns,
-        measure=measure,
-        alpha=alpha,
-        analyse=lambda obs, conds: within_tests(obs, conds, with_mixed=False),
-        observation=Observation,
-    )
+        rows = power_curve(  # reads the runs back replication by replication
+            design,
+            outcome.results,
+            ns,
+            measure=measure,
+            alpha=alpha,
+            analyse=lambda obs, conds: within_tests(obs, conds, with_mixed=False),
+            observation=Observation,
+        )
     orders = design.orders()
     typer.echo(
         f"{design.name}: probability of detecting each difference in {measure} at alpha {alpha:g}"

@@ -6,8 +6,9 @@ Replication r is one simulated cohort: its participant in slot i has its own see
 draw and the order enrolment would give the i-th participant, so a cohort of N = 12 is the
 first twelve of the cohort of N = 24 (common random numbers: the curve over N is smooth, and
 larger N reuse the runs of smaller ones). Runs go through the sweep executor (a process pool
-or Dask) and are kept in the database (power_runs): a run with more replications or larger
-N computes only what it does not have.
+or Dask) and stream to the database (power_runs, several to a transaction, none kept in
+memory; the analysis reads them back a replication at a time): a run with more replications
+or larger N computes only what it does not have.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import json
 import math
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -27,7 +28,7 @@ from colearn_cli.errors import UsageError
 from colearn_cli.store import Store
 from colearn_cli.store.assignments import block_protocols
 from colearn_cli.sweeps.cohort import Mix, layout_of, run_blocks
-from colearn_cli.sweeps.executor import LOCAL, check_executor, execute
+from colearn_cli.sweeps.executor import LOCAL, check_executor, execute, write_batched
 
 #: the per-block measures a power run keeps (docs/designs.md)
 MEASURES = ("performance", "robot_liability", "s1", "s2", "s3", "episodes")
@@ -183,17 +184,75 @@ def block_measures(episodes: Sequence[dict[str, Any]]) -> dict[str, float | None
 
 
 # -- the store ---------------------------------------------------------------------------
-def stored_runs(store: Store, key: str) -> dict[tuple[int, int], PowerResult]:
-    out = {}
-    for rep, slot, profile, order, blocks in store.conn.execute(
-        "SELECT replication, slot, profile, order_json, blocks_json FROM power_runs"
-        " WHERE design_key = ?",
-        (key,),
-    ):
-        out[(rep, slot)] = PowerResult(
-            -1, rep, slot, profile, tuple(json.loads(order)), tuple(json.loads(blocks)), 0.0
+def stored_keys(store: Store, key: str) -> set[tuple[int, int]]:
+    """(replication, slot) of every run the database has for this design key."""
+    return {
+        (rep, slot)
+        for rep, slot in store.conn.execute(
+            "SELECT replication, slot FROM power_runs WHERE design_key = ?", (key,)
         )
-    return out
+    }
+
+
+def stored_runs(store: Store, key: str) -> dict[tuple[int, int], PowerResult]:
+    """Every stored run of this design key (all in memory: for small designs and tests)."""
+    return dict(StoredResults(store, key).items())
+
+
+def _result(rep: int, slot: int, profile: str, order: str, blocks: str) -> PowerResult:
+    return PowerResult(
+        -1, rep, slot, profile, tuple(json.loads(order)), tuple(json.loads(blocks)), 0.0
+    )
+
+
+class StoredResults(Mapping[tuple[int, int], PowerResult]):
+    """The stored runs of one design key as a read-only mapping (replication, slot) -> result,
+    read from the database one replication at a time (the analysis walks them so), so that a
+    curve over many thousands of runs holds one replication's results, not all of them.
+
+    `wanted` limits it to the replications a plan holds and, per replication, its slots up to
+    the largest one planned. It reads through the store's connection: use it while the store
+    is open.
+    """
+
+    def __init__(self, store: Store, key: str, wanted: dict[int, int] | None = None) -> None:
+        self.conn = store.conn
+        self.key = key
+        self.wanted = wanted
+        self._rep: int | None = None
+        self._cache: dict[int, PowerResult] = {}
+
+    def _wants(self, rep: int, slot: int) -> bool:
+        return self.wanted is None or slot <= self.wanted.get(rep, 0)
+
+    def _replication(self, rep: int) -> dict[int, PowerResult]:
+        if rep != self._rep:
+            self._cache = {
+                row[1]: _result(*row)
+                for row in self.conn.execute(
+                    "SELECT replication, slot, profile, order_json, blocks_json FROM power_runs"
+                    " WHERE design_key = ? AND replication = ?",
+                    (self.key, rep),
+                )
+                if self._wants(rep, row[1])
+            }
+            self._rep = rep
+        return self._cache
+
+    def __getitem__(self, k: tuple[int, int]) -> PowerResult:
+        rep, slot = k
+        return self._replication(rep)[slot]
+
+    def __iter__(self) -> Iterator[tuple[int, int]]:
+        rows = self.conn.execute(
+            "SELECT replication, slot FROM power_runs WHERE design_key = ?"
+            " ORDER BY replication, slot",
+            (self.key,),
+        ).fetchall()
+        return iter([(r, s) for r, s in rows if self._wants(r, s)])
+
+    def __len__(self) -> int:
+        return sum(1 for _ in self)
 
 
 def write_power_run(store: Store, key: str, study: str, res: PowerResult) -> None:
@@ -220,7 +279,8 @@ class PowerOutcome:
     reused: int
     ran: int
     seconds: float
-    results: dict[tuple[int, int], PowerResult]
+    #: the plan's runs, read from the database as the analysis asks for them (store open)
+    results: Mapping[tuple[int, int], PowerResult]
 
 
 def run_power(
@@ -234,28 +294,38 @@ def run_power(
     on_start: Callable[[int, int], None] | None = None,
     on_run: Callable[[int], None] | None = None,
 ) -> PowerOutcome:
-    """Compute the runs the database does not have yet (each written as it arrives)."""
+    """Compute the runs the database does not have yet. Results stream from the workers to
+    the database (executor.write_batched: several runs a transaction, each whole or not at
+    all) and are not kept: the outcome's `results` reads them back when asked."""
     check_executor(executor, scheduler, workers)
     if not plan:
         return PowerOutcome(0, 0, 0, 0.0, {})
     key = plan[0].design_key
-    have = stored_runs(store, key)
+    have = stored_keys(store, key)
     todo = [r for r in plan if (r.replication, r.slot) not in have]
+    del have
     if on_start:
         on_start(len(plan), len(plan) - len(todo))
     t0 = time.perf_counter()
     n = 0
-    for res in execute(
+    results = execute(
         todo, compute_power_run, workers=workers, executor=executor, scheduler=scheduler
+    )
+    name = design.name
+    for _ in write_batched(
+        store, results, lambda st, res: write_power_run(st, key, name, res), on_run
     ):
-        write_power_run(store, key, design.name, res)
-        have[(res.replication, res.slot)] = res
         n += 1
-        if on_run:
-            on_run(1)
-    wanted = {(r.replication, r.slot) for r in plan}
-    results = {k: v for k, v in have.items() if k in wanted}
-    return PowerOutcome(len(plan), len(plan) - len(todo), n, time.perf_counter() - t0, results)
+    wanted: dict[int, int] = {}
+    for r in plan:
+        wanted[r.replication] = max(wanted.get(r.replication, 0), r.slot)
+    return PowerOutcome(
+        len(plan),
+        len(plan) - len(todo),
+        n,
+        time.perf_counter() - t0,
+        StoredResults(store, key, wanted),
+    )
 
 
 # -- the analysis ------------------------------------------------------------------------
@@ -277,7 +347,7 @@ Analyse = Callable[[Sequence[Any], Sequence[str]], Any]
 
 def power_curve(
     design: StudyDesign,
-    results: dict[tuple[int, int], PowerResult],
+    results: Mapping[tuple[int, int], PowerResult],
     ns: Sequence[int],
     *,
     measure: str,

@@ -65,7 +65,7 @@ def test_a_null_design_is_detected_about_alpha_of_the_time(tmp_path):
     plan = plan_power(design, EVEN_MIX, [6], reps)
     with Store(None, memory=True) as store:
         out = run_power(store, design, plan)
-    (row,) = curve(design, out.results, [6])
+        (row,) = curve(design, out.results, [6])
     assert row.comparison == "b - a" and row.replications == reps
     assert row.mc_error == pytest.approx(math.sqrt(row.power * (1 - row.power) / reps))
     # within three Monte-Carlo errors of alpha (0.022 at p = 0.05, 100 replications); three
@@ -80,7 +80,7 @@ def test_a_robot_that_never_opens_is_detected_every_time(tmp_path):
     plan = plan_power(design, EVEN_MIX, [3, 6], 20)
     with Store(None, memory=True) as store:
         out = run_power(store, design, plan)
-    rows = {r.n: r for r in curve(design, out.results, [3, 6])}
+        rows = {r.n: r for r in curve(design, out.results, [3, 6])}
     assert rows[6].power == 1.0 and rows[6].mc_error == 0.0
     assert rows[6].mean_difference < -30  # b - a in percentage points
     assert rows[3].power <= rows[6].power
@@ -93,10 +93,12 @@ def test_runs_are_kept_and_reused_and_more_replications_add_only_the_new_ones(tm
         first = run_power(store, design, plan_power(design, EVEN_MIX, [2], 3))
         again = run_power(store, design, plan_power(design, EVEN_MIX, [2], 3))
         more = run_power(store, design, plan_power(design, EVEN_MIX, [2, 3], 4))
-    assert (first.ran, first.reused) == (6, 0)
-    assert (again.ran, again.reused) == (0, 6)
-    assert (more.ran, more.reused) == (6, 6)  # replication 4 (3 slots) and slot 3 of 1..3
-    assert all(again.results[k].blocks == first.results[k].blocks for k in first.results)
+        assert (first.ran, first.reused) == (6, 0)
+        assert (again.ran, again.reused) == (0, 6)
+        assert (more.ran, more.reused) == (6, 6)  # replication 4 (3 slots) and slot 3 of 1..3
+        assert sorted(first.results) == [(r, s) for r in (1, 2, 3) for s in (1, 2)]
+        assert sorted(more.results) == [(r, s) for r in (1, 2, 3, 4) for s in (1, 2, 3)]
+        assert all(again.results[k].blocks == first.results[k].blocks for k in first.results)
     # a changed condition is another design: nothing to reuse
     other = study(tmp_path, "reuse", b="motion_speed = 0.5", seconds=40.0)
     with Store(db) as store:
@@ -110,9 +112,9 @@ def test_two_worker_processes_compute_the_same_runs(tmp_path):
     with Store(None, memory=True) as a, Store(None, memory=True) as b:
         one = run_power(a, design, plan)
         two = run_power(b, design, plan, workers=2)
-    assert {k: r.blocks for k, r in one.results.items()} == {
-        k: r.blocks for k, r in two.results.items()
-    }
+        assert {k: r.blocks for k, r in one.results.items()} == {
+            k: r.blocks for k, r in two.results.items()
+        }
 
 
 def test_replications_follow_the_latin_square_and_draw_profiles_from_the_mix(tmp_path):
@@ -192,3 +194,36 @@ def test_the_readme_power_command_prints_a_curve_and_writes_a_figure(tmp_path):
         ["colearn", "study", "power", str(design_file), "--n", "x"], capture_output=True, text=True
     )
     assert bad.returncode == 2 and bad.stderr.startswith("colearn: error: --n 'x'")
+
+
+def test_runs_stream_to_the_database_several_to_a_transaction(tmp_path):
+    # results are written as they arrive, batched (not one commit per run), and the outcome
+    # holds none of them: it reads them back from the database
+    design = study(tmp_path, "stream", seconds=30.0)
+    plan = plan_power(design, EVEN_MIX, [3], 2)
+    with Store(tmp_path / "s.db") as store:
+        commits: list[str] = []
+        store.conn.set_trace_callback(
+            lambda sql: commits.append(sql) if sql.strip().upper() == "COMMIT" else None
+        )
+        out = run_power(store, design, plan)
+        store.conn.set_trace_callback(None)
+        assert out.ran == 6 and len(commits) < out.ran
+        assert not isinstance(out.results, dict)
+        assert len(out.results) == 6 and sorted(out.results) == sorted(
+            (r.replication, r.slot) for r in plan
+        )
+        n = store.conn.execute("SELECT COUNT(*) FROM power_runs").fetchone()[0]
+        assert n == 6
+
+
+def test_dask_on_a_local_cluster_computes_the_process_pools_runs(tmp_path, dask_scheduler):
+    design = study(tmp_path, "dask", seconds=30.0)
+    plan = plan_power(design, EVEN_MIX, [2], 2)
+    with Store(None, memory=True) as a, Store(None, memory=True) as b:
+        pooled = run_power(a, design, plan, workers=2)
+        dask = run_power(b, design, plan, executor="dask", scheduler=dask_scheduler)
+        rows = "SELECT replication, slot, profile, order_json, blocks_json FROM power_runs"
+        want = a.conn.execute(rows + " ORDER BY replication, slot").fetchall()
+        assert dask.ran == pooled.ran == 4
+        assert b.conn.execute(rows + " ORDER BY replication, slot").fetchall() == want

@@ -139,18 +139,11 @@ def test_two_worker_processes_write_what_one_process_writes(serial, pooled):
     assert content(pooled) == content(serial)
 
 
-def test_dask_on_a_local_cluster_writes_what_the_process_pool_writes(serial, pooled, tmp_path):
-    distributed = pytest.importorskip("distributed")
+def test_dask_on_a_local_cluster_writes_what_the_process_pool_writes(
+    serial, pooled, tmp_path, dask_scheduler
+):
     path = tmp_path / "e.db"
-    with distributed.LocalCluster(
-        n_workers=1,
-        threads_per_worker=2,
-        processes=False,
-        protocol="tcp://",
-        host="127.0.0.1",
-        dashboard_address=None,
-    ) as cluster:
-        out = sweep(path, executor="dask", scheduler=cluster.scheduler_address)
+    out = sweep(path, executor="dask", scheduler=dask_scheduler)
     assert out.ran == 12
     assert content(path) == content(pooled) == content(serial)
 
