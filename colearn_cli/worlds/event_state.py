@@ -109,6 +109,21 @@ class EventState:
         self.displaced_m = protocol.displacement_m + 0.02
         self.speed = protocol.motion_speed  # the robot's motions take 1/speed as long
 
+    # -- resume -----------------------------------------------------------------------
+    def state_dict(self) -> dict:
+        return {
+            "t": self.t,
+            "rng": self.rng.bit_generator.state,
+            "human_rng": self.human_rng.bit_generator.state,
+            "human": self.human.state_dict(),
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        self.t = float(state["t"])
+        self.rng.bit_generator.state = state["rng"]
+        self.human_rng.bit_generator.state = state["human_rng"]
+        self.human.load_state_dict(state["human"])
+
     # -- state ------------------------------------------------------------------------
     def _reset_state(self) -> None:
         self.loc = HOME

@@ -276,18 +276,3 @@ class EventWorld(SimulatedHand, World):
         self.obj = FALLING
         self._schedule(self.d.catch_fall if beneath else self.d.fall, "land")
         self._changed()
-
-    # -- resume -----------------------------------------------------------------------
-    def state_dict(self) -> dict:
-        return {
-            "t": self.t,
-            "rng": self.rng.bit_generator.state,
-            "human_rng": self.human_rng.bit_generator.state,
-            "human": self.human.state_dict(),
-        }
-
-    def load_state_dict(self, state: dict) -> None:
-        self.t = float(state["t"])
-        self.rng.bit_generator.state = state["rng"]
-        self.human_rng.bit_generator.state = state["human_rng"]
-        self.human.load_state_dict(state["human"])
