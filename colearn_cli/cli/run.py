@@ -10,7 +10,10 @@ from colearn_cli.cli.common import DbOption, ParticipantOption, given_on_the_lin
 
 
 def register(app: typer.Typer) -> None:
-    app.command("run")(run_command)
+    from colearn_cli.tui.key_table import keys_help
+
+    # the keys come from the console's own list (no UI import: the help stays quick)
+    app.command("run", help=(run_command.__doc__ or "").replace("{keys}", keys_help()))(run_command)
 
 
 #: `colearn run`'s parameters that say how a run runs (live/settings.py's SETTINGS)
@@ -124,7 +127,7 @@ def run_command(
 
     Every finished episode is stored at once with its steps and the robot's state, so a crash loses at most the episode in progress; `--resume` records that one as aborted and goes on in the same set with the time that was left.
 
-    Keys: space start/pause/resume, a abort the episode, o override the last failure's liability, n note, e emergency stop, f figures, q quit. With --human keyboard: h hand in/out, u palm up/down, g grasp, p pull, t lose the asteroid. With --world ros: s mark the object handed over, x mark it dropped.
+    {keys}
 
     With --world ros --headless a watchdog stop of the robot ends the run with exit code 3; continue with --resume.
 

@@ -32,6 +32,7 @@ from colearn_cli.live.runner import (
 )
 from colearn_cli.tui.console_state import ConsoleState
 from colearn_cli.tui.dialogs import ConfirmQuit, NoteScreen, OverrideScreen, PlaceholderScreen
+from colearn_cli.tui.key_table import CONSOLE_KEYS
 from colearn_cli.tui.panels.log import EpisodeLog
 
 #: the states in which space does something (start, pause, keep going, resume)
@@ -44,25 +45,7 @@ class ConsoleKeys(App[None]):
     """The experimenter's (and the keyboard human's) keys."""
 
     BINDINGS: ClassVar[list[BindingType]] = [
-        Binding("space", "toggle", "Start/pause"),
-        Binding("a", "abort", "Abort"),
-        Binding("o", "override", "Override"),
-        Binding("n", "note", "Note"),
-        Binding("e", "estop", "EMERGENCY STOP"),
-        # from every screen, even while a note is being typed
-        Binding("ctrl+e", "estop", "Emergency stop", show=False, priority=True),
-        Binding("f", "figures", "Figures"),
-        Binding("q", "quit_run", "Quit"),
-        Binding("ctrl+q", "quit_run('ctrl')", "Quit", show=False, priority=True),
-        # the keyboard human's hand: its panel names them with what they do now
-        Binding("h", "key_human('hand')", "Hand in/out", show=False),
-        Binding("u", "key_human('palm_up')", "Palm", show=False),
-        Binding("g", "key_human('grasp')", "Grasp", show=False),
-        Binding("p", "key_human('pull')", "Pull", show=False),
-        Binding("t", "key_human('tracking')", "Track", show=False),
-        # --world ros: the experimenter's judgement of the object (the real robot cannot feel it)
-        Binding("s", "mark('success')", "Handed over"),
-        Binding("x", "mark('drop')", "Dropped"),
+        Binding(k.key, k.action, k.label, show=k.show, priority=k.priority) for k in CONSOLE_KEYS
     ]
 
     # set by ConsoleApp
