@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from colearn_cli.core.datafile import data_path, read_toml
+from colearn_cli.core.datafile import data_path, file_name, read_toml
 from colearn_cli.core.protocol import SCHEMA, Protocol, ProtocolError, load_protocol, resolve_path
 
 STUDY_DIR = Path(__file__).resolve().parents[2] / "studies"
@@ -326,7 +326,7 @@ def load_study(name_or_path: str | Path) -> StudyDesign:
         raise StudyError(f"{path}: no such study file; shipped studies: {shipped}")
     data = read_toml(path, STUDY_DIR, StudyError, "study")
     _unknown(origin, "", data, _TOP_KEYS)
-    name = _want(origin, "name", data.get("name", path.stem), str, "text")
+    name = file_name(dict(data), origin, StudyError, "study", "personalities")
     design = data.get("design")
     if design not in DESIGNS:
         raise StudyError(f"{origin}: design = {design!r} is not allowed; allowed: within, between")

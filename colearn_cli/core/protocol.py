@@ -7,12 +7,11 @@ loads a protocol file (or a dict, or overrides) against them.
 from __future__ import annotations
 
 import math
-import re
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from colearn_cli.core.datafile import data_path, read_toml
+from colearn_cli.core.datafile import data_path, file_name, read_toml
 from colearn_cli.core.protocol_schema import DEFAULT, SCHEMA, SECTIONS, SOURCES, THESIS, Spec
 
 __all__ = [
@@ -224,11 +223,6 @@ def resolve_path(name_or_path: str | Path) -> Path:
     return data_path(name_or_path, PROTOCOL_DIR)
 
 
-#: what a protocol's `name` may be: a short identifier (it is stored with every participant)
-NAME_PATTERN = r"[A-Za-z][A-Za-z0-9_.-]{0,39}"
-_NAME_RE = re.compile(NAME_PATTERN)
-
-
 def load_protocol(name_or_path: str | Path = THESIS, _seen: tuple[Path, ...] = ()) -> Protocol:
     """Load and validate a protocol file; `extends = "thesis"` starts from another protocol."""
     path = resolve_path(name_or_path)
@@ -239,13 +233,7 @@ def load_protocol(name_or_path: str | Path = THESIS, _seen: tuple[Path, ...] = (
             f'{origin}: the file is empty; a protocol names itself (name = "...") and '
             'says what it changes (e.g. extends = "thesis" and a [study] table)'
         )
-    name = data.pop("name", path.stem)
-    if not isinstance(name, str) or not _NAME_RE.fullmatch(name):
-        shown = repr(name) if len(repr(name)) <= 40 else repr(name)[:40] + "..."
-        raise ProtocolError(
-            f"{origin}: name = {shown} is not allowed; allowed: a short identifier "
-            f'({NAME_PATTERN}, e.g. "quick")'
-        )
+    name = file_name(data, origin, ProtocolError, "protocol", "quick")
     data.pop("description", None)
     extends = data.pop("extends", None)
     if extends is not None:

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from colearn_cli.core.datafile import data_path, read_toml
+from colearn_cli.core.datafile import data_path, file_name, read_toml
 from colearn_cli.worlds.hardware_schema import (
     ARM_COMMAND_TYPES,
     ARM_STATE_TYPES,
@@ -305,7 +305,8 @@ def load_hardware(name_or_path: str | Path) -> HardwareProfile:
     path = resolve_hardware_path(name_or_path)
     origin = str(path)
     data = read_toml(path, HARDWARE_DIR, HardwareError, "hardware profile")
-    return profile_from_dict(data, origin=origin, path=str(path), default_name=path.stem)
+    name = file_name(data, origin, HardwareError, "hardware profile", "mylab")
+    return profile_from_dict(data, origin=origin, path=str(path), default_name=name)
 
 
 def profile_from_dict(

@@ -28,6 +28,6 @@ def test_bad_game_requests_get_one_line_and_exit_2(args, says):
 
 def test_a_hold_key_that_is_no_key_name_is_refused(tmp_path):
     proto = tmp_path / "p.toml"
-    proto.write_text('extends = "thesis"\n[task]\nhold_key = "Space Bar"\n')
+    proto.write_text('name = "p"\nextends = "thesis"\n[task]\nhold_key = "Space Bar"\n')
     res = CliRunner().invoke(app, ["game", "--practice", "--protocol", str(proto)])
     assert res.exit_code == 2 and "hold_key" in res.output and "allowed" in res.output

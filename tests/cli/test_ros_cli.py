@@ -93,7 +93,7 @@ def test_doctor_without_a_bridge_says_so(app, tmp_path):
 
 def test_doctor_rejects_a_bad_profile_in_one_line(app, tmp_path):
     bad = tmp_path / "bad.toml"
-    bad.write_text("[bridge]\nport = -1\n")
+    bad.write_text('name = "bad"\n[bridge]\nport = -1\n')
     res = CliRunner().invoke(app, ["doctor", "--hardware", str(bad)])
     assert res.exit_code == 2
     assert "bridge.port = -1 is out of range" in res.output

@@ -47,7 +47,7 @@ def test_every_value_in_the_thesis_file_carries_unit_and_source():
 
 def write(tmp_path: Path, body: str) -> Path:
     f = tmp_path / "p.toml"
-    f.write_text(body)
+    f.write_text('name = "p"\n' + body)
     return f
 
 

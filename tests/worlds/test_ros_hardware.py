@@ -43,7 +43,7 @@ def test_the_thesis_topics_are_the_ones_the_profiles_name():
 
 def _write(tmp_path: Path, text: str) -> Path:
     p = tmp_path / "lab.toml"
-    p.write_text(text)
+    p.write_text('name = "lab"\n' + text)
     return p
 
 
