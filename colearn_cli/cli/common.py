@@ -12,7 +12,7 @@ from typing import Annotated, Any, TypeVar
 
 import typer
 
-from colearn_cli.errors import UsageError, WiringError
+from colearn_cli.errors import UsageError, WiringError, exit_code
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -34,7 +34,7 @@ ParticipantOption = Annotated[
 
 
 def known_errors() -> tuple[type[BaseException], ...]:
-    """Every error type the CLI turns into one line and exit code 2."""
+    """Every error type the CLI turns into one line (exit code: errors.exit_code)."""
     from colearn_cli.core.protocol import ProtocolError
     from colearn_cli.store import StoreError
 
@@ -48,8 +48,9 @@ def fail(message: str, code: int = 2) -> typer.Exit:
 
 
 def handle_errors(func: F) -> F:
-    """Known errors become `colearn: error: ...` on stderr and exit code 2
-    (set COLEARN_TRACEBACK=1 to see the traceback instead)."""
+    """Known errors become `colearn: error: ...` on stderr and exit code 2 (usage) or 1 (the
+    environment), as errors.exit_code decides (set COLEARN_TRACEBACK=1 to see the traceback
+    instead)."""
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
@@ -58,13 +59,13 @@ def handle_errors(func: F) -> F:
         except known_errors() as exc:
             if os.environ.get(TRACEBACK_ENV):
                 raise
-            raise fail(str(exc)) from None
+            raise fail(str(exc), exit_code(exc)) from None
         except (sqlite3.Error, OSError) as exc:
             # the environment, not the command: a file that cannot be written, a busy or
-            # damaged database (exit 1)
+            # damaged database
             if os.environ.get(TRACEBACK_ENV):
                 raise
-            raise fail(environment_error(exc), 1) from None
+            raise fail(environment_error(exc), exit_code(exc)) from None
         except KeyboardInterrupt:
             typer.echo("colearn: interrupted", err=True)
             raise typer.Exit(130) from None

@@ -45,7 +45,8 @@ from colearn_cli.live.states import (
     WAITING,
     WATCHDOG,
 )
-from colearn_cli.store import Store, StoreError, default_db_path
+from colearn_cli.store import Store, StoreError, StoreUnavailable, default_db_path
+from colearn_cli.store.schema import write_problem
 from colearn_cli.study import WorldClock
 from colearn_cli.wiring import WORLDS, WiringError, load_human, make_world, streams
 
@@ -231,6 +232,9 @@ def open_run(opts: RunOptions, listener: Listener | None = None) -> LiveRun:
         raise StoreError(
             f"{path}: no such database; enrol a participant first with `colearn participant add`"
         )
+    problem = write_problem(path)  # before the lock file beside the database is made
+    if problem:
+        raise StoreUnavailable(problem)
     lock = ParticipantLock(path, opts.participant)
     lock.acquire()
     store = ops = None

@@ -11,7 +11,16 @@ from colearn_cli.store.store import (  # noqa: E402
     EpisodeRow,
     Store,
     StoreError,
+    StoreUnavailable,
     default_db_path,
 )
 
-__all__ = ["DEFAULT_DB", "ENV_DB", "EpisodeRow", "Store", "StoreError", "default_db_path"]
+__all__ = [
+    "DEFAULT_DB",
+    "ENV_DB",
+    "EpisodeRow",
+    "Store",
+    "StoreError",
+    "StoreUnavailable",
+    "default_db_path",
+]

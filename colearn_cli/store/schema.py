@@ -7,8 +7,9 @@
 - **Read-only opening** (`readonly=True`, the read commands): the file must exist, is never
   created or migrated, and takes no write (`PRAGMA query_only`). It is opened `mode=rw` so
   that, being the last connection, it removes the -wal and -shm files SQLite makes beside a
-  WAL database (a `mode=ro` connection cannot, and leaves them behind); a file the process
-  may not write is opened `mode=ro`.
+  WAL database (a `mode=ro` connection cannot, and leaves them behind); a file (or folder)
+  the process may not write is opened `mode=ro`, `immutable=1` when no -wal is beside it
+  (`_read_uri`). A writing command on such a file is refused first (`write_problem`).
 - **Busy**: every connection waits `timeout_s` for a lock; a writing transaction takes the
   write lock at its start (`BEGIN IMMEDIATE`, see `begin_immediate`) and retries for
   `BUSY_WAIT_S` in all, so two writers queue rather than fail half-way; if it still cannot,
@@ -27,6 +28,8 @@ from typing import Final
 import sqlite_utils
 from sqlite_utils.migrations import Migrations
 
+from colearn_cli.errors import EnvironmentFailure
+
 MIGRATIONS_DIR = Path(__file__).resolve().parents[2] / "db" / "migrations"
 DEFAULT_DB = "colearn.db"
 ENV_DB = "COLEARN_DB"
@@ -36,7 +39,13 @@ BUSY_WAIT_S: Final = 30.0
 
 
 class StoreError(RuntimeError):
-    """The database cannot be used as asked (busy, unknown participant, ...): one clear line."""
+    """The database cannot be used as asked (an unknown participant, ...): one clear line,
+    exit code 2."""
+
+
+class StoreUnavailable(StoreError, EnvironmentFailure):
+    """The file cannot be used right now (its folder does not exist, it cannot be written,
+    it is busy, damaged or from a newer colearn): one clear line, exit code 1."""
 
 
 def default_db_path(explicit: str | os.PathLike[str] | None = None) -> Path:
@@ -123,7 +132,7 @@ def check_not_newer(conn: sqlite3.Connection, where: str) -> int:
     unknown = sorted(set(_applied(conn)) - known)
     if version > SCHEMA_VERSION or unknown:
         extra = f" (migration {unknown[0]} is not one it knows)" if unknown else ""
-        raise StoreError(
+        raise StoreUnavailable(
             f"{where} has schema version {version}, newer than this colearn's {SCHEMA_VERSION}"
             f"{extra}: it was written by a newer colearn; upgrade colearn to use it"
         )
@@ -135,29 +144,61 @@ def pending(conn: sqlite3.Connection) -> list[str]:
     return [p.stem for p in migration_files() if p.stem not in applied]
 
 
+def write_problem(path: Path) -> str | None:
+    """Why a writing command cannot write the file at `path` (None: it can). SQLite keeps
+    its -wal and -shm files beside the database, so the folder must be writable too."""
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.exists():
+        return f"{path}: the folder {folder} does not exist"
+    if not path.exists():
+        if not os.access(folder, os.W_OK | os.X_OK):
+            return f"{path}: cannot create the database: the folder {folder} is not writable"
+        return None
+    if not os.access(path, os.W_OK):
+        return f"{path}: the database file is read-only; this command writes to it"
+    if not os.access(folder, os.W_OK | os.X_OK):
+        return (
+            f"{path}: the folder {folder} is read-only, and SQLite writes its -wal and -shm"
+            " files beside the database; this command writes to it"
+        )
+    return None
+
+
+def _read_uri(path: Path) -> str:
+    """The URI a read command opens `path` with. Where this process may write the file and
+    its folder: `mode=rw` (query_only keeps it from writing), so that, as the last connection,
+    it removes the -wal and -shm SQLite makes. Elsewhere `mode=ro`; with no -wal beside the
+    file (every writer has closed it) also `immutable=1`, since SQLite cannot make the -shm a
+    WAL file needs in a folder it may not write, and there is nothing the file lacks."""
+    base = path.resolve().as_uri()
+    if write_problem(path) is None:
+        return f"{base}?mode=rw"
+    wal = path.with_name(path.name + "-wal")
+    if not wal.exists() or wal.stat().st_size == 0:
+        return f"{base}?mode=ro&immutable=1"
+    return f"{base}?mode=ro"
+
+
 def connect(path: Path, *, readonly: bool, timeout_s: float) -> sqlite3.Connection:
     """A connection to an existing file (readonly) or one that may create it."""
     where = str(path)
     if readonly and not path.exists():
         raise StoreError(f"{where}: no such database file")
-    if path.parent and not path.parent.exists():
-        raise StoreError(f"{where}: the folder {path.parent} does not exist")
-    if not readonly and not path.exists() and not os.access(path.parent or ".", os.W_OK):
-        raise StoreError(f"{where}: cannot create the database: the folder is not writable")
-    if not readonly and path.exists() and not os.access(path, os.W_OK):
-        raise StoreError(f"{where}: the database file is read-only; this command writes to it")
-    mode = "rw" if os.access(path, os.W_OK) or not readonly else "ro"
-    uri = f"{path.resolve().as_uri()}?mode={mode}" if readonly else str(path)
+    if readonly:
+        if not path.parent.exists():
+            raise StoreUnavailable(f"{where}: the folder {path.parent} does not exist")
+        target, uri = _read_uri(path), True
+    else:
+        problem = write_problem(path)
+        if problem:
+            raise StoreUnavailable(problem)
+        target, uri = str(path), False
     try:
         conn = sqlite3.connect(
-            uri,
-            uri=readonly,
-            timeout=timeout_s,
-            isolation_level=None,
-            check_same_thread=False,
+            target, uri=uri, timeout=timeout_s, isolation_level=None, check_same_thread=False
         )
     except sqlite3.Error as exc:
-        raise StoreError(f"{where}: cannot open the database ({exc})") from None
+        raise StoreUnavailable(f"{where}: cannot open the database ({exc})") from None
     if readonly:
         conn.execute("PRAGMA query_only = ON")
     return conn
@@ -175,7 +216,7 @@ def begin_immediate(conn: sqlite3.Connection, where: str) -> None:
             if "locked" not in str(exc) and "busy" not in str(exc):
                 raise
             if time.monotonic() >= deadline:
-                raise StoreError(
+                raise StoreUnavailable(
                     f"{where} is busy: another colearn has been writing it for {BUSY_WAIT_S:g} s;"
                     " try again when it has finished"
                 ) from None

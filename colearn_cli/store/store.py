@@ -28,6 +28,7 @@ from colearn_cli.store.schema import (
     pending,
 )
 from colearn_cli.store.schema import StoreError as StoreError
+from colearn_cli.store.schema import StoreUnavailable as StoreUnavailable
 from colearn_cli.store.schema import _split_sql as _split_sql
 from colearn_cli.store.schema import default_db_path as default_db_path
 
@@ -225,7 +226,7 @@ class Store:
             if readonly:
                 todo = pending(conn)
                 if todo:
-                    raise StoreError(
+                    raise StoreUnavailable(
                         f"{self.where} has schema version {self.schema_version}, older than this"
                         f" colearn's {SCHEMA_VERSION}; a read command does not upgrade it:"
                         f" `colearn doctor --db {self.where} --upgrade` does"
@@ -244,7 +245,9 @@ class Store:
             raise
         except sqlite3.DatabaseError as exc:
             conn.close()
-            raise StoreError(f"{self.where}: not a colearn database or damaged ({exc})") from None
+            raise StoreUnavailable(
+                f"{self.where}: not a colearn database or damaged ({exc})"
+            ) from None
 
     def close(self) -> None:
         self.conn.close()
