@@ -18,12 +18,8 @@ MAX_CLASS_LINES = 250
 MAX_MODULE_LINES = 500
 
 #: Still being split (issue 15). Each entry goes when its split lands; nothing is ever added.
-OVER_LONG_MODULES = {
-    "colearn_cli/store/store.py",
-}
-OVER_LONG_CLASSES = {
-    "colearn_cli/store/store.py::Store",
-}
+OVER_LONG_MODULES: set[str] = set()
+OVER_LONG_CLASSES: set[str] = set()
 
 
 def modules() -> dict[str, Path]:
