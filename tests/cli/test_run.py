@@ -13,25 +13,10 @@ from colearn_cli.store import Store
 
 runner = CliRunner()
 
-TINY = """name = "tiny"
-extends = "thesis"
-[study]
-sets = 2
-set_seconds = 30.0
-reset_seconds = 1.0
-"""
-
 
 @pytest.fixture
-def db(tmp_path: Path) -> Path:
-    proto = tmp_path / "tiny.toml"
-    proto.write_text(TINY)
-    path = tmp_path / "s.db"
-    res = runner.invoke(
-        app, ["participant", "add", "P-7K3Q", "--protocol", str(proto), "--db", str(path)]
-    )
-    assert res.exit_code == 0, res.output
-    return path
+def db(added) -> Path:  # noqa: ANN001
+    return added("P-7K3Q")
 
 
 def _run(db: Path, *args: str):
@@ -132,14 +117,10 @@ def test_resume_with_another_human_is_one_line_naming_the_flag_for_a_fresh_one(d
     assert "--human keyboard" in line and "--human puller" in line and "--fresh-human" in line
 
 
-def test_the_same_seed_gives_the_same_live_run(tmp_path: Path) -> None:
-    proto = tmp_path / "tiny.toml"
-    proto.write_text(TINY)
-    path = tmp_path / "seeds.db"
+def test_the_same_seed_gives_the_same_live_run(added) -> None:  # noqa: ANN001
+    path = added("P-SEE1", "P-SEE2", name="seeds")
     tables = []
     for pid in ("P-SEE1", "P-SEE2"):
-        args = ["participant", "add", pid, "--protocol", str(proto), "--db", str(path)]
-        assert runner.invoke(app, args).exit_code == 0
         res = _run(path, "-p", pid, "--seed", "7")
         assert res.exit_code == 0, res.output
         with Store(path) as store:

@@ -20,14 +20,8 @@ import time
 from pathlib import Path
 
 from colearn_cli.store import Store
+from tests.conftest import TINY
 
-TINY = """name = "tiny"
-extends = "thesis"
-[study]
-sets = 2
-set_seconds = 30.0
-reset_seconds = 1.0
-"""
 PID = "P-K9LL"
 LINE = re.compile(r"^committed (\d+) set (\d+) (\w+)")
 

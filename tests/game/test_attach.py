@@ -8,9 +8,7 @@ import threading
 from pathlib import Path
 
 import pytest
-from typer.testing import CliRunner
 
-from colearn_cli.cli.main import app
 from colearn_cli.game.attach import attach_game_view
 from colearn_cli.game.link import GameClient
 from colearn_cli.game.protocol import VIEW, Message
@@ -28,15 +26,8 @@ reset_seconds = 1.0
 
 
 @pytest.fixture
-def db(tmp_path: Path) -> Path:
-    proto = tmp_path / "tiny.toml"
-    proto.write_text(TINY)
-    path = tmp_path / "s.db"
-    res = CliRunner().invoke(
-        app, ["participant", "add", "P-GAME", "--protocol", str(proto), "--db", str(path)]
-    )
-    assert res.exit_code == 0, res.output
-    return path
+def db(added) -> Path:  # noqa: ANN001
+    return added("P-GAME", protocol=TINY)
 
 
 class ViewingGame:

@@ -43,16 +43,8 @@ def _colearn(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess
 
 
 @pytest.fixture
-def study(tmp_path: Path) -> Path:
-    (tmp_path / "tiny.toml").write_text(TINY)
-    db = tmp_path / "s.db"
-    for pid in ("P-WXYZ", "P-KEEP"):
-        res = runner.invoke(
-            app,
-            ["participant", "add", pid, "--protocol", str(tmp_path / "tiny.toml"), "--db", str(db)],
-        )
-        assert res.exit_code == 0, res.output
-    return db
+def study(added) -> Path:  # noqa: ANN001
+    return added("P-WXYZ", "P-KEEP", name="tiny", protocol=TINY)
 
 
 def test_withdrawal_counts_what_it_deletes_and_leaves_nothing_of_the_id(study: Path) -> None:

@@ -6,30 +6,16 @@ import asyncio
 from collections.abc import Callable
 from pathlib import Path
 
-from colearn_cli.core.protocol import load_protocol
-from colearn_cli.live.participants import enrol
 from colearn_cli.live.runner import LiveRun, RunOptions, open_run
-from colearn_cli.store import Store
+from tests.conftest import enrol_on
 
-TINY = """name = "tiny"
-extends = "thesis"
-[study]
-sets = 2
-set_seconds = 30.0
-reset_seconds = 1.0
-"""
 PID = "P-TE57"
 
 
 def live_run(
     tmp_path: Path, *, human: str = "puller", speed: float | None = None, seed: int = 7
 ) -> LiveRun:
-    proto = tmp_path / "tiny.toml"
-    proto.write_text(TINY)
-    db = tmp_path / "console.db"
-    with Store(db) as store:
-        enrol(store, load_protocol(proto), PID)
-        store.conn.execute("UPDATE participants SET seed = ? WHERE id = ?", (seed, PID))
+    db = enrol_on(tmp_path, PID, name="console", seed=seed)
     return open_run(RunOptions(PID, db=db, human=human, speed=speed))
 
 
