@@ -219,18 +219,18 @@ def report_command(
         for p in sweep.profiles:
             row = [v + (" *" if v == sweep.reference else ""), p, str(cells[(v, p, shown[0])].runs)]
             for m in shown:
-                s = cells[(v, p, m)]
-                if s.mean is None:
-                    row.append("-")
-                else:
-                    half = "" if s.ci_hi is None else f" ±{s.ci_hi - s.mean:.2g}"
-                    row.append(f"{s.mean:.3g}{half}" + ("" if s.n == s.runs else f" n={s.n}"))
+                row.append(_cell(cells[(v, p, m)]))
             table.add_row(*row)
     table.caption = (
         "mean ±half-width of the 95 % CI (t); * the thesis configuration; n=k: the measure is"
-        " defined (reached) in k runs only; the CIs are in summary.csv"
+        " defined in k runs only. Episodes to an event (learning pace, readaptation, switch"
+        " uptake): Kaplan-Meier median (n.r.: not reached by half the runs) / restricted mean"
+        " over every run, c=k censored (never reached). [ceiling]/[floor]: the mean sits within"
+        " 5 % of the measure's bound. The CIs are in summary.csv"
     )
     console.print(table)
+    for line in room_warnings(summary):
+        typer.echo(line, err=True)
     if effects:
         et = Table(
             title=f"effect sizes against {sweep.reference}, paired by seed (d_z; the mean "
@@ -262,3 +262,28 @@ def report_command(
         f"wrote {files.runs_csv}, {files.summary_csv}, {files.effects_csv} and {len(files.figures)} figures to {out}",
         err=True,
     )
+
+
+def _cell(s) -> str:
+    """One cell of the sweep table (a Summary): the mean, or the Kaplan-Meier numbers."""
+    if s.censored is not None:
+        med = "n.r." if s.km_median is None else f"{s.km_median:.3g}"
+        rm = "-" if s.km_restricted_mean is None else f"{s.km_restricted_mean:.3g}"
+        return f"{med} / {rm} c={s.censored}"
+    if s.mean is None:
+        return "-"
+    half = "" if s.ci_hi is None else f" ±{s.ci_hi - s.mean:.2g}"
+    flag = f" [{s.bound}]" if s.bound else ""
+    return f"{s.mean:.3g}{half}" + ("" if s.n == s.runs else f" n={s.n}") + flag
+
+
+def room_warnings(summary) -> list[str]:
+    """A line for every cell whose set 1 performance leaves no room to show learning."""
+    from colearn_cli.sweeps.censoring import NEEDS_ROOM
+
+    return [
+        f"{s.variant} / {s.profile}: set 1 performance {s.mean:.0f} % is at the {s.bound}: "
+        f"{' and '.join(m.replace('_', ' ') for m in NEEDS_ROOM)} cannot show learning there"
+        for s in summary
+        if s.measure == "first_performance" and s.bound and s.mean is not None
+    ]

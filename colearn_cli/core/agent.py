@@ -28,6 +28,9 @@ from colearn_cli.core.spaces import (
 
 TEXT_RULE = "text"
 AS_PRINTED_RULE = "as_printed"
+#: the TD error's sign (METHOD.md section 5, step 2): target - Q, or Q - target as eq. 4b prints
+STANDARD_SIGN = "standard"
+AS_PRINTED_SIGN = "as_printed"
 
 
 @fast_init
@@ -50,6 +53,7 @@ class Hyper:
     epsilon_floor: float = 0.2
     epsilon_cap: float = 0.5
     epsilon_rule: str = TEXT_RULE
+    td_sign: str = STANDARD_SIGN
     q_init: float = 0.0
     initial_preference: float = 0.0  # P_s at the start: drop minus serve (docs/method.md section 7)
 
@@ -64,6 +68,7 @@ class Hyper:
             epsilon_floor=p.epsilon_floor,
             epsilon_cap=p.epsilon_cap,
             epsilon_rule=p.epsilon_rule,
+            td_sign=p.td_sign,
             q_init=p.q_init,
             initial_preference=p.initial_preference,
         )
@@ -206,6 +211,7 @@ class QLearner:
 
         target = r if done else r + gamma * max_a' Q(phi', s', a')       (4a, max in the phase reached)
         delta  = target - Q(phi, s, a)                                   (4b, standard sign: decision)
+                 Q(phi, s, a) - target with td_sign = "as_printed" (4b as printed: diverges)
         E(phi, s, a) = 1                                                 (replacing trace)
         Q += alpha * delta * E                                           (5)
         E *= gamma * lambda                                              (3)
@@ -217,7 +223,7 @@ class QLearner:
         if not done:
             assert next_phase is not None and next_state is not None
             target += h.gamma * max([qb[j] for j in self.row_list[(next_phase, next_state)]])
-        delta = target - qb[i]
+        delta = target - qb[i] if h.td_sign == STANDARD_SIGN else qb[i] - target
         eb[i] = 1.0
         if i not in traced:
             traced.append(i)

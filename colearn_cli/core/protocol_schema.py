@@ -158,6 +158,16 @@ SCHEMA: dict[str, Spec] = {
     "gamma": _s("learning", float, "1", DEFAULT, 0.9, "discount factor", lo=0, hi=1),
     "lambda": _s("learning", float, "1", DEFAULT, 0.8, "eligibility trace decay", lo=0, hi=1),
     "q_init": _s("learning", float, "points", DEFAULT, 0.0, "initial Q-values", lo=-1000, hi=1000),
+    "td_sign": _s(
+        "learning",
+        str,
+        "rule",
+        DEFAULT,
+        "standard",
+        "standard: delta = target - Q; as_printed: delta = Q - target (equation 4b as printed,"
+        " diverging: values move away from their targets)",
+        choices=("standard", "as_printed"),
+    ),
     "initial_preference": _s(
         "learning",
         float,

@@ -41,6 +41,11 @@ MEASURES: Final[dict[str, tuple[str, str, str]]] = {
         "R4",
         "episodes after the switch until S2 (pulled) is most of a window's successes",
     ),
+    "first_performance": (
+        "%",
+        "-",
+        "successes / episodes in set 1 (at >= 95 % or <= 5 %: no room to show learning)",
+    ),
     "final_performance": ("%", "-", "successes / episodes in the last set"),
     "dominant_strategy_share": (
         "share",
@@ -140,6 +145,9 @@ def run_measures(rows: Sequence[Mapping[str, Any]], profile: str) -> dict[str, f
     out["readaptation"] = readaptation(outcomes, switch_episode(profile))
     out["switch_uptake"] = switch_uptake(done, switch_episode(profile))
 
+    first_set = min(r["set_index"] for r in done)
+    first = [r for r in done if r["set_index"] == first_set]
+    out["first_performance"] = 100.0 * sum(r["outcome"] == "success" for r in first) / len(first)
     last_set = max(r["set_index"] for r in done)
     last = [r for r in done if r["set_index"] == last_set]
     out["final_performance"] = 100.0 * sum(r["outcome"] == "success" for r in last) / len(last)

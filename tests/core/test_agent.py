@@ -188,3 +188,53 @@ def test_greedy_choice_takes_the_best_action_and_breaks_ties_at_random():
     ties = {a.choose("start", "out_ws").action for _ in range(50)}
     assert ties == {"wait", "go_to_human"}
     assert not a.choose("start", "out_ws").explored
+
+
+def test_td_sign_as_printed_is_equation_4b_as_printed_and_moves_values_away_from_targets():
+    """METHOD.md's worked example with delta = Q - target (equation 4b as printed), by hand:
+    step 1: target -1, delta 0 - (-1) = +1, Q(go) = 0.5; step 2: delta +1, Q(go) = 0.5 +
+    0.5 * 1 * 0.72 = 0.86, Q(drop) = 0.5; step 3 (terminal, target 21): delta 0 - 21 = -21,
+    Q(go) = 0.86 - 0.5 * 21 * 0.5184 = -4.5832, Q(drop) = 0.5 - 0.5 * 21 * 0.72 = -7.06,
+    Q(open_full) = -10.5: the success of 22 points makes every value it touched negative."""
+    a = PhaseQLearner(
+        Hyper(alpha=0.5, gamma=0.9, lam=0.8, td_sign="as_printed"), np.random.default_rng(0)
+    )
+    a.begin_episode()
+    assert a.update("start", "in_ws", "go_to_human", -1.0, "approach", "palm_up", False) == 1.0
+    assert a.value("start", "in_ws", "go_to_human") == pytest.approx(0.5)
+    a.update("approach", "palm_up", "drop", -1.0, "transfer", "closed", False)
+    assert a.value("start", "in_ws", "go_to_human") == pytest.approx(0.86)
+    assert a.value("approach", "palm_up", "drop") == pytest.approx(0.5)
+    d3 = a.update("transfer", "closed", "open_full", 21.0, None, None, True)
+    assert d3 == pytest.approx(-21.0)
+    assert a.value("start", "in_ws", "go_to_human") == pytest.approx(-4.5832)
+    assert a.value("approach", "palm_up", "drop") == pytest.approx(-7.06)
+    assert a.value("transfer", "closed", "open_full") == pytest.approx(-10.5)
+
+
+@pytest.mark.parametrize(
+    "sign, gaps", [("standard", [-10.0, -5.0, -2.5]), ("as_printed", [-10.0, -15.0, -22.5])]
+)
+def test_one_terminal_entry_repeated_converges_with_the_standard_sign_and_diverges_as_printed(
+    sign, gaps
+):
+    """Q - target after each update, target 10, alpha 0.5, from Q = 0: the standard sign halves
+    the gap (Q += 0.5 * (10 - Q)); as printed it grows by half (Q += 0.5 * (Q - 10))."""
+    a = PhaseQLearner(Hyper(alpha=0.5, td_sign=sign), np.random.default_rng(0))
+    seen = []
+    for _ in range(3):
+        seen.append(a.value("transfer", "closed", "open_full") - 10.0)
+        a.begin_episode()
+        a.update("transfer", "closed", "open_full", 10.0, None, None, True)
+    assert seen == pytest.approx(gaps)
+
+
+def test_td_sign_comes_from_the_protocol_and_a_wrong_value_is_refused():
+    from colearn_cli.core.protocol import ProtocolError, load_protocol
+
+    p = load_protocol("thesis")
+    assert p.td_sign == "standard" and Hyper.from_protocol(p).td_sign == "standard"
+    q = p.with_overrides({"td_sign": "as_printed"}, origin="test")
+    assert Hyper.from_protocol(q).td_sign == "as_printed"
+    with pytest.raises(ProtocolError, match="td_sign.*one of standard, as_printed"):
+        p.with_overrides({"td_sign": "reversed"}, origin="test")
