@@ -16,6 +16,12 @@ from colearn_cli.errors import UsageError
 from colearn_cli.store import Store
 from colearn_cli.sweeps.censoring import bound_flag, censored_cell
 from colearn_cli.sweeps.measures import MEASURES
+from colearn_cli.sweeps.report_data import (  # noqa: F401  (the report's public names)
+    NATURAL_RANGE,
+    Summary,
+    SweepRuns,
+    natural_range,
+)
 
 LEVEL = 0.95
 
@@ -28,25 +34,6 @@ def t_quantile(p: float, df: float) -> float:
     if not 0.0 < p < 1.0 or df <= 0:
         raise ValueError(f"t_quantile needs 0 < p < 1 and df > 0, not p={p}, df={df}")
     return float(stats.t.ppf(p, df))
-
-
-@dataclass(frozen=True)
-class Summary:
-    variant: str
-    profile: str
-    measure: str
-    n: int  # runs where the measure is defined
-    runs: int  # runs in the cell
-    mean: float | None
-    sd: float | None
-    ci_lo: float | None
-    ci_hi: float | None
-    # a time to an event (sweeps/censoring.py): Kaplan-Meier over every run, censored included
-    km_median: float | None = None
-    km_restricted_mean: float | None = None
-    km_tau: float | None = None
-    censored: int | None = None
-    bound: str | None = None  # "ceiling" / "floor": the mean sits at the measure's bound
 
 
 def mean_ci(
@@ -62,28 +49,6 @@ def mean_ci(
     sd = math.sqrt(sum((v - mean) ** 2 for v in values) / (n - 1))
     half = t_quantile(0.5 + level / 2.0, n - 1) * sd / math.sqrt(n)
     return mean, sd, mean - half, mean + half
-
-
-#: the range a measure's values can take, (low, high) with None for unbounded; the figures clip
-#: the drawn CI whiskers to it (a t interval of a percentage can reach past 0 % or 100 % with
-#: few runs), summary.csv keeps the interval as computed
-NATURAL_RANGE: dict[str, tuple[float | None, float | None]] = {
-    "learning_pace": (0.0, None),
-    "readaptation": (0.0, None),
-    "switch_uptake": (0.0, None),
-    "first_performance": (0.0, 100.0),
-    "final_performance": (0.0, 100.0),
-    "dominant_strategy_share": (0.0, 1.0),
-    "strategy_entropy": (0.0, math.log2(3)),  # three strategies
-    "robot_liability_share": (0.0, 1.0),
-    "liability_trend": (None, None),
-    "ps_sign_changes": (0.0, None),
-    "episodes": (0.0, None),
-}
-
-
-def natural_range(measure: str) -> tuple[float | None, float | None]:
-    return NATURAL_RANGE.get(measure, (None, None))
 
 
 @dataclass(frozen=True)
@@ -151,16 +116,6 @@ def paired_effect(
 
 
 # -- the sweep as stored ----------------------------------------------------------------------
-@dataclass(frozen=True)
-class SweepRuns:
-    name: str
-    variants: list[str]  # labels in plan order
-    profiles: list[str]
-    reference: str | None
-    planned: int
-    runs: list[dict[str, Any]]  # finished runs: participant_id, variant, profile, seed, measures
-
-
 def sweep_names(store: Store) -> list[str]:
     return [
         r[0] for r in store.conn.execute("SELECT name FROM sweeps ORDER BY updated_wall DESC, name")

@@ -9,7 +9,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from colearn_cli.sweeps.measures import MEASURES
-from colearn_cli.sweeps.report import Summary, SweepRuns, natural_range
+from colearn_cli.sweeps.report_data import Summary, SweepRuns, natural_range
 
 
 def drawn_whisker(s: Summary) -> tuple[float, float, bool, bool] | None:
