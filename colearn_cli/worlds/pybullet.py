@@ -95,6 +95,20 @@ def _rngs(
     return world, human
 
 
+def _refuse_without_display() -> None:
+    """A window needs a display: pybullet would print "cannot connect to X server" and end the
+    whole process."""
+    if sys.platform.startswith("linux") and not (
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    ):
+        from colearn_cli.errors import UsageError
+
+        raise UsageError(
+            "--gui: no display (DISPLAY is not set); allowed: run without --gui, "
+            "or `colearn snapshot` for a picture"
+        )
+
+
 class PyBulletWorld(World):
     """The handover setup as a rigid-body simulation, with a simulated human.
 
@@ -130,18 +144,8 @@ class PyBulletWorld(World):
             Workspace(tuple(protocol.workspace_lo), tuple(protocol.workspace_hi)),
             displacement_m=protocol.displacement_m,
         )
-        if (
-            gui
-            and sys.platform.startswith("linux")
-            and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
-        ):
-            # pybullet would print "cannot connect to X server" and end the whole process
-            from colearn_cli.errors import UsageError
-
-            raise UsageError(
-                "--gui: no display (DISPLAY is not set); allowed: run without --gui, "
-                "or `colearn snapshot` for a picture"
-            )
+        if gui:
+            _refuse_without_display()
         self._pb = pb
         self.cid = pb.connect(pb.GUI if gui else pb.DIRECT)
         self._ik_cid = pb.connect(pb.DIRECT)  # a kinematic twin for IK and FK checks
