@@ -14,17 +14,20 @@ everything is answered. A mouse click on a point answers that item.
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, ClassVar
 
-from textual import on
+from rich.text import Text
+from textual import events, on
 from textual.app import App, ComposeResult
 from textual.binding import Binding, BindingType
-from textual.containers import Grid, Vertical, VerticalScroll
+from textual.containers import Vertical, VerticalScroll
 from textual.css.query import NoMatches
 from textual.message import Message
 from textual.reactive import reactive
 from textual.screen import Screen
+from textual.widget import Widget
 from textual.widgets import Button, Footer, Static
 
 from colearn_cli.core.questionnaire import Item, Questionnaire, Scale
@@ -40,16 +43,62 @@ Answers = tuple[int, ...]
 SaveAnswers = Callable[[Answers], None]
 
 
-class PointButton(Button):
-    """One point of the scale for one item; clicking it answers the item."""
+class Points(Widget, can_focus=False):
+    """The scale's points for one item, drawn by one widget: a click on a point answers the item.
 
-    def __init__(self, item_id: int, value: int, label: str) -> None:
-        super().__init__(
-            f"{value}\n{label}", id=f"q{item_id}-p{value}", classes="point", compact=True
-        )
-        self.item_id = item_id
-        self.value = value
-        self.can_focus = False  # the keys 1..7 answer; focus stays on the form
+    (Seven buttons per item made the form 150 widgets, restyled on every key: about 0.25 s a key
+    on a busy machine. One widget per item draws the same cells.)"""
+
+    COMPONENT_CLASSES: ClassVar[set[str]] = {"points--point", "points--chosen"}
+    DEFAULT_CSS = """
+    Points { height: 4; }
+    Points > .points--point { background: $boost; }
+    Points > .points--chosen { background: $primary; color: $text; text-style: bold; }
+    """
+    GAP = 1
+
+    value: reactive[int | None] = reactive(None)
+
+    class Clicked(Message):
+        def __init__(self, value: int) -> None:
+            super().__init__()
+            self.value = value
+
+    def __init__(self, item_id: int, scale: Scale) -> None:
+        super().__init__(id=f"q{item_id}-points", classes="points")
+        self.scale = scale
+
+    def _cell_width(self) -> int:
+        n = len(self.scale.points)
+        return max(1, (self.size.width - self.GAP * (n - 1)) // n)
+
+    def offset_of(self, value: int) -> tuple[int, int]:
+        """Where (x, y within the widget) the point `value` is drawn: its cell's middle."""
+        index = self.scale.points.index(value)
+        cell = self._cell_width()
+        return index * (cell + self.GAP) + cell // 2, 0
+
+    def render(self) -> Text:
+        cell = self._cell_width()
+        plain = self.get_component_rich_style("points--point")
+        chosen = self.get_component_rich_style("points--chosen")
+        rows = [Text() for _ in range(4)]  # the number and up to three lines of its label
+        for index, value in enumerate(self.scale.points):
+            style = chosen if value == self.value else plain
+            words = textwrap.wrap(self.scale.label(value), cell) or [""]
+            lines = [str(value), *words[:3]]
+            for row, line in zip(rows, lines + [""] * (4 - len(lines))):
+                if index:
+                    row.append(" " * self.GAP)
+                row.append(line[:cell].center(cell), style)
+        return Text("\n").join(rows)
+
+    def on_click(self, event: events.Click) -> None:
+        event.stop()
+        cell = self._cell_width()
+        index, within = divmod(event.x, cell + self.GAP)
+        if within < cell and 0 <= index < len(self.scale.points):
+            self.post_message(self.Clicked(self.scale.points[index]))
 
 
 class ItemRow(Vertical):
@@ -72,21 +121,20 @@ class ItemRow(Vertical):
     def compose(self) -> ComposeResult:
         yield Static(f"Statement {self.item.id} of {self.number_of}", classes="item-number")
         yield Static(self.item.text, classes="item-text")
-        with Grid(classes="points"):
-            for value in self.scale.points:
-                yield PointButton(self.item.id, value, self.scale.label(value))
+        yield Points(self.item.id, self.scale)
 
     def watch_value(self, value: int | None) -> None:
-        for button in self.query(PointButton):
-            button.set_class(button.value == value, "chosen")
-            button.variant = "primary" if button.value == value else "default"
+        if self.is_mounted:
+            self.query_one(Points).value = value
         self.set_class(value is not None, "answered")
 
-    @on(Button.Pressed, ".point")
-    def _clicked(self, event: Button.Pressed) -> None:
+    def on_mount(self) -> None:
+        self.query_one(Points).value = self.value
+
+    @on(Points.Clicked)
+    def _clicked(self, event: Points.Clicked) -> None:
         event.stop()
-        assert isinstance(event.button, PointButton)
-        self.post_message(self.Answered(self.item.id, event.button.value))
+        self.post_message(self.Answered(self.item.id, event.value))
 
 
 #: the form's style sheet: one item at a time (layout-item) or all on one page (layout-page)
@@ -100,9 +148,6 @@ QUESTIONNAIRE_CSS = """
     .item-row.answered .item-number { color: $success; }
     .item-number { color: $text-muted; }
     .item-text { text-style: bold; padding: 0 0 1 0; }
-    .points { layout: grid; grid-size: 7 1; grid-gutter: 0 1; grid-rows: 4; height: 4; }
-    .point { width: 100%; height: 4; text-align: center; content-align: center top; }
-    .point.chosen { text-style: bold reverse; }
     QuestionnaireScreen.layout-item .item-row { display: none; }
     QuestionnaireScreen.layout-item .item-row.current { display: block; }
     QuestionnaireScreen.layout-item.reviewing .item-row.current { display: none; }

@@ -10,6 +10,7 @@ from colearn_cli.store import Store, StoreError
 from colearn_cli.store import questionnaire as qs
 from colearn_cli.tui.questionnaire import (
     PAGE,
+    Points,
     QuestionnaireApp,
     QuestionnaireScreen,
     questionnaire_screen,
@@ -17,6 +18,12 @@ from colearn_cli.tui.questionnaire import (
 
 Q = load_questionnaire()
 SIZE = (110, 40)
+
+
+async def click_point(pilot, item: int, value: int) -> None:  # noqa: ANN001
+    """A mouse click on the drawn cell of point `value` of statement `item`."""
+    points = pilot.app.screen.query_one(f"#q{item}-points", Points)
+    await pilot.click(points, offset=points.offset_of(value))
 
 
 def _screen(app: QuestionnaireApp) -> QuestionnaireScreen:
@@ -75,7 +82,7 @@ async def test_a_mouse_click_answers_the_item() -> None:
     saved: list[tuple[int, ...]] = []
     app = QuestionnaireApp(Q, participant="P-TEST", set_no=1, save=saved.append)
     async with app.run_test(size=SIZE) as pilot:
-        await pilot.click("#q1-p2")
+        await click_point(pilot, 1, 2)
         assert _screen(app).answers[0] == 2 and _screen(app).current == 1
         for key in "1" * 14:
             await pilot.press(key)
@@ -93,7 +100,7 @@ async def test_all_items_on_one_page() -> None:
         assert all(row.display for row in screen.query(".item-row"))
         await pilot.press(*["down"] * 14)  # forward to item 15, scrolled into view
         await pilot.pause()
-        await pilot.click("#q15-p7")  # the last item answered first, by mouse
+        await click_point(pilot, 15, 7)  # the last item answered first, by mouse
         assert screen.current == 0  # on to the first unanswered item
         for key in "5" * 14:
             await pilot.press(key)
