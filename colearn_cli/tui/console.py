@@ -205,7 +205,17 @@ class ConsoleApp(ConsoleKeys):
 
     # -- drawing: each panel from the state above --------------------------------------------
     def _draw_all(self) -> None:
-        for name in ("status", "episode", "now", "q", "perf", "plot", "keyboard", "prompt"):
+        for name in (
+            "status",
+            "clock",
+            "episode",
+            "now",
+            "q",
+            "perf",
+            "plot",
+            "keyboard",
+            "prompt",
+        ):
             getattr(self, f"_draw_{name}")()
 
     def _tick(self) -> None:
