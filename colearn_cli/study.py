@@ -51,6 +51,25 @@ class StudyControl:
     abort_cause: str | None = None
     stop_after_episode: bool = False
     running: threading.Event = field(default_factory=lambda: _set_event())
+    #: held by the controlling side whenever it changes `running` or `stop_after_episode`
+    lock: threading.RLock = field(default_factory=threading.RLock)
+    #: called under `lock` as an episode is admitted (a live run marks it as in progress)
+    on_admit: Callable[[], None] | None = None
+
+    def admit(self) -> bool:
+        """Wait until the study may run, then admit the next episode: under `lock`, running is
+        still set (a pause that came between the wake-up and here sends it back to waiting)
+        and `on_admit` marks the episode begun, so no pause, stop or quit can fall in between
+        and be told that no episode runs. False: the study is to stop instead."""
+        while True:
+            self.running.wait()
+            with self.lock:
+                if self.stop_after_episode:
+                    return False
+                if self.running.is_set():
+                    if self.on_admit is not None:
+                        self.on_admit()
+                    return True
 
     def abort(self, cause: str = "operator") -> None:
         self.abort_cause = cause
@@ -177,8 +196,7 @@ class Study:
         n = successes = 0
         take_abort = self.control.take_abort  # polled at every instant of every episode
         while not clock.expired():
-            self.control.running.wait()
-            if self.control.stop_after_episode:
+            if not self.control.admit():
                 break
             self.episode_no += 1
             set_start = clock.elapsed()

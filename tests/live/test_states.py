@@ -146,3 +146,57 @@ def test_a_real_run_walks_the_table(enrolled) -> None:  # noqa: ANN001
         aborted = [e["end_cause"] for e in store.episodes(PID) if e["outcome"] == "aborted"]
     assert reasons == ["operator", "emergency_stop", "operator"]
     assert len(aborted) == 2 and "emergency stop" in aborted[0] and "operator" in aborted[1]
+
+
+class _WakeHook(threading.Event):
+    """The study's `running` event, with a hook run once just after the study thread wakes
+    from waiting on it: the moment between a set's release and its next episode's begin."""
+
+    hook: object = None
+
+    def wait(self, timeout: float | None = None) -> bool:
+        woke = super().wait(timeout)
+        hook, self.hook = self.hook, None
+        if woke and callable(hook):
+            hook()
+        return woke
+
+
+def test_a_pause_between_the_release_and_the_next_episode_holds_that_episode(enrolled) -> None:  # noqa: ANN001
+    # space starts the set, and the pause comes before the first episode has begun: the run
+    # says paused, so no episode may begin until space is pressed again
+    db = enrolled(PID, seed=3, protocol=LONG)
+    run = open_run(RunOptions(PID, db=db, human="taker", speed=None))
+    running = _WakeHook()
+    run.control.running = running
+    begun_in: list[str] = []
+    pauses: list[bool] = []
+
+    def listener(kind: str, payload: dict) -> None:
+        if kind == "episode_begin":
+            begun_in.append(run.state)
+        if kind == "committed" and payload["episode"] == 1:
+            assert run.pause()
+
+    run.listener = listener
+    study = threading.Thread(target=run.run)
+    try:
+        study.start()
+        _wait(lambda: run.state == st.WAITING and run.study.set_clock is not None, "set 1")
+        running.hook = lambda: pauses.append(run.pause())  # the key lands at that moment
+        assert run.start()
+        _wait(lambda: pauses == [True], "the pause")
+        assert run.state == st.PAUSED
+        left = run.set_left()
+        assert run.start()  # space again: now the first episode runs
+        _wait(lambda: run.state == st.PAUSED and run.study.episode_no == 1, "episode 1 and a pause")
+        assert run.quit()
+        study.join(timeout=20)
+    finally:
+        run.close()
+    assert begun_in == [st.RUNNING], "an episode began while the run said paused"
+    assert left is not None and left > 0
+    with Store(db) as store:
+        assert [e["episode"] for e in store.episodes(PID)] == [1]
+        reasons = [p["reason"] for p in store.db.query("SELECT reason FROM pauses ORDER BY id")]
+    assert reasons == ["operator", "operator"]
