@@ -23,6 +23,14 @@ class StudyEvents:
         self._ep_clock0: float | None = None
         self._ep_length = run.protocol.episode_seconds
         self._ep_frozen: float | None = None
+        # the study admits each episode under the run's lock and marks it in progress there:
+        # a pause (stop, quit) between a start and the episode's begin waits for that episode
+        run.control.lock = run.mutex
+        run.control.on_admit = self.admitted
+
+    def admitted(self) -> None:
+        """(Under the lock, in the study thread.) The next episode is on its way."""
+        self.run.in_episode = True
 
     def on_event(self, kind: str, payload: dict[str, Any]) -> None:
         """One event of the Study (its `emit`): the run's state, the mark, the listener."""

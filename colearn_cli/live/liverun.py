@@ -68,10 +68,6 @@ class LiveRun:
         self.control = StudyControl()
         self.control.running.clear()
         self.mutex = threading.RLock()
-        # the study admits each episode under the run's lock, marking it in progress: a pause
-        # between a start and the episode's begin waits for that episode (no race)
-        self.control.lock = self.mutex
-        self.control.on_admit = self._admit
         self.machine = st.RunState(st.WAITING)
         self.in_episode = False
         self.episode: int | None = None
@@ -252,10 +248,6 @@ class LiveRun:
         return self.records.save_questionnaire(set_index, answers)
 
     # -- what the console reads (any thread) -------------------------------------------------
-    def _admit(self) -> None:
-        """(Under the lock, from the study thread.) The next episode is on its way."""
-        self.in_episode = True
-
     def set_left(self) -> float | None:
         sc = self.study.set_clock
         if sc is None:

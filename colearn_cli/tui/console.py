@@ -68,6 +68,11 @@ def _now(name: str) -> Any:
     return property(lambda self: getattr(self.now, name))
 
 
+#: every panel's `_draw_...`, in the order of the first frame (the set clock too: a resumed
+#: console shows its time left at once, not from the first tick)
+PANELS = ("status", "clock", "episode", "now", "q", "perf", "plot", "keyboard", "prompt")
+
+
 class ConsoleApp(ConsoleKeys):
     """The experimenter's console for one LiveRun."""
 
@@ -205,17 +210,7 @@ class ConsoleApp(ConsoleKeys):
 
     # -- drawing: each panel from the state above --------------------------------------------
     def _draw_all(self) -> None:
-        for name in (
-            "status",
-            "clock",
-            "episode",
-            "now",
-            "q",
-            "perf",
-            "plot",
-            "keyboard",
-            "prompt",
-        ):
+        for name in PANELS:
             getattr(self, f"_draw_{name}")()
 
     def _tick(self) -> None:

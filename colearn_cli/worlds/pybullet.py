@@ -46,6 +46,7 @@ from colearn_cli.core.signals import (
 )
 from colearn_cli.worlds.base import Until, World
 from colearn_cli.worlds.pybullet_hand import HumanPuppet
+from colearn_cli.worlds.pybullet_import import import_pybullet, pybullet_data_path
 from colearn_cli.worlds.pybullet_kinematics import (  # noqa: F401  (the world's public names)
     HANDOVER_TCP,
     IK_SEEDS,
@@ -127,11 +128,7 @@ class PyBulletWorld(World):
         rules: DetectRules | None = None,
         realtime: bool = False,
     ) -> None:
-        import pybullet_data
-
-        from colearn_cli.worlds.pybullet_import import import_pybullet
-
-        pb = import_pybullet()
+        pb = import_pybullet()  # here, not at the module's import: heavy, and optional
 
         self.protocol = protocol
         self.human = human
@@ -157,7 +154,7 @@ class PyBulletWorld(World):
             if not self.rules.workspace.contains(HUMAN_REST)
             else (hi[0] + 0.3, HUMAN_REST[1], HUMAN_REST[2])
         )
-        self.scene = Scene(pb, self.cid, self._ik_cid, pybullet_data.getDataPath(), gui, self.rest)
+        self.scene = Scene(pb, self.cid, self._ik_cid, pybullet_data_path(), gui, self.rest)
         self.reaches = self.scene.kin.reaches  # the IK solutions used lately, with their errors
         self.object = self.scene.object
         self.robot_hand = self.scene.robot_hand

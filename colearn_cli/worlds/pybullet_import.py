@@ -47,3 +47,10 @@ def import_pybullet() -> ModuleType:
             os.close(copy)
         os.close(devnull)
     return pybullet
+
+
+def pybullet_data_path() -> str:
+    """The folder of pybullet_data's models (the KUKA arm, the plane)."""
+    import pybullet_data
+
+    return str(pybullet_data.getDataPath())

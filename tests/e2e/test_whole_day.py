@@ -92,13 +92,17 @@ class Terminal:
 
 
 def until(
-    what: str, ok: Callable[[], bool], term: Terminal, name: str, timeout: float = 30
+    what: str | Callable[[], str],
+    ok: Callable[[], bool],
+    term: Terminal,
+    name: str,
+    timeout: float = 30,
 ) -> None:
     deadline = time.monotonic() + timeout
     while not ok():
         if time.monotonic() > deadline:
-            screen = term.text(name) if name else ""
-            raise AssertionError(f"waited {timeout} s for {what}; the screen:\n{screen}")
+            said = what() if callable(what) else what
+            raise AssertionError(f"waited {timeout} s for {said}; the screen:\n{term.text(name)}")
         time.sleep(0.1)
 
 
@@ -121,33 +125,41 @@ def answer_the_questionnaire(term: Terminal, name: str, set_index: int) -> None:
     term.keys(name, "Enter")
 
 
-def assert_nothing_cut(lines: list[str], size: tuple[int, int]) -> None:
+def cut_at(lines: list[str], size: tuple[int, int]) -> list[str]:
+    """What the console at this size does not show whole (nothing: an empty list)."""
     text = "\n".join(lines)
-    assert len(lines) == size[1] and all(len(line) <= size[0] for line in lines)
+    problems = []
+    if len(lines) != size[1] or any(len(line) > size[0] for line in lines):
+        problems.append(f"the screen is not {size[0]}x{size[1]}")
     label = next((i for i, line in enumerate(lines) if "Set 2 of 2 · left" in line), None)
-    assert label is not None, "no set clock:\n" + text
+    if label is None or label + 4 >= len(lines):
+        return [*problems, "no set clock"]
     digits = lines[label + 1 : label + 4]  # the set clock's three rows of big digits
-    assert all(re.search(r"[╭╮╰╯╷╵╶╴┤├┘└┐┌─]", row[2:21]) for row in digits), digits
-    assert lines[label + 4].startswith("╰"), "the set clock's box closes under its 3rd row"
-    for action in ACTIONS:  # every column of the three Q-tables
-        assert re.search(rf"\b{action}\b", text), (size, action)
-    header = next(line for line in lines if "outcome" in line and "liability" in line)
-    for column in COLUMNS:  # every column of the episode log
-        assert re.search(rf"(?<!\w){re.escape(column)}(?!\w)", header), (size, column)
-    assert "P = Q(drop) - Q(serve)" in text or "f: figures, P plot" in text, text
+    if not all(re.search(r"[╭╮╰╯╷╵╶╴┤├┘└┐┌─]", row[2:21]) for row in digits):
+        problems.append("the set clock's digits are not three rows")
+    if not lines[label + 4].startswith("╰"):
+        problems.append("the set clock's box does not close under its 3rd row")
+    # every column of the three Q-tables
+    problems += [f"Q column {a}" for a in ACTIONS if not re.search(rf"\b{a}\b", text)]
+    header = next((line for line in lines if "outcome" in line and "liability" in line), "")
+    problems += [  # every column of the episode log
+        f"log column {c}" for c in COLUMNS if not re.search(rf"(?<!\w){re.escape(c)}(?!\w)", header)
+    ]
+    if "P = Q(drop) - Q(serve)" not in text and "f: figures, P plot" not in text:
+        problems.append("neither the P plot nor the way to it")
+    return problems
 
 
-def settled(term: Terminal, name: str, size: tuple[int, int]) -> None:
-    """Wait until the console has redrawn at this size: the footer on the last row and two
-    captures a moment apart the same."""
-    last: list[list[str]] = [[]]
+def whole_at(term: Terminal, name: str, size: tuple[int, int]) -> None:
+    """The console, redrawn at this size, shows everything (a redraw after a resize takes a
+    moment on a loaded machine: the last capture's problems are the failure)."""
+    problems: list[str] = []
 
-    def redrawn() -> bool:
-        lines = term.screen(name)
-        same, last[0] = lines == last[0], lines
-        return same and len(lines) == size[1] and "Quit" in lines[-1]
+    def whole() -> bool:
+        problems[:] = cut_at(term.screen(name), size)
+        return not problems
 
-    until(f"the console redrawn at {size}", redrawn, term, name)
+    until(lambda: f"nothing cut at {size} (cut: {problems})", whole, term, name, timeout=15)
 
 
 def q_on_screen(lines: list[str]) -> Counter[str]:
@@ -223,10 +235,8 @@ def test_the_whole_day_in_a_real_terminal(tmp_path: Path) -> None:
         # the learned Q-values, as the checkpoint holds them, are the ones on the screen
         assert q_on_screen(lines) == Counter(f"{q:.2f}" for q in checkpoint["q"]), "\n".join(lines)
         for size in SIZES:
-            if size != SIZES[0]:
-                term.resize("resumed", size)
-                settled(term, "resumed", size)
-            assert_nothing_cut(term.screen("resumed"), size)
+            term.resize("resumed", size)
+            whole_at(term, "resumed", size)
         term.keys("resumed", "Space")
         answer_the_questionnaire(term, "resumed", 2)
         on_screen(term, "resumed", "Interview after the last set")
