@@ -28,7 +28,7 @@ from colearn_cli.core.spaces import (
 
 TEXT_RULE = "text"
 AS_PRINTED_RULE = "as_printed"
-#: the TD error's sign (METHOD.md section 5, step 2): target - Q, or Q - target as eq. 4b prints
+#: the TD error's sign (docs/method.md section 5, step 2): target - Q, or Q - target as eq. 4b prints
 STANDARD_SIGN = "standard"
 AS_PRINTED_SIGN = "as_printed"
 

@@ -191,7 +191,7 @@ def test_greedy_choice_takes_the_best_action_and_breaks_ties_at_random():
 
 
 def test_td_sign_as_printed_is_equation_4b_as_printed_and_moves_values_away_from_targets():
-    """METHOD.md's worked example with delta = Q - target (equation 4b as printed), by hand:
+    """docs/method.md's worked example with delta = Q - target (equation 4b as printed), by hand:
     step 1: target -1, delta 0 - (-1) = +1, Q(go) = 0.5; step 2: delta +1, Q(go) = 0.5 +
     0.5 * 1 * 0.72 = 0.86, Q(drop) = 0.5; step 3 (terminal, target 21): delta 0 - 21 = -21,
     Q(go) = 0.86 - 0.5 * 21 * 0.5184 = -4.5832, Q(drop) = 0.5 - 0.5 * 21 * 0.72 = -7.06,
