@@ -247,13 +247,13 @@ class LearningHuman(HumanModel):
             elif released and perception.object_state == "resting" and p.takes_from_open_palm:
                 grasp = True
         return Intent(
-            hand_in_ws=in_ws,
-            palm_up=palm_up,
-            grasp=grasp,
-            pull=pull,
-            tracking=tracking,
-            hold_button=False,
-            reconsider_after=min(wake) if wake else None,
+            in_ws,  # hand_in_ws
+            palm_up,  # palm_up
+            grasp,  # grasp
+            pull,  # pull
+            tracking,  # tracking
+            False,  # hold_button
+            min(wake) if wake else None,  # reconsider_after
         )
 
     def end_episode(self, score: float) -> None:

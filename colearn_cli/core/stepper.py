@@ -114,7 +114,13 @@ class _Watch:
         return det
 
     def __call__(self, sig: Signals) -> bool:
-        det = self.detection(sig)
+        if sig is self.seen:  # self.detection(sig), inline: this runs at every instant
+            det: Detection = self.det  # type: ignore[assignment]
+        else:
+            det = detect(sig, self.rules)
+            if not self.changed and det.bits() != self.initial_bits:
+                self.changed = True
+            self.seen, self.det = sig, det
         if sig is not self.touched_at:
             self.touched_at = sig
             contacts = sig.object_contacts
