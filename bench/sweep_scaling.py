@@ -16,7 +16,15 @@ participant from 10 to 10,000 runs, and the peak memory of the writer and of a w
    writer's peak memory bounded (--memory-bound, MB) whatever the size: results stream, none
    are kept.
 
+3. Power runs: `colearn study power`'s path (sweeps/power.py: plan, run through the executor,
+   results streamed to power_runs through executor.write_batched, the curve read back a
+   replication at a time) for a two-condition design of short blocks (1 x 60 s, cohorts of
+   5), 10 to 10,000 simulated participants with 1 and 2 workers, each case in a fresh process
+   and file: participants/s, ms/participant, the writer's and a worker's peak memory (the
+   writer's after the curve too). Target: the writer's peak flat as the runs grow.
+
     python bench/sweep_scaling.py [--seeds 20] [--sizes 10,100,1000,10000] [--workers 2]
+                                  [--power-sizes 10,100,1000,10000] [--skip-growth]
 
 The machine is shared: the load average is printed before and after; a loaded machine
 depresses the speed-up (the parallel run competes for the same 2 cores).
@@ -86,6 +94,103 @@ def one(size: int, workers: int, set_seconds: float) -> None:
     )
 
 
+POWER_DESIGN = """
+name = "bench-power"
+design = "within"
+participants = 5
+[blocks]
+sets = 1
+[conditions.a]
+extends = "quick"
+set_seconds = 60.0
+reset_seconds = 2.0
+[conditions.b]
+extends = "quick"
+set_seconds = 60.0
+reset_seconds = 2.0
+motion_speed = 0.5
+"""
+
+
+def one_power(size: int, workers: int) -> None:
+    """Part 3's single case, in its own process: prints one JSON line."""
+    from colearn_cli.analysis.stats import Observation, within_tests
+    from colearn_cli.core.design import load_study
+    from colearn_cli.sweeps.cohort import EVEN_MIX
+    from colearn_cli.sweeps.power import plan_power, power_curve, run_power
+
+    cohort = 5
+    with tempfile.TemporaryDirectory() as tmp:
+        f = Path(tmp) / "bench-power.toml"
+        f.write_text(POWER_DESIGN)
+        design = load_study(f)
+        plan = plan_power(design, EVEN_MIX, [cohort], max(2, size // cohort))
+        path = Path(tmp) / "p.db"
+        with Store(path, durable=False) as store:
+            t = time.perf_counter()
+            out = run_power(store, design, plan, workers=workers)
+            wall = time.perf_counter() - t
+            run_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+            compute = store.conn.execute("SELECT SUM(seconds) FROM power_runs").fetchone()[0]
+            t = time.perf_counter()
+            rows = power_curve(
+                design,
+                out.results,
+                [cohort],
+                measure="performance",
+                alpha=0.05,
+                analyse=lambda obs, conds: within_tests(obs, conds, with_mixed=False),
+                observation=Observation,
+            )
+            curve_s = time.perf_counter() - t
+        db_mb = path.stat().st_size / 1e6
+    print(
+        json.dumps(
+            {
+                "ran": out.ran,
+                "wall": wall,
+                "compute": compute,
+                "curve_s": curve_s,
+                "power": rows[0].power,
+                "db_mb": db_mb,
+                "writer_mb": run_kb / 1024,
+                "writer_curve_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+                "worker_mb": resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+                if workers > 1
+                else None,
+            }
+        )
+    )
+
+
+def power_part(sizes: list[int], workers_n: int, memory_bound: float) -> None:
+    print(
+        "\n3. power runs: 2 conditions x 1 block of 60 s, cohorts of 5, each case in a fresh"
+        " process and file"
+    )
+    print(
+        "   participants  workers  participants/s  ms/participant  worker ms/participant"
+        "    db MB  writer peak MB  after curve MB  worker peak MB"
+    )
+    worst = 0.0
+    for size in sizes:
+        for workers in sorted({1, workers_n}):
+            cmd = [sys.executable, __file__, "--one-power", str(size), "--workers", str(workers)]
+            out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
+            r = json.loads(out.strip().splitlines()[-1])
+            worst = max(worst, r["writer_curve_mb"])
+            worker = f"{r['worker_mb']:14.0f}" if r["worker_mb"] else f"{'-':>14}"
+            print(
+                f"   {r['ran']:12d}  {workers:7d}  {r['ran'] / r['wall']:14.1f}"
+                f"  {1000 * r['wall'] / r['ran']:14.2f}  {1000 * r['compute'] / r['ran']:21.2f}"
+                f"  {r['db_mb']:7.1f}  {r['writer_mb']:14.0f}  {r['writer_curve_mb']:14.0f}"
+                f"  {worker}",
+                flush=True,
+            )
+    verdict = "within" if worst <= memory_bound else "OVER"
+    print(f"   writer peak {worst:.0f} MB: {verdict} the bound of {memory_bound:.0f} MB")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -99,10 +204,16 @@ def main() -> None:
     ap.add_argument("--set-seconds", type=float, default=60.0, help="set length in part 2")
     ap.add_argument("--memory-bound", type=float, default=200.0, help="MB, the writer's bound")
     ap.add_argument("--skip-speedup", action="store_true", help="part 2 only")
+    ap.add_argument("--skip-growth", action="store_true", help="no part 2")
+    ap.add_argument("--power-sizes", default="10,100,1000,10000", help="part 3 ('' skips it)")
     ap.add_argument("--one", type=int, help=argparse.SUPPRESS)  # part 2's case, in a child
+    ap.add_argument("--one-power", type=int, help=argparse.SUPPRESS)  # part 3's, in a child
     args = ap.parse_args()
     if args.one:
         one(args.one, args.workers, args.set_seconds)
+        return
+    if args.one_power:
+        one_power(args.one_power, args.workers)
         return
     load = " ".join(f"{x:.2f}" for x in os.getloadavg())
     print(f"machine: {os.cpu_count()} cores; load average before: {load}")
@@ -133,27 +244,32 @@ def main() -> None:
             "  (target >= 1.7x)"
         )
 
-    print(f"\n2. growth: sets of 4 x {args.set_seconds:g} s, each case in a fresh process and file")
-    print(
-        "   runs  workers  participants/s  ms/participant  worker ms/participant    db MB"
-        "  writer peak MB  worker peak MB"
-    )
-    worst = 0.0
-    for size in [int(s) for s in args.sizes.split(",")]:
-        for workers in sorted({1, args.workers}):
-            cmd = [sys.executable, __file__, "--one", str(size), "--workers", str(workers)]
-            cmd += ["--set-seconds", str(args.set_seconds)]
-            out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
-            r = json.loads(out.strip().splitlines()[-1])
-            worst = max(worst, r["writer_mb"])
-            worker = f"{r['worker_mb']:14.0f}" if r["worker_mb"] else f"{'-':>14}"
-            print(
-                f"   {r['ran']:5d}  {workers:7d}  {r['ran'] / r['wall']:14.1f}"
-                f"  {1000 * r['wall'] / r['ran']:14.2f}  {1000 * r['compute'] / r['ran']:21.2f}"
-                f"  {r['db_mb']:7.1f}  {r['writer_mb']:14.0f}  {worker}"
-            )
-    verdict = "within" if worst <= args.memory_bound else "OVER"
-    print(f"   writer peak {worst:.0f} MB: {verdict} the bound of {args.memory_bound:.0f} MB")
+    if not args.skip_growth:
+        print(
+            f"\n2. growth: sets of 4 x {args.set_seconds:g} s, each case in a fresh process and file"
+        )
+        print(
+            "   runs  workers  participants/s  ms/participant  worker ms/participant    db MB"
+            "  writer peak MB  worker peak MB"
+        )
+        worst = 0.0
+        for size in [int(s) for s in args.sizes.split(",")]:
+            for workers in sorted({1, args.workers}):
+                cmd = [sys.executable, __file__, "--one", str(size), "--workers", str(workers)]
+                cmd += ["--set-seconds", str(args.set_seconds)]
+                out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
+                r = json.loads(out.strip().splitlines()[-1])
+                worst = max(worst, r["writer_mb"])
+                worker = f"{r['worker_mb']:14.0f}" if r["worker_mb"] else f"{'-':>14}"
+                print(
+                    f"   {r['ran']:5d}  {workers:7d}  {r['ran'] / r['wall']:14.1f}"
+                    f"  {1000 * r['wall'] / r['ran']:14.2f}  {1000 * r['compute'] / r['ran']:21.2f}"
+                    f"  {r['db_mb']:7.1f}  {r['writer_mb']:14.0f}  {worker}"
+                )
+        verdict = "within" if worst <= args.memory_bound else "OVER"
+        print(f"   writer peak {worst:.0f} MB: {verdict} the bound of {args.memory_bound:.0f} MB")
+    if args.power_sizes:
+        power_part([int(x) for x in args.power_sizes.split(",")], args.workers, args.memory_bound)
     print(f"\nload average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 
