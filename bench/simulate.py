@@ -28,13 +28,14 @@ from colearn_cli.store import Store
 from colearn_cli.sweeps.simulate import simulate
 
 
-def run(store: Store, participants: int, seed: int) -> tuple[int, float]:
+def run(store: Store, participants: int, seed: int) -> tuple[int, float, float]:
+    """(episodes, wall seconds, CPU seconds of this process)."""
     proto = load_protocol("thesis")
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     simulate(store, proto, list(PROFILES), participants=participants, seed=seed)
-    dt = time.perf_counter() - t
+    dt, dc = time.perf_counter() - t, time.process_time() - c
     n = store.conn.execute("SELECT COUNT(*) FROM episodes").fetchone()[0]
-    return n, dt
+    return n, dt, dc
 
 
 # -- the bare learner ---------------------------------------------------------------------
@@ -52,8 +53,8 @@ _ACTIONS = {
 _NEXT = {"go_to_human": "approach", "drop": "transfer", "serve": "transfer", "open_full": None}
 
 
-def bare_learner(episodes: int, seed: int) -> float:
-    """Seconds for `episodes` episodes of the bare Q(lambda) learner (alpha 0.3, gamma 0.9,
+def bare_learner(episodes: int, seed: int) -> tuple[float, float]:
+    """Wall and CPU seconds for `episodes` episodes of the bare Q(lambda) learner (alpha 0.3, gamma 0.9,
     lambda 0.8, replacing traces; a trace lives only on entries visited this episode, so the
     updates touch those, which is the same arithmetic as over the whole vector)."""
     rnd = random.Random(seed)
@@ -68,7 +69,7 @@ def bare_learner(episodes: int, seed: int) -> float:
     q = [0.0] * n
     e = [0.0] * n
     eps = 1.0
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     for _ in range(episodes):
         visited: list[int] = []
         phase, state = "start", "initial"
@@ -115,7 +116,7 @@ def bare_learner(episodes: int, seed: int) -> float:
             eps = max(0.9 * eps, 0.2)
         else:
             eps = min(eps / 0.9, 0.5)
-    return time.perf_counter() - t
+    return time.perf_counter() - t, time.process_time() - c
 
 
 def main() -> None:
@@ -129,15 +130,19 @@ def main() -> None:
     load = " ".join(f"{x:.2f}" for x in os.getloadavg())
     print(f"machine: {os.cpu_count()} cores; load average before: {load}")
     file_rates, mem_rates, bare_rates = [], [], []
+    file_cpu, bare_cpu = [], []
     with tempfile.TemporaryDirectory() as tmp:
         for r in range(args.rounds):
-            bare_rates.append(args.bare_episodes / bare_learner(args.bare_episodes, seed=r))
+            wall, cpu = bare_learner(args.bare_episodes, seed=r)
+            bare_rates.append(args.bare_episodes / wall)
+            bare_cpu.append(args.bare_episodes / cpu)
             with Store(memory=True) as mem:
-                n, dt = run(mem, args.participants, seed=r)
+                n, dt, _ = run(mem, args.participants, seed=r)
                 mem_rates.append(n / dt)
             with Store(Path(tmp) / f"bench{r}.db") as f:
-                n, dt = run(f, args.participants, seed=r)
+                n, dt, dc = run(f, args.participants, seed=r)
                 file_rates.append(n / dt)
+                file_cpu.append(n / dc)
     best_file, best_mem, best_bare = max(file_rates), max(mem_rates), max(bare_rates)
     print(f"best of {args.rounds} rounds; {n} episodes a run ({args.participants} participants)")
     print(f"whole path, SQLite file : {best_file:8.0f} episodes/s  (target >= 10,000)")
@@ -145,6 +150,11 @@ def main() -> None:
     print(f"bare learner            : {best_bare:8.0f} episodes/s")
     print(f"ratio whole path / bare : {best_file / best_bare:8.3f}  (target >= 0.10)")
     print(f"ratio memory/file       : {best_mem / best_file:8.2f}  (the store's cost; target <= 2)")
+    # on a loaded machine the wall clock counts other people's processes too: per CPU second
+    # of this process the two are compared on what they themselves cost
+    cf, cb = max(file_cpu), max(bare_cpu)
+    print(f"per CPU second: whole path to a file {cf:.0f} episodes/s, bare learner {cb:.0f},")
+    print(f"                ratio {cf / cb:.3f}")
     print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 
