@@ -7,8 +7,8 @@ resumed console checked at 100x30, 120x40 and 200x60 (nothing cut), the rest of 
 questionnaire, the interview, quitting, `colearn export` and `colearn report`.
 
 Every command is the `colearn` console script of the active environment, started as a person
-would start it; the screens are read with `tmux capture-pane`. Two 50 s sets at speed 10 with a
-2 s reset keep it to about half a minute with several episodes a set.
+would start it; the screens are read with `tmux capture-pane`. Two 40 s sets at speed 10 with a
+1 s reset keep it to about half a minute with several episodes a set.
 """
 
 from __future__ import annotations
@@ -41,8 +41,8 @@ PROTOCOL = """name = "day"
 extends = "thesis"
 [study]
 sets = 2
-set_seconds = 50.0
-reset_seconds = 2.0
+set_seconds = 40.0
+reset_seconds = 1.0
 """
 ANSWERS = "556565655454645"  # the 15 items, one key each
 SIZES = [(100, 30), (120, 40), (200, 60)]
@@ -129,8 +129,9 @@ def cut_at(lines: list[str], size: tuple[int, int]) -> list[str]:
     """What the console at this size does not show whole (nothing: an empty list)."""
     text = "\n".join(lines)
     problems = []
-    if len(lines) != size[1] or any(len(line) > size[0] for line in lines):
-        problems.append(f"the screen is not {size[0]}x{size[1]}")
+    # drawn for this size: its boxes span the width, the footer is on the last row
+    if len(lines) != size[1] or max(map(len, lines)) != size[0] or "Quit" not in lines[-1]:
+        return [f"the console is not drawn at {size[0]}x{size[1]}"]
     label = next((i for i, line in enumerate(lines) if "Set 2 of 2 · left" in line), None)
     if label is None or label + 4 >= len(lines):
         return [*problems, "no set clock"]
@@ -145,8 +146,8 @@ def cut_at(lines: list[str], size: tuple[int, int]) -> list[str]:
     problems += [  # every column of the episode log
         f"log column {c}" for c in COLUMNS if not re.search(rf"(?<!\w){re.escape(c)}(?!\w)", header)
     ]
-    if "P = Q(drop) - Q(serve)" not in text and "f: figures, P plot" not in text:
-        problems.append("neither the P plot nor the way to it")
+    if "P = Q(drop) - Q(serve)" not in text and (size[1] >= 40 or "f: figures, P plot" not in text):
+        problems.append("the P plot (or, under 40 rows, the way to it)")
     return problems
 
 
