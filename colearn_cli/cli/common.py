@@ -12,7 +12,7 @@ from typing import Annotated, Any, TypeVar
 
 import typer
 
-from colearn_cli.errors import UsageError, WiringError, exit_code
+from colearn_cli.errors import EnvironmentFailure, UsageError, WiringError, exit_code
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -38,7 +38,7 @@ def known_errors() -> tuple[type[BaseException], ...]:
     from colearn_cli.core.protocol import ProtocolError
     from colearn_cli.store import StoreError
 
-    return (UsageError, ProtocolError, StoreError, WiringError)
+    return (UsageError, ProtocolError, StoreError, WiringError, EnvironmentFailure)
 
 
 def fail(message: str, code: int = 2) -> typer.Exit:

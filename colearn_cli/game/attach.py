@@ -19,7 +19,7 @@ from typing import Any
 
 from colearn_cli.core.signals import BUTTON, RUNNING, Signals, TaskStatus
 from colearn_cli.core.world import Until, World, WorldWrapper
-from colearn_cli.errors import UsageError
+from colearn_cli.errors import EnvironmentFailure, UsageError
 from colearn_cli.game.link import LOOPBACK, GameLink
 from colearn_cli.store.game_events import write_game_events
 
@@ -100,8 +100,8 @@ def attach_game_view(run: Any, *, port: int | None = None, host: str = LOOPBACK)
     )
     try:
         link.start_in_thread()
-    except OSError as exc:
-        raise UsageError(
+    except OSError as exc:  # the port is another program's: the machine, not the command
+        raise EnvironmentFailure(
             f"--game-view cannot listen on {host}:{link.port} ({exc.strerror or exc})"
         ) from None
     viewer = GameViewWorld(run.world, link, run.protocol)

@@ -23,7 +23,7 @@ from colearn_cli.core.clock import Clock, RealClock, ScaledClock
 from colearn_cli.core.humans import HumanModel
 from colearn_cli.core.protocol import Protocol, load_protocol, protocol_from_dict
 from colearn_cli.core.world import World, WorldError
-from colearn_cli.errors import UsageError, check_number
+from colearn_cli.errors import EnvironmentFailure, UsageError, check_number
 from colearn_cli.live.headless import run_headless
 from colearn_cli.live.liverun import AfterSet, Listener, LiveRun
 from colearn_cli.live.lock import ParticipantLock
@@ -160,8 +160,8 @@ def _build_world(
             )
             try:
                 link.start_in_thread()
-            except OSError as exc:
-                raise UsageError(
+            except OSError as exc:  # the port is another program's: the machine, not the command
+                raise EnvironmentFailure(
                     f"the game link cannot listen on port {proto.game_port} ({exc.strerror or exc})"
                 ) from None
         try:
@@ -169,7 +169,9 @@ def _build_world(
         except WorldError as exc:
             if link is not None:
                 link.close()
-            raise WiringError(f"--world ros: {exc}") from None
+            # the lab does not answer as the profile says (the bridge, a driver): the machine
+            # is not ready, as `colearn doctor` says with the same exit code
+            raise EnvironmentFailure(f"--world ros: {exc}") from None
         world.game_link = link  # type: ignore[attr-defined]
         return world, None, proto, RealClock()
     if opts.game:

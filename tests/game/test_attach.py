@@ -85,7 +85,7 @@ def test_a_simulated_participant_plays_on_a_view_mode_game_and_its_events_are_st
 def test_game_view_port_in_use_is_one_clear_error(db: Path):
     import socket
 
-    from colearn_cli.errors import UsageError
+    from colearn_cli.errors import EnvironmentFailure
 
     with socket.socket() as busy:
         busy.bind(("127.0.0.1", 0))
@@ -95,7 +95,7 @@ def test_game_view_port_in_use_is_one_clear_error(db: Path):
             RunOptions(participant="P-GAME", db=db, human="puller", speed=None, autostart=True)
         )
         try:
-            with pytest.raises(UsageError, match=f"cannot listen on 127.0.0.1:{port}"):
+            with pytest.raises(EnvironmentFailure, match=f"cannot listen on 127.0.0.1:{port}"):
                 attach_game_view(run, port=port)
         finally:
             run.close()

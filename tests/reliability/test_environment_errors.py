@@ -195,3 +195,32 @@ def test_a_database_its_user_may_not_write_is_read_and_never_written(shared_fold
     for folder in (ro_file, ro_folder):
         episodes = (out / folder.name / "participants.csv").read_text()
         assert PID in episodes
+
+
+def test_a_lab_that_does_not_answer_is_the_environment_for_run_as_for_doctor(
+    tmp_path: Path,
+) -> None:
+    import socket
+
+    from colearn_cli.worlds.hardware import load_hardware
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]  # closed again: nobody listens there
+    hw = tmp_path / "lab.toml"
+    hw.write_text(
+        load_hardware("iiwa_stack")
+        .with_values(
+            {"bridge.host": "127.0.0.1", "bridge.port": port, "bridge.connect_timeout_s": 0.3}
+        )
+        .to_toml()
+    )
+    db = tmp_path / "s.db"
+    assert runner.invoke(app, ["participant", "add", PID, "--db", str(db)]).exit_code == 0
+    before = sorted(p.name for p in tmp_path.iterdir())
+    args = ["--world", "ros", "--hardware", str(hw), "--db", str(db), "-p", PID, "--headless"]
+    line = _one_line(runner.invoke(app, ["run", *args]), 1)
+    assert line.startswith("colearn: error: --world ros: ") and str(port) in line, line
+    assert sorted(p.name for p in tmp_path.iterdir()) == before  # no lock file left
+    doctor = runner.invoke(app, ["doctor", "--hardware", str(hw), "--seconds", "0.2"])
+    assert doctor.exit_code == 1
