@@ -4,11 +4,11 @@
 |------|---------|
 | 0 | done |
 | 1 | the environment stopped a well-formed command: a folder that does not exist, a file or
-      folder that cannot be written, a busy, damaged or newer database, a full disk
-      a port another program holds, a lab that does not answer (`EnvironmentFailure`, and
-      SQLite's and the OS's own errors); also a command that did
-      not do its job by design: `profiles check` with a failed expectation, a cancelled
-      questionnaire, a withdrawal not confirmed, `doctor` finding a part that does not answer |
+      folder that cannot be written, a busy, damaged or newer database, a full disk, a port
+      another program holds, a lab that does not answer (`EnvironmentFailure`, and SQLite's
+      and the OS's own errors); also a command that did not do its job by design: `profiles
+      check` with a failed expectation, a cancelled questionnaire, a withdrawal not
+      confirmed, `doctor` finding a part that does not answer |
 | 2 | usage: the command or a file it names is wrong (a bad value, an unknown participant, a
       protocol file without a name); it can only work once the person changes it |
 | 3 | `colearn run --headless --world ros`: a watchdog stop ended the run (continue with --resume) |
