@@ -176,6 +176,14 @@ def _read_uri(path: Path) -> str:
     wal = path.with_name(path.name + "-wal")
     if not wal.exists() or wal.stat().st_size == 0:
         return f"{base}?mode=ro&immutable=1"
+    folder = path.parent if str(path.parent) else Path(".")
+    shm = path.with_name(path.name + "-shm")
+    if not shm.exists() and not os.access(folder, os.W_OK | os.X_OK):
+        raise StoreUnavailable(
+            f"{path}: {wal.name} holds changes not yet in the file, and without {shm.name}"
+            f" (which SQLite cannot make in {folder}) this user cannot read them; open it once"
+            " as a user who may write the folder, or copy the files to a folder of your own"
+        )
     return f"{base}?mode=ro"
 
 

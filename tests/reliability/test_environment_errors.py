@@ -129,6 +129,18 @@ def _snapshot(folder: Path) -> dict[str, str]:
     }
 
 
+def _as_unprivileged(prefix: list[str], todo: list[list[str]], home: Path) -> list[dict]:
+    proc = subprocess.run(
+        [*prefix, sys.executable, "-c", _CHILD, json.dumps(todo)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={**os.environ, "HOME": str(home), "MPLCONFIGDIR": str(home)},
+    )
+    assert proc.returncode == 0, proc.stderr
+    return json.loads(proc.stdout)
+
+
 def test_a_database_its_user_may_not_write_is_read_and_never_written(shared_folder: Path) -> None:
     prefix = _unprivileged()
     if prefix is None:
@@ -170,15 +182,7 @@ def test_a_database_its_user_may_not_write_is_read_and_never_written(shared_fold
                 args = [a.replace("{out}", str(out / folder.name)) for a in args] + ["--db", db]
             todo.append(args)
     before = _snapshot(ro_file) | {f"d/{k}": v for k, v in _snapshot(ro_folder).items()}
-    proc = subprocess.run(
-        [*prefix, sys.executable, "-c", _CHILD, json.dumps(todo)],
-        capture_output=True,
-        text=True,
-        timeout=300,
-        env={**os.environ, "HOME": str(out), "MPLCONFIGDIR": str(out)},
-    )
-    assert proc.returncode == 0, proc.stderr
-    results = json.loads(proc.stdout)
+    results = _as_unprivileged(prefix, todo, home=out)
     after = _snapshot(ro_file) | {f"d/{k}": v for k, v in _snapshot(ro_folder).items()}
     assert after == before  # not a byte written, no -wal, -shm or lock file left behind
     n = len(reads)
@@ -195,6 +199,34 @@ def test_a_database_its_user_may_not_write_is_read_and_never_written(shared_fold
     for folder in (ro_file, ro_folder):
         episodes = (out / folder.name / "participants.csv").read_text()
         assert PID in episodes
+
+
+def test_changes_left_in_a_wal_are_read_or_refused_in_one_line(shared_folder: Path) -> None:
+    """A writer that has not closed the file leaves changes in its -wal: with the -shm beside
+    it they are read; without it, in a folder the reader may not write, SQLite cannot read
+    them, and the line says so (not "damaged")."""
+    prefix = _unprivileged()
+    if prefix is None:
+        pytest.skip("running as root with no `nobody` user or setpriv/runuser to drop to it")
+    from colearn_cli.core.protocol import load_protocol
+    from colearn_cli.live.participants import enrol
+
+    with_shm, without = shared_folder / "with_shm", shared_folder / "without"
+    writer = Store(shared_folder / "s.db")
+    writer.conn.execute("PRAGMA wal_autocheckpoint = 0")  # the enrolment stays in the -wal
+    enrol(writer, load_protocol("quick"), PID)
+    for folder, names in ((with_shm, ("", "-wal", "-shm")), (without, ("", "-wal"))):
+        folder.mkdir()
+        for n in names:
+            shutil.copy(shared_folder / f"s.db{n}", folder / f"s.db{n}")
+        folder.chmod(0o555)
+    writer.close()
+    todo = [["participant", "show", PID, "--db", str(f / "s.db")] for f in (with_shm, without)]
+    read, refused = _as_unprivileged(prefix, todo, home=shared_folder)
+    assert read["code"] == 0 and PID in read["stdout"], read
+    line = refused["stderr"].strip()
+    assert refused["code"] == 1 and line.startswith("colearn: error: ") and "\n" not in line
+    assert "s.db-wal holds changes not yet in the file" in line, line
 
 
 def test_a_lab_that_does_not_answer_is_the_environment_for_run_as_for_doctor(
