@@ -45,7 +45,7 @@ def file_name(
     else `error` with one line saying what is allowed."""
     if "name" not in data:
         raise error(
-            f'{origin}: no name; a {what} names itself on its first line: name = "{example}";'
+            f'{origin}: no name; a {what} names itself (name = "{example}");'
             f" allowed: a short identifier ({NAME_PATTERN})"
         )
     name = data.pop("name")
