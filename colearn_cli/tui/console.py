@@ -214,6 +214,8 @@ class ConsoleApp(ConsoleKeys):
             getattr(self, f"_draw_{name}")()
 
     def _tick(self) -> None:
+        if not self.screen_stack:  # the app is closing: its screens are gone, the timer not yet
+            return
         self._quietly(self._draw_clock)
         self._quietly(self._draw_episode)
         if self.real_robot:

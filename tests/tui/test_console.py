@@ -69,9 +69,7 @@ async def test_the_set_boundary_moves_to_the_questionnaire_and_its_answers_are_s
 async def test_abort_keeps_the_episode_as_aborted_and_learns_nothing(
     tmp_path: Path, closing
 ) -> None:
-    run = live_run(
-        tmp_path, speed=8
-    )  # the 30 s set lasts ~4 s: keys land before it ends, even under load
+    run = live_run(tmp_path, speed=1)  # a 30 s set in real time: the keys land inside it
     closing(run)
     app = make_console(run)
     async with app.run_test(size=SIZE) as pilot:
@@ -98,9 +96,7 @@ async def test_abort_keeps_the_episode_as_aborted_and_learns_nothing(
 async def test_pause_waits_for_the_episode_then_stops_the_set_clock_and_is_logged(
     tmp_path: Path, closing
 ) -> None:
-    run = live_run(
-        tmp_path, speed=8
-    )  # the 30 s set lasts ~4 s: keys land before it ends, even under load
+    run = live_run(tmp_path, speed=1)  # a 30 s set in real time: the keys land inside it
     closing(run)
     app = make_console(run)
     async with app.run_test(size=SIZE) as pilot:
@@ -131,9 +127,7 @@ async def test_pause_waits_for_the_episode_then_stops_the_set_clock_and_is_logge
 async def test_emergency_stop_aborts_the_episode_and_pauses_the_set(
     tmp_path: Path, closing
 ) -> None:
-    run = live_run(
-        tmp_path, speed=8
-    )  # the 30 s set lasts ~4 s: keys land before it ends, even under load
+    run = live_run(tmp_path, speed=1)  # a 30 s set in real time: the keys land inside it
     closing(run)
     app = make_console(run)
     async with app.run_test(size=SIZE) as pilot:
@@ -158,9 +152,7 @@ async def test_emergency_stop_aborts_the_episode_and_pauses_the_set(
 async def test_quit_is_refused_during_an_episode_and_asks_after_a_stop(
     tmp_path: Path, closing
 ) -> None:
-    run = live_run(
-        tmp_path, speed=8
-    )  # the 30 s set lasts ~4 s: keys land before it ends, even under load
+    run = live_run(tmp_path, speed=1)  # a 30 s set in real time: the keys land inside it
     closing(run)
     app = make_console(run)
     async with app.run_test(size=SIZE) as pilot:
@@ -313,9 +305,7 @@ async def test_a_resumed_run_shows_the_episodes_stored_before(tmp_path: Path, cl
 async def test_the_emergency_stop_works_while_a_note_is_being_typed(
     tmp_path: Path, closing
 ) -> None:
-    run = live_run(
-        tmp_path, speed=8
-    )  # the 30 s set lasts ~4 s: keys land before it ends, even under load
+    run = live_run(tmp_path, speed=1)  # a 30 s set in real time: the keys land inside it
     closing(run)
     app = make_console(run)
     async with app.run_test(size=SIZE) as pilot:
@@ -369,3 +359,18 @@ async def test_in_the_interview_q_is_a_letter_and_ctrl_q_asks(tmp_path: Path, cl
         await until(pilot, lambda: isinstance(app.screen, ConfirmQuit))
         await pilot.press("n")
         await until(pilot, lambda: isinstance(app.screen, InterviewScreen))
+
+
+async def test_a_last_clock_tick_after_the_screens_are_gone_does_nothing(
+    tmp_path: Path, closing
+) -> None:
+    """The console's 20 Hz timer can fire once more while the app closes, after its screens
+    are gone: that tick raised ScreenStackError (seen as a failed test at exit, under load)."""
+    run = live_run(tmp_path)
+    closing(run)
+    app = make_console(run)
+    async with app.run_test(size=SIZE) as pilot:
+        await until(pilot, lambda: run.state == WAITING)
+    assert not app.screen_stack
+    app._keys_for = None  # the footer's keys look changed: the tick would refresh them
+    app._tick()
