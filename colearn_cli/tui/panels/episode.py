@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 from rich.text import Text
-from textual.widgets import Static
+
+from colearn_cli.tui.panels.base import Panel
 
 STAGE_TEXT = {
     None: "-",
@@ -21,7 +22,7 @@ def bar(used: float, length: float, width: int = 30) -> str:
     return "█" * full + "░" * (width - full)
 
 
-class EpisodePanel(Static):
+class EpisodePanel(Panel):
     """`Episode N · phase P · secondary task: STAGE` over the episode clock's red bar."""
 
     DEFAULT_CSS = "EpisodePanel { height: 2; }"

@@ -5,10 +5,11 @@ from __future__ import annotations
 from typing import Any
 
 from rich.text import Text
-from textual.widgets import Static
+
+from colearn_cli.tui.panels.base import Panel
 
 
-class KeyboardPanel(Static):
+class KeyboardPanel(Panel):
     """The keyboard human's hand, each part with the key that changes it."""
 
     DEFAULT_CSS = "KeyboardPanel { height: auto; padding: 0 1; color: $warning; }"

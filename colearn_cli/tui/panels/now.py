@@ -5,7 +5,8 @@ from __future__ import annotations
 from typing import Any
 
 from rich.text import Text
-from textual.widgets import Static
+
+from colearn_cli.tui.panels.base import Panel
 
 OBS_NAMES = (
     ("hand_in_ws", "hand in workspace"),
@@ -16,7 +17,7 @@ OBS_NAMES = (
 )
 
 
-class NowPanel(Static):
+class NowPanel(Panel):
     """The observation as lit and dim dots, and the last action (explored or greedy) with ε;
     between episodes they are marked as the episode that ended (`of_episode`)."""
 

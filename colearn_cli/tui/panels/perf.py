@@ -5,9 +5,9 @@ from __future__ import annotations
 from typing import Any
 
 from rich.text import Text
-from textual.widgets import Static
 
 from colearn_cli.core.metrics import measures
+from colearn_cli.tui.panels.base import Panel
 
 
 def _pct(share: float | None) -> str:
@@ -39,7 +39,7 @@ def perf_text(rows: list[dict[str, Any]], pid: str) -> Text:
     return text
 
 
-class PerfSummary(Static):
+class PerfSummary(Panel):
     """The report's per-set measures for the episodes stored so far."""
 
     DEFAULT_CSS = "PerfSummary { height: auto; border: round $panel; padding: 0; }"

@@ -10,7 +10,6 @@ from dataclasses import dataclass
 from typing import Any
 
 from rich.text import Text
-from textual.widgets import Static
 
 from colearn_cli.live.runner import (
     BETWEEN,
@@ -23,6 +22,7 @@ from colearn_cli.live.runner import (
     WATCHDOG,
 )
 from colearn_cli.tui.console_state import BUTTON, DONE, RESET, RUNNING, ConsoleState
+from colearn_cli.tui.panels.base import Panel
 
 KEYBOARD, SIMULATED, PERSON = "keyboard", "simulated", "person"
 
@@ -170,7 +170,7 @@ def prompt_text(
     return "The set is running." + after, "bold"
 
 
-class PromptLine(Static):
+class PromptLine(Panel):
     """One or two highlighted lines under the clocks: now, and what may be done next."""
 
     DEFAULT_CSS = "PromptLine { height: auto; max-height: 2; padding: 0 1; background: $boost; }"

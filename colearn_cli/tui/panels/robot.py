@@ -5,10 +5,11 @@ from __future__ import annotations
 from typing import Any
 
 from rich.text import Text
-from textual.widgets import Static
+
+from colearn_cli.tui.panels.base import Panel
 
 
-class RobotPanel(Static):
+class RobotPanel(Panel):
     """The arm's location, orientation and action; the watchdog's cause while it holds the arm."""
 
     DEFAULT_CSS = "RobotPanel { height: auto; padding: 0 1; }"

@@ -23,13 +23,17 @@ class SetClock(Vertical):
     SetClock #setclock { width: auto; height: 3; }
     """
 
+    _shown: tuple[str, str] | None = None
+
     def compose(self) -> ComposeResult:
         yield Static("", id="setclock-label")
         yield Digits("--:--", id="setclock")
 
     def show(self, set_index: int, sets: int, left: float | None) -> str:
         """Draw the clock; returns the text shown (`MM:SS`)."""
-        self.query_one("#setclock-label", Static).update(f"Set {set_index} of {sets} · left")
-        text = mmss(left)
-        self.query_one("#setclock", Digits).update(text)
+        label, text = f"Set {set_index} of {sets} · left", mmss(left)
+        if (label, text) != self._shown:  # drawn 20 times a second; changes once a second
+            self._shown = (label, text)
+            self.query_one("#setclock-label", Static).update(label)
+            self.query_one("#setclock", Digits).update(text)
         return text

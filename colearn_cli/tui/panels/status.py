@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from rich.text import Text
-from textual.widgets import Static
 
 from colearn_cli.live.runner import (
     BETWEEN,
@@ -16,6 +15,7 @@ from colearn_cli.live.runner import (
     WAITING,
     WATCHDOG,
 )
+from colearn_cli.tui.panels.base import Panel
 
 STATE_TEXT = {
     WAITING: ("press space to start the set", "yellow"),
@@ -34,7 +34,7 @@ STATE_TEXT = {
 }
 
 
-class StatusLine(Static):
+class StatusLine(Panel):
     """One line: participant, protocol, world, human, and what state the run is in."""
 
     DEFAULT_CSS = "StatusLine { height: 1; padding: 0 1; }"
