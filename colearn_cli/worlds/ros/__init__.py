@@ -4,10 +4,11 @@ them (world.py). The names the rest of colearn uses are here."""
 
 from colearn_cli.worlds.ros.arm import ARRIVED_M, ARRIVED_RAD, SETTLE_S
 from colearn_cli.worlds.ros.bridge import Bridge, Publish, RoslibpyBridge
+from colearn_cli.worlds.ros.client import RosWorldClient, make_ros_world
 from colearn_cli.worlds.ros.motion import Motion, Pacer, cartesian_motion, joint_motion
 from colearn_cli.worlds.ros.outcome import DROP, MARKS, SUCCESS, EpisodeOutcome
 from colearn_cli.worlds.ros.task import ImmediateTask, TaskSource
-from colearn_cli.worlds.ros.world import RosWorld, make_ros_world, protocol_overrides
+from colearn_cli.worlds.ros.world import RosWorld, protocol_overrides
 
 __all__ = [
     "ARRIVED_M",
@@ -23,6 +24,7 @@ __all__ = [
     "Pacer",
     "Publish",
     "RosWorld",
+    "RosWorldClient",
     "RoslibpyBridge",
     "TaskSource",
     "cartesian_motion",

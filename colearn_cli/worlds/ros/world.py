@@ -19,7 +19,7 @@ from typing import Any
 
 from colearn_cli.core.signals import DetectRules, Signals, Workspace
 from colearn_cli.worlds.base import Until, World, WorldError
-from colearn_cli.worlds.hardware import HardwareProfile, load_hardware
+from colearn_cli.worlds.hardware import HardwareProfile
 from colearn_cli.worlds.ros.actions import Actions
 from colearn_cli.worlds.ros.arm import Arm
 from colearn_cli.worlds.ros.bridge import Bridge, RoslibpyBridge
@@ -296,11 +296,3 @@ def protocol_overrides(hardware: HardwareProfile) -> dict[str, list[float]]:
         "workspace_lo": list(hardware["calibration.workspace_lo"]),
         "workspace_hi": list(hardware["calibration.workspace_hi"]),
     }
-
-
-def make_ros_world(
-    protocol: Any, hardware: str | HardwareProfile, task_source: TaskSource | None = None, **kw: Any
-) -> RosWorld:
-    """The factory the wiring calls for `--world ros --hardware NAME_OR_PATH`."""
-    profile = hardware if isinstance(hardware, HardwareProfile) else load_hardware(hardware)
-    return RosWorld(protocol, profile, task_source=task_source, **kw)

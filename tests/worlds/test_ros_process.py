@@ -1,0 +1,136 @@
+"""Finding 4 of issue 16: the robot's receive path out of the study process's reach.
+
+With the console running, colearn's receipts of glove and arm messages had gaps of 96-213 ms and
+its own watchdog tripped on streams that were never quiet: the receive thread, the watchdog and
+the set-point streamer shared one GIL with the console. `colearn run --world ros` now runs them
+in a robot process (worlds/ros/process.py) and the study process is its client (client.py).
+
+The load here is a thread in the test's process that holds the GIL in long C calls (one
+`sum(range(N))` takes longer than the quiet limit), as a console at its worst does. The lab
+(rosbridge, driver, tracker) runs in a process of its own, as in the field.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import threading
+import time
+
+import pytest
+
+from colearn_cli.core.protocol import load_protocol
+from colearn_cli.worlds.base import WorldError
+from colearn_cli.worlds.ros import RosWorld, make_ros_world
+from colearn_cli.worlds.ros.client import PROCESS, RosWorldClient
+from tests.worlds.lab_process import LabProcess
+
+HOG_N = 10_000_000  # one sum(range(HOG_N)) holds the GIL for about 0.35 s (more on a busy machine)
+
+
+class Hog:
+    """A thread of this process that holds the GIL, call after call, while the block lasts."""
+
+    def __enter__(self) -> Hog:
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+        return self
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            sum(range(HOG_N))
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        self._thread.join()
+
+
+@pytest.fixture(scope="module")
+def lab():
+    lab = LabProcess()
+    yield lab
+    lab.close()
+
+
+@pytest.fixture
+def protocol():
+    return load_protocol("thesis")
+
+
+def worst_gap(receipts: list[tuple[str, float]], since: float) -> float:
+    worst = 0.0
+    for stream in {s for s, _ in receipts}:
+        ts = [t for s, t in receipts if s == stream and t >= since]
+        worst = max([worst] + [b - a for a, b in zip(ts, ts[1:])])
+    return worst
+
+
+def hogged_receipts(world, receipts) -> float:
+    world.reset()
+    world.start("go_to_human")
+    since = time.monotonic()
+    with Hog():
+        time.sleep(1.2)
+    return worst_gap(receipts(), since)
+
+
+def test_a_busy_study_process_does_not_starve_the_robot_process(lab, protocol):
+    """The same load blinds a world in the study process for longer than the quiet limit (so
+    the load is real), while the robot process keeps receiving every stream on time, its
+    watchdog quiet; a stream that does go quiet under the load still stops within the limit."""
+    quiet, pause = lab.hw["watchdog.quiet_limit_s"], lab.hw["watchdog.pause_after_s"]
+    inside = RosWorld(protocol, lab.hw)
+    try:
+        assert hogged_receipts(inside, lambda: list(inside.arm.feed.receipts)) > quiet
+    finally:
+        inside.close()
+
+    w = RosWorldClient(protocol, lab.hw)
+    try:
+        gap = hogged_receipts(w, w.receipts)
+        assert gap < pause, f"a receipt gap of {gap * 1000:.0f} ms in the robot process"
+        assert w.stop_log == [] and w.awaiting_experimenter is None
+        w.advance(lambda s: s.motion_done, 3.0)  # no watchdog cause to raise
+
+        with Hog():
+            lab.robot.glove_mode = "silent"
+            with pytest.raises(WorldError) as info:
+                w.advance(lambda s: False, 3.0)
+        assert info.value.cause.startswith("watchdog: tracking: quiet for")
+        trip = w.stop_log[-1]
+        assert trip.stream == "tracking" and trip.last_fresh_at is not None
+        limit = quiet + lab.hw["watchdog.stop_within_s"]
+        assert trip.stop_commanded_at - trip.last_fresh_at <= limit
+    finally:
+        lab.robot.glove_mode = "ok"
+        w.close()
+    assert not w._proc.is_alive()
+
+
+def test_a_dead_robot_process_is_a_watchdog_stop_that_nothing_moves_after(lab, protocol):
+    w = make_ros_world(protocol, lab.hw)  # the field's factory: the robot loop in its own process
+    try:
+        assert isinstance(w, RosWorldClient) and w.pid != os.getpid()
+        w.reset()
+        w.start("go_to_human")
+        os.kill(w.pid, signal.SIGKILL)
+        w._proc.join(5)
+        commanded = len(lab.robot.accepted)
+        with pytest.raises(WorldError) as info:
+            w.advance(lambda s: False, 2.0)
+        cause = info.value.cause
+        assert cause.startswith("watchdog: the robot process") and "SIGKILL" in cause
+        assert "\n" not in cause and "last set-point" in cause
+        assert w.awaiting_experimenter == cause.removeprefix("watchdog: ")
+        assert w.stop_log[-1].stream == PROCESS
+        w.stop()  # the console's stop: nothing to command through, and no error
+        w.acknowledge()
+        assert w.awaiting_experimenter is None
+        with pytest.raises(WorldError, match="robot process"):
+            w.reset()  # acknowledged or not, nothing moves again in this run
+        assert w.awaiting_experimenter is not None
+        time.sleep(0.2)
+        assert len(lab.robot.accepted) == commanded
+    finally:
+        w.close()
