@@ -17,17 +17,14 @@ from colearn_cli.store import Store
 from colearn_cli.tui.console import make_console
 from tests.tui.console_setup import live_run
 from tests.tui.console_setup import until as _until
-from tests.worlds.rosbridge_server import Lab
+from tests.worlds.lab_process import LabProcess
 
 SIZE = (160, 50)
 PID = "P-RC7T"
 SLOW_END = {"limits.closure_s": 2.0, "outcome.fall_s": 1.0}  # no episode ends before its 2 s
-# The test lab (rosbridge, arm, glove) runs in threads of this process, beside the console; on a
-# loaded CI machine the console can hold the lab's threads back for half a second (683 ms seen),
-# which the real driver and tracker, in their own processes, never are. These tests are about
-# what the console shows and sends, not the watchdog's timing (tests/worlds/test_ros_watchdog*
-# and tests/e2e/test_run_ros_watchdog.py hold that to 300 ms): a lab that lags is not a fault here.
-LAB_MAY_LAG = {"watchdog.quiet_limit_s": 2.0, "watchdog.max_ee_jump_m": 0.5}
+# The test lab (rosbridge, arm, glove) runs in a process of its own (tests/worlds/lab_process.py),
+# as the real driver and tracker do, and the robot's loop in the robot process: the console
+# shares neither's GIL, so these tests hold the profile's real 300 ms quiet limit.
 
 
 def _free_port() -> int:
@@ -66,7 +63,7 @@ def silence_when_the_episode_starts(run, lab) -> None:
 @pytest.fixture
 def ros_run(tmp_path: Path, request):
     episode_seconds = getattr(request, "param", 2.0)
-    lab = Lab(world=False, updates=SLOW_END | LAB_MAY_LAG)
+    lab = LabProcess(updates=SLOW_END)
     (tmp_path / "hw.toml").write_text(lab.hw.to_toml())
     (tmp_path / "p.toml").write_text(
         f'name = "rc"\nextends = "thesis"\n[study]\nsets = 1\nset_seconds = 60.0\nepisode_seconds = {episode_seconds}\n'
