@@ -164,9 +164,15 @@ def _build_world(
                 raise EnvironmentFailure(
                     f"the game link cannot listen on port {proto.game_port} ({exc.strerror or exc})"
                 ) from None
+        world = None
         try:
             world = make_ros_world(proto, hw, task_source=link)
+            # before anything is written: a robot another colearn holds, a topic of another
+            # type in ROS, or one rosbridge refused ends the request here, in one line
+            world.preflight()  # type: ignore[attr-defined]
         except WorldError as exc:
+            if world is not None:
+                world.close()
             if link is not None:
                 link.close()
             # the lab does not answer as the profile says (the bridge, a driver): the machine

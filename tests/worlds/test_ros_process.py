@@ -23,6 +23,7 @@ from colearn_cli.core.protocol import load_protocol
 from colearn_cli.worlds.base import WorldError
 from colearn_cli.worlds.ros import RosWorld, make_ros_world
 from colearn_cli.worlds.ros.client import PROCESS, RosWorldClient
+from colearn_cli.worlds.watchdog import HAND, ROBOT, TRACKING
 from tests.worlds.lab_process import LabProcess
 
 HOG_N = 10_000_000  # one sum(range(HOG_N)) holds the GIL for about 0.35 s (more on a busy machine)
@@ -58,10 +59,15 @@ def protocol():
     return load_protocol("thesis")
 
 
-def worst_gap(receipts: list[tuple[str, float]], since: float) -> float:
+STREAMS = (TRACKING, ROBOT, HAND)
+
+
+def worst_gap(receipts: list[tuple[str, float]], since: float, until: float) -> float:
+    """The longest time without a receipt on any stream between `since` and `until` (a
+    stream that brought nothing has gone the whole time without)."""
     worst = 0.0
-    for stream in {s for s, _ in receipts}:
-        ts = [t for s, t in receipts if s == stream and t >= since]
+    for stream in STREAMS:
+        ts = [since] + [t for s, t in receipts if s == stream and since <= t <= until] + [until]
         worst = max([worst] + [b - a for a, b in zip(ts, ts[1:])])
     return worst
 
@@ -72,7 +78,7 @@ def hogged_receipts(world, receipts) -> float:
     since = time.monotonic()
     with Hog():
         time.sleep(1.2)
-    return worst_gap(receipts(), since)
+    return worst_gap(receipts(), since, time.monotonic() - 0.05)
 
 
 def test_a_busy_study_process_does_not_starve_the_robot_process(lab, protocol):

@@ -218,6 +218,10 @@ class RosWorldClient(World):
     def _with_task(self, sig: Signals) -> Signals:
         return dataclasses.replace(sig, task=self.task_source.status())
 
+    def preflight(self) -> None:
+        """RosWorld.preflight in the robot process: the lock, the types, rosbridge's refusals."""
+        self._call(False, "preflight")
+
     def reset(self) -> Signals:
         if self._dead is not None:
             self._dead_acknowledged = False  # the stop stands: said again, waited on again

@@ -53,6 +53,7 @@ def _set_wait(w: RosWorld, value: bool) -> None:
 
 #: every request the study process may send (besides "close"), by name
 CALLS: dict[str, Callable[..., Any]] = {
+    "preflight": RosWorld.preflight,
     "reset": RosWorld.reset,
     "start": RosWorld.start,
     "look": _look,

@@ -168,6 +168,17 @@ class RosWorld(World):
     def stop(self) -> None:
         self._hold("stop")
 
+    def preflight(self) -> None:
+        """Before the first motion, and before `colearn run` writes anything: no other colearn
+        holds the robot, every topic has the profile's type (rosapi), and rosbridge refused none
+        of the profile's topics. Its status replies to our advertise and subscribe come on the
+        same socket before the answer to the rosapi call the type check makes."""
+        if not self._types_checked:
+            preflight(self.robot_lock, self.bridge, self.hw)
+            self._types_checked = True
+        if self.stops.refused is not None:
+            raise WorldError(self.stops.refused)
+
     # ------------------------------------------------------------ the World interface
     def now(self) -> float:
         return self.clock()
@@ -177,9 +188,7 @@ class RosWorld(World):
         experimenter calls `acknowledge()`, then clears the trip (with `wait_for_acknowledge`
         False it raises the unacknowledged cause instead of waiting)."""
         self.stops.clear_for_reset(lambda: self._closed)
-        if not self._types_checked:  # the first reset: the robot lock, then the types
-            preflight(self.robot_lock, self.bridge, self.hw)
-            self._types_checked = True
+        self.preflight()  # the first reset: the robot lock, then the types
         self.stops.wait_for_streams(
             self.wait_first_s, lambda: self.bridge.connected, lambda: self.arm.position is not None
         )
