@@ -11,9 +11,11 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable
+from typing import Any
 
 from colearn_cli.worlds.base import WorldError
 from colearn_cli.worlds.hardware import HardwareProfile
+from colearn_cli.worlds.ros.topics import preflight
 from colearn_cli.worlds.watchdog import HAND, ROBOT, TRACKING, Guard, Trip, Watchdog
 
 
@@ -34,6 +36,7 @@ class Stops:
         #: rosbridge refused one of the profile's topics (a wrong type): nothing moves again,
         #: whatever the experimenter says; the profile must be fixed
         self.refused: str | None = None
+        self.checked = False  # the robot lock and the types (preflight)
         self.acknowledged = threading.Event()
         #: True: reset() waits (the arm still) until acknowledge(). False (colearn run): reset()
         #: raises WorldError("watchdog: ...") instead, so that the study loop pauses in plain
@@ -53,6 +56,17 @@ class Stops:
     def awaiting_experimenter(self) -> str | None:
         cause = self.awaiting
         return None if cause is None or self.acknowledged.is_set() else cause
+
+    def preflight(self, robot_lock: Any, bridge: Any) -> None:
+        """Before the first motion, and before `colearn run` writes anything: no other colearn
+        holds the robot, every topic has the profile's type (rosapi; once), and rosbridge refused
+        none of the profile's topics. Its status replies to our advertise and subscribe come on
+        the same socket before the answer to the rosapi call the type check makes."""
+        if not self.checked:
+            preflight(robot_lock, bridge, self.hw)
+            self.checked = True
+        if self.refused is not None:
+            raise WorldError(self.refused)
 
     def refuse(self, cause: str) -> None:
         if self.refused is None:

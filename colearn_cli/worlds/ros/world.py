@@ -30,7 +30,7 @@ from colearn_cli.worlds.ros.lock import RobotLock
 from colearn_cli.worlds.ros.outcome import MARKS, EpisodeOutcome
 from colearn_cli.worlds.ros.stops import Stops
 from colearn_cli.worlds.ros.task import ImmediateTask, TaskSource
-from colearn_cli.worlds.ros.topics import connect_topics, preflight, refusal
+from colearn_cli.worlds.ros.topics import connect_topics, refusal
 from colearn_cli.worlds.watchdog import BRIDGE, HAND, ROBOT, TRACKING, Trip, Watchdog
 
 
@@ -102,7 +102,6 @@ class RosWorld(World):
         )
         self.bridge.on_close(self._on_bridge_closed)
         self.robot_lock = RobotLock(self.bridge, hw)
-        self._types_checked = False
         self.actions = Actions(
             hw,
             self.arm,
@@ -161,23 +160,15 @@ class RosWorld(World):
         return self.stops.awaiting_experimenter
 
     def acknowledge(self) -> None:
-        """The experimenter has seen the watchdog's stop and wants to go on: the next reset may
-        move the arm again. Until then reset() waits: the robot never restarts by itself."""
+        """The experimenter saw the stop: the next reset may move the arm (it waits until then)."""
         self.stops.acknowledged.set()
 
     def stop(self) -> None:
         self._hold("stop")
 
     def preflight(self) -> None:
-        """Before the first motion, and before `colearn run` writes anything: no other colearn
-        holds the robot, every topic has the profile's type (rosapi), and rosbridge refused none
-        of the profile's topics. Its status replies to our advertise and subscribe come on the
-        same socket before the answer to the rosapi call the type check makes."""
-        if not self._types_checked:
-            preflight(self.robot_lock, self.bridge, self.hw)
-            self._types_checked = True
-        if self.stops.refused is not None:
-            raise WorldError(self.stops.refused)
+        """Stops.preflight: the robot lock, the types, rosbridge's refusals (before a run writes)."""
+        self.stops.preflight(self.robot_lock, self.bridge)
 
     # ------------------------------------------------------------ the World interface
     def now(self) -> float:
