@@ -73,6 +73,14 @@ def _now(name: str) -> Any:
 PANELS = ("status", "clock", "episode", "now", "q", "perf", "plot", "keyboard", "prompt")
 
 
+def _quietly(draw: Any) -> None:
+    """Draw, unless the console is closing and the panel's widgets are gone."""
+    try:
+        draw()
+    except NoMatches:
+        pass
+
+
 class ConsoleApp(ConsoleKeys):
     """The experimenter's console for one LiveRun."""
 
@@ -152,7 +160,7 @@ class ConsoleApp(ConsoleKeys):
         self.run_worker(self.link.run_study, thread=True, exclusive=True, name="study")
 
     def on_resize(self) -> None:
-        self._quietly(self._fit)
+        _quietly(self._fit)
 
     def _fit(self) -> None:
         self.query_one(QTables).set_spread(self.size.width >= 160)
@@ -186,8 +194,8 @@ class ConsoleApp(ConsoleKeys):
             self._ended_mono = None
             self.query_one(EpisodeLog).add_episode(msg.row)
             # the log row first; the summary and the plot (the slow part) in the next frame
-            self.call_after_refresh(self._quietly, self._draw_perf)
-            self.call_after_refresh(self._quietly, self._draw_plot)
+            self.call_after_refresh(_quietly, self._draw_perf)
+            self.call_after_refresh(_quietly, self._draw_plot)
         elif isinstance(msg, m.SetBoundary):
             show_between_sets(self, self.live, msg.set_index, msg.last)
         elif isinstance(msg, m.RunEnded):
@@ -216,22 +224,16 @@ class ConsoleApp(ConsoleKeys):
     def _tick(self) -> None:
         if not self.screen_stack:  # the app is closing: its screens are gone, the timer not yet
             return
-        self._quietly(self._draw_clock)
-        self._quietly(self._draw_episode)
+        _quietly(self._draw_clock)
+        _quietly(self._draw_episode)
         if self.real_robot:
-            self._quietly(self._draw_robot)
+            _quietly(self._draw_robot)
         run = self.live
         keys_for = (run.state, run.in_episode, self.now.ended, len(self.screen_stack))
         if keys_for != self._keys_for:  # the footer offers what works now
             self._keys_for = keys_for
             self.refresh_bindings()
-            self._quietly(self._draw_prompt)
-
-    def _quietly(self, draw: Any) -> None:
-        try:
-            draw()
-        except NoMatches:  # the console is closing: its widgets are gone
-            pass
+            _quietly(self._draw_prompt)
 
     def _draw_status(self) -> None:
         run, now = self.live, self.now
