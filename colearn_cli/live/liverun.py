@@ -250,8 +250,9 @@ class LiveRun:
     # -- what the console reads (any thread) -------------------------------------------------
     def set_left(self) -> float | None:
         sc = self.study.set_clock
-        if sc is None:
-            return self.protocol.set_seconds - self.start_elapsed
+        if sc is None:  # before the first set starts; nothing left once every set is done
+            done = self.start_set > self.protocol.sets
+            return 0.0 if done else self.protocol.set_seconds - self.start_elapsed
         return sc.left()
 
     def episode_clock(self) -> tuple[float, float]:

@@ -115,9 +115,8 @@ class ConsoleApp(ConsoleKeys):
         who = KEYBOARD if self.keyboard else (PERSON if run.human is None else SIMULATED)
         p = run.protocol
         self.situation = Situation(who, p.sets, p.hold_seconds, p.reset_seconds)
-        self.now = cs.ConsoleState(
-            q=run.agent.q.copy(), epsilon=run.agent.epsilon, set_index=run.start_set
-        )
+        first = min(run.start_set, p.sets)  # a run resumed after its last set: that set
+        self.now = cs.ConsoleState(q=run.agent.q.copy(), epsilon=run.agent.epsilon, set_index=first)
         self._watchdog_shown: str | None = None
         self._keys_for: tuple[Any, ...] = ()
         self.zero_shown_at: float | None = None  # when the set clock first showed 00:00 (bench)

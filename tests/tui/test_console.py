@@ -374,3 +374,39 @@ async def test_a_last_clock_tick_after_the_screens_are_gone_does_nothing(
     assert not app.screen_stack
     app._keys_for = None  # the footer's keys look changed: the tick would refresh them
     app._tick()
+
+
+async def test_resumed_after_the_last_questionnaire_the_clock_shows_the_last_set_done(
+    tmp_path: Path, closing
+) -> None:
+    # a kill on the questionnaire of the last set, then --resume: the questionnaire comes first,
+    # and the set clock says set 2 of 2 with nothing left (it said "Set 3 of 2", a whole set)
+    from textual.widgets import Digits, Static
+
+    from colearn_cli.live.runner import RunOptions, open_run
+
+    class Killed(Exception):
+        pass
+
+    def killed_on_the_questionnaire(set_index: int, last: bool) -> None:
+        if last:
+            raise Killed()
+        run.between_done.set()
+
+    enrolled = live_run(tmp_path)  # enrols; this run itself is not the one that plays
+    db = enrolled.opts.db
+    enrolled.close()
+    run = open_run(RunOptions(PID, db=db, human="puller", speed=None, autostart=True))
+    run.after_set = killed_on_the_questionnaire
+    with pytest.raises(Killed):
+        run.run()
+    run.close()
+    resumed = open_run(RunOptions(PID, db=db, resume=True, given=frozenset()))
+    closing(resumed)
+    app = make_console(resumed)
+    async with app.run_test(size=SIZE) as pilot:
+        await until(pilot, lambda: isinstance(app.screen, QuestionnaireScreen))
+        await pilot.pause(0.3)
+        label = str(app.query_one("#setclock-label", Static).render())
+        digits = app.query_one("#setclock", Digits).value
+    assert (label, digits) == ("Set 2 of 2 · left", "00:00")
