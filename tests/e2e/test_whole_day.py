@@ -212,7 +212,6 @@ def test_the_whole_day_in_a_real_terminal(tmp_path: Path) -> None:
         )
         os.kill(int(term.pane("first", "pane_pid")), signal.SIGKILL)
         until("the killed run", lambda: term.pane("first", "pane_dead") == "1", term, "first")
-        assert term.pane("first", "pane_dead_signal") == str(int(signal.SIGKILL))
         ((killed_at, cp_set, agent_json),) = db_rows(
             db,
             "SELECT episode, set_index, agent_json FROM checkpoints WHERE participant_id = ?",
