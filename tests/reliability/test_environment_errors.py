@@ -78,6 +78,17 @@ def test_a_damaged_database_is_the_environment(tmp_path: Path) -> None:
     assert "damaged" in _one_line(runner.invoke(app, ["participant", "add", "--db", str(db)]), 1)
 
 
+def test_a_database_from_a_newer_colearn_is_the_environment(tmp_path: Path) -> None:
+    db = tmp_path / "s.db"
+    Store(db).close()
+    with sqlite3.connect(db) as conn:
+        conn.execute("PRAGMA user_version = 999")
+    conn.close()
+    for args in (["participant", "list"], ["participant", "add", "P-NEWR"]):
+        line = _one_line(runner.invoke(app, [*args, "--db", str(db)]), 1)
+        assert "schema version 999, newer than" in line, line
+
+
 def _unprivileged() -> list[str] | None:
     """The prefix that runs a command as a user who may not write root's files (chmod does not
     stop root), [] when this process is not root, None when there is no way to drop root."""
