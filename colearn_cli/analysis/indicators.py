@@ -70,6 +70,53 @@ class Indicators:
 
 
 CONVERGED_SHARE = 0.7
+#: a share at or beyond these in set 1 leaves no room to show learning (floor / ceiling)
+FLOOR, CEILING = 5.0, 95.0
+
+
+def bound(percent: float | None) -> str | None:
+    """'ceiling' (>= 95 %), 'floor' (<= 5 %) or None."""
+    if percent is None:
+        return None
+    return "ceiling" if percent >= CEILING else "floor" if percent <= FLOOR else None
+
+
+def never_moved(values: Sequence[float | None]) -> bool:
+    """A preference that stayed at its first value in every episode (or was never recorded):
+    its sign changes and its share say nothing about the robot's learning."""
+    got = [v for v in values if v is not None]
+    return not got or all(v == got[0] for v in got)
+
+
+def _room(d: ParticipantData) -> str:
+    """The R2 note on set 1: a performance at a bound cannot show learning."""
+    first = d.measures.get(d.sets[0]) if d.sets else None
+    where = bound(first.performance_rate if first else None)
+    if first is None or where is None:
+        return ""
+    return (
+        f" Set 1 performance {first.performance_rate:.0f}% is at the {where}: performance and "
+        "the episodes to the criterion cannot show learning for this participant."
+    )
+
+
+def _pace(d: ParticipantData, reached: int | None) -> str:
+    if reached is not None:
+        return str(reached)
+    n = sum(1 for e in d.episodes if e["outcome"] != "aborted")
+    return f"not reached in {n} episodes (censored at {n})"
+
+
+def _coverage(d: ParticipantData) -> str:
+    """R5's variables: counts over the episodes not aborted; one that never varied says so."""
+    if not d.variables_count:
+        return ", ".join(f"{v} {_share(share)}" for v, share in d.variables_seen.items())
+    parts = []
+    for v, k in d.variables_count.items():
+        flat = " (no variation: not informative)" if d.counted and k in (0, d.counted) else ""
+        parts.append(f"{v} {k}/{d.counted} ({_share(k / d.counted if d.counted else None)}){flat}")
+    left = f" ({d.aborted} aborted episode(s) left out)" if d.aborted else ""
+    return ", ".join(parts) + left
 
 
 def indicators(d: ParticipantData) -> Indicators:
@@ -153,10 +200,16 @@ def summary_section(d: ParticipantData, figures: Sequence[str] = ()) -> str:
         if ind.r3_shared_goal
         else ""
     )
-    changes = ", ".join(f"{k} {v}" for k, v in ind.r4_sign_changes_after_set_2.items())
+    done_rows = [e for e in d.episodes if e["outcome"] != "aborted"]
+    changes = ", ".join(
+        f"{k} not informative (never moved from its start)"
+        if never_moved([e.get(k.lower()) for e in done_rows])
+        else f"{k} {v}"
+        for k, v in ind.r4_sign_changes_after_set_2.items()
+    )
     switch = {True: "yes", False: "no", None: "–"}[ind.r4_strategy_switch_late]
     states = ", ".join(f"{p} {seen}/{total}" for p, (seen, total) in ind.r5_states_seen.items())
-    variables = ", ".join(f"{v} {_share(share)}" for v, share in ind.r5_variables_seen.items())
+    variables = _coverage(d)
     lines += [
         "",
         "Indicators for the design requirements (thesis section V):",
@@ -165,7 +218,7 @@ def summary_section(d: ParticipantData, figures: Sequence[str] = ()) -> str:
         f"Converged in the last set (dominant >= {CONVERGED_SHARE:.0%} of its successes): {converged}.",
         f"- **R2 learning pace (liability trend)**: robot-liable share of failures: {robot}; "
         f"trend {_num(ind.r2_slope, '+.1f')} percentage points per set (near 0: similar pace). "
-        f"Episodes until 80% success over 10: {ind.r2_episodes_to_criterion or 'not reached'}.",
+        f"Episodes until 80% success over 10: {_pace(d, ind.r2_episodes_to_criterion)}." + _room(d),
         f"- **R3 shared goal**: questionnaire shared-goal subscale: {shared}{mean_shared}. "
         f"Interview Q1 (the participant's objective) noted: {'yes' if ind.r3_interviewed_q1 else 'no'}.",
         f"- **R4 adaptability (policy changes after set 2)**: sign changes of the action preference in sets 3+: "

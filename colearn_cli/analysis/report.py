@@ -131,6 +131,8 @@ def make_report(store: Store, out: Path, participants: Sequence[str] | None = No
         "last episode (positive: drop preferred); fluency = the questionnaire's overall score.",
         "",
     ]
+    if len(data) > 1:
+        head += [_pace_line(data), ""]
     if panels:
         head += [
             "Study figures (one panel per participant): "
@@ -149,3 +151,22 @@ def make_report(store: Store, out: Path, participants: Sequence[str] | None = No
 
 def _safe(pid: str) -> str:
     return "".join(c if c.isalnum() or c in "-_." else "_" for c in pid)
+
+
+def _pace_line(data: Sequence[ParticipantData]) -> str:
+    """R2's learning pace over the participants, every one counted: one who never reached the
+    criterion is censored at their episodes (Kaplan-Meier), not left out."""
+    from colearn_cli.core import metrics
+    from colearn_cli.core.survival import censored_times
+
+    times, reached = [], []
+    for d in data:
+        outcomes = [e["outcome"] for e in d.episodes if e["outcome"] != "aborted"]
+        n = metrics.episodes_to_criterion(outcomes)
+        times.append(float(n if n is not None else len(outcomes)))
+        reached.append(n is not None)
+    return (
+        "Learning pace (R2, episodes until 80% success over 10) over the participants: "
+        + censored_times(times, reached).text()
+        + "."
+    )

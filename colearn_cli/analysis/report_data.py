@@ -36,6 +36,10 @@ class ParticipantData:
     perception: dict[int, dict[str, float]]  # set -> subscale key -> score, and 'overall'
     states_seen: dict[str, tuple[int, int]] = field(default_factory=dict)  # phase -> (visited, all)
     variables_seen: dict[str, float] = field(default_factory=dict)  # variable -> share of episodes
+    #: variable -> episodes (not aborted) in which it was observed true; and those episodes
+    variables_count: dict[str, int] = field(default_factory=dict)
+    counted: int = 0  # episodes the coverage is over: every one not aborted
+    aborted: int = 0  # episodes left out of the coverage and the shares
     interviewed: tuple[str, ...] = ()  # questions with notes
 
     @property
@@ -66,6 +70,11 @@ def load_participant(store: Store, pid: str) -> ParticipantData:
             if bit:
                 seen[variable].add(episode)
     n_episodes = sum(1 for e in episodes if e["outcome"] != "aborted")
+    # an aborted episode's steps are left out here as its episode is below the line: a share
+    # over the episodes not aborted (the steps of an aborted one made palm_up 108 %)
+    aborted = {e["episode"] for e in episodes if e["outcome"] == "aborted"}
+    for v in VARIABLES:
+        seen[v] -= aborted
     return ParticipantData(
         pid=pid,
         kind=row["kind"],
@@ -81,6 +90,9 @@ def load_participant(store: Store, pid: str) -> ParticipantData:
             for p in shape.phases
         },
         variables_seen={v: (len(seen[v]) / n_episodes if n_episodes else 0.0) for v in VARIABLES},
+        variables_count={v: len(seen[v]) for v in VARIABLES},
+        counted=n_episodes,
+        aborted=len(aborted),
         interviewed=tuple(
             q for q, note in qs.interview_notes(store, pid).items() if note.text or note.followup
         ),

@@ -80,6 +80,24 @@ def _human_handover(rows: Rows) -> float:
     )
 
 
+def _release_dropped(rows: Rows) -> float | None:
+    """Of the robot's releases nobody held (the robot let go for the person to catch: S1 as the
+    thesis means it), the share that fell: robot-liable drops over those and the catches."""
+    drops = sum(
+        r["outcome"] == "failure"
+        and r.get("liability") == "robot"
+        and r.get("end_cause") == "dropped"
+        for r in rows
+    )
+    caught = sum(
+        r["outcome"] == "success"
+        and r.get("strategy") == "S1"
+        and r.get("human_strategy") == "catch"
+        for r in rows
+    )
+    return 100.0 * drops / (drops + caught) if drops + caught else None
+
+
 def _epsilon(pick: Callable[..., float]) -> Callable[[Rows], float | None]:
     def f(rows: Rows) -> float | None:
         eps = [r["epsilon_after"] for r in rows if r["episode"] > INITIAL_DECAY]
@@ -118,6 +136,12 @@ MEASURES: dict[str, tuple[str, str, Callable[[Rows], float | None]]] = {
         "count",
         "human-liable failures of the handover itself (not the secondary task)",
         _human_handover,
+    ),
+    "release_dropped": (
+        "%",
+        "of the robot's releases with nobody holding the object (S1 as meant: let go for a "
+        "catch), the share that fell",
+        _release_dropped,
     ),
     "p_palm_down": (
         "points",

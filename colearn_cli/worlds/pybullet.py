@@ -263,6 +263,11 @@ class PyBulletWorld(World):
         }
         if scene.grip is not None:
             contacts.add(ROBOT_HAND)  # the soft hand wraps the object: a grasp is a contact
+        elif closure > self.rules.holds_above:
+            # half-closed fingers touch an object they no longer hold (it slid out, slipped, or
+            # fell from the person's fingers along them): not a hold, as in the event world (an
+            # open palm the object rests on stays a contact: resting)
+            contacts.discard(ROBOT_HAND)
         if scene.human_grip is not None:
             contacts.add(HUMAN_HAND)
         running = hand.stage == RUNNING

@@ -65,7 +65,16 @@ class HumanPuppet:
         self.motions = world.motions
         self.reset()
 
+    def _touchable(self, yes: bool) -> None:
+        """Whether the human hand and the object collide (not after a fumble, until the reset)."""
+        scene = self.scene
+        scene._pb.setCollisionFilterPair(
+            scene.human_hand, scene.object, -1, -1, int(yes), physicsClientId=scene.cid
+        )
+
     def reset(self) -> None:
+        if getattr(self, "fumbled", False):
+            self._touchable(True)
         self.intent = Intent(hand_in_ws=False, hold_button=True)
         self.hand_cmd: tuple[float, float, float] = self.scene.rest
         self.hand_roll = math.pi
@@ -192,6 +201,9 @@ class HumanPuppet:
                 scene.release_human_grip()
                 self.grip_anchor = None
                 self.fumbled = True
+                # it slips from the fingers and falls clear of the hand, as in the event world
+                # (not onto the palm beside it, which would read as held by the human)
+                self._touchable(False)
         wants = (
             self.intent.grasp
             and self.intent.hand_in_ws

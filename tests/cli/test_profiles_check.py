@@ -28,7 +28,18 @@ def colearn(*args: str, cwd=None) -> subprocess.CompletedProcess:
 
 
 def test_every_built_in_profile_meets_its_thesis_teams_expectations_in_the_event_world():
-    r = colearn("profiles", "check", "--world", "events", "--seeds", str(CI_SEEDS), "--json")
+    # two workers: the same participants (seeded), about half the wall time on CI's two cores
+    r = colearn(
+        "profiles",
+        "check",
+        "--world",
+        "events",
+        "--seeds",
+        str(CI_SEEDS),
+        "--json",
+        "--workers",
+        "2",
+    )
     doc = json.loads(r.stdout)
     failed = [
         f"{c['profile']}: {c['stat']} {c['measure']} {c['sets']} {c['op']} {c['value']} "
@@ -100,7 +111,9 @@ def test_a_plugin_is_checked_against_its_own_expectations_and_a_failure_exits_1(
     )
     bad = tmp_path / "bad.toml"
     bad.write_text(good.read_text().replace('op = "<="\nvalue = 0', 'op = ">="\nvalue = 50'))
+    # the plugin's own expectation holds in any protocol: the short one (4 x 60 s) is enough
     args = ["profiles", "check", "--profile", "myhuman:Catcher", "--seeds", "2"]
+    args += ["--protocol", "quick"]
     env_cwd = tmp_path
     ok = subprocess.run(
         [sys.executable, "-m", "colearn_cli.cli.main", *args, "--expect", str(good)],
