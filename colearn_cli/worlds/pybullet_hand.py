@@ -56,6 +56,15 @@ def _falling(scene: Scene, sig: Signals) -> bool:
     return bool(v[2] < -0.1)
 
 
+def touchable(scene: Scene, yes: bool) -> None:
+    """Whether the human hand and the object collide: not after a fumble, until the reset (the
+    object falls clear of the fingers it slipped from, not onto the palm beside them, which
+    would read as held by the human)."""
+    scene._pb.setCollisionFilterPair(
+        scene.human_hand, scene.object, -1, -1, int(yes), physicsClientId=scene.cid
+    )
+
+
 class HumanPuppet:
     """The human hand and the secondary task of one simulated participant."""
 
@@ -65,16 +74,9 @@ class HumanPuppet:
         self.motions = world.motions
         self.reset()
 
-    def _touchable(self, yes: bool) -> None:
-        """Whether the human hand and the object collide (not after a fumble, until the reset)."""
-        scene = self.scene
-        scene._pb.setCollisionFilterPair(
-            scene.human_hand, scene.object, -1, -1, int(yes), physicsClientId=scene.cid
-        )
-
     def reset(self) -> None:
-        if getattr(self, "fumbled", False):
-            self._touchable(True)
+        if getattr(self, "fumbled", False):  # the hand and the object collide again
+            touchable(self.scene, True)
         self.intent = Intent(hand_in_ws=False, hold_button=True)
         self.hand_cmd: tuple[float, float, float] = self.scene.rest
         self.hand_roll = math.pi
@@ -116,8 +118,7 @@ class HumanPuppet:
         )
 
     def within_reach(self) -> bool:
-        """The human reaches for the object once the robot has brought it (as in worlds/events.py),
-        or when it lies free in the open hand."""
+        """The object is within reach once the robot has brought it, or lies free in the hand."""
         return self.motions.arrived or self.scene.grip is None
 
     def drive(self) -> None:
@@ -201,9 +202,7 @@ class HumanPuppet:
                 scene.release_human_grip()
                 self.grip_anchor = None
                 self.fumbled = True
-                # it slips from the fingers and falls clear of the hand, as in the event world
-                # (not onto the palm beside it, which would read as held by the human)
-                self._touchable(False)
+                touchable(scene, False)  # it falls clear of the hand, as in the event world
         wants = (
             self.intent.grasp
             and self.intent.hand_in_ws
@@ -277,8 +276,7 @@ class HumanPuppet:
         )
 
     def watch(self) -> None:
-        """A perceived change reaches the human after a reaction time (as in worlds/events.py);
-        `reconsider_after` asks again on the human's own schedule."""
+        """A perceived change reaches the human after a reaction time; `reconsider_after` too."""
         w = self.world
         p = self.perception(w.signals())
         seen = (
