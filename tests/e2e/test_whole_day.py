@@ -136,7 +136,7 @@ def cut_at(lines: list[str], size: tuple[int, int]) -> list[str]:
     if label is None or label + 4 >= len(lines):
         return [*problems, "no set clock"]
     digits = lines[label + 1 : label + 4]  # the set clock's three rows of big digits
-    if not all(re.search(r"[╭╮╰╯╷╵╶╴┤├┘└┐┌─]", row[2:21]) for row in digits):
+    if not all(re.search(r"[╭╮╰╯╷╵╶╴┤├┘└┐┌─│┴┬┼]", row[2:21]) for row in digits):
         problems.append("the set clock's digits are not three rows")
     if not lines[label + 4].startswith("╰"):
         problems.append("the set clock's box does not close under its 3rd row")
