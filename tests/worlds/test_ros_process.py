@@ -140,3 +140,56 @@ def test_a_dead_robot_process_is_a_watchdog_stop_that_nothing_moves_after(lab, p
         assert len(lab.robot.accepted) == commanded
     finally:
         w.close()
+
+
+STUDY = """
+import os, pickle, signal, sys, time
+from colearn_cli.core.protocol import load_protocol
+from colearn_cli.worlds.ros.client import RosWorldClient
+
+if __name__ == "__main__":
+    hw = pickle.loads(bytes.fromhex(sys.stdin.readline().strip()))
+    w = RosWorldClient(load_protocol("thesis"), hw)
+    w.reset()
+    print(w.pid, flush=True)
+    w.start("go_to_human")
+    time.sleep(0.1)
+    os.kill(os.getpid(), signal.SIGKILL)  # the study process dies mid-motion
+"""
+
+
+def test_when_the_study_process_dies_the_robot_process_holds_and_ends(lab, tmp_path):
+    """A study process killed mid-motion (no close): the robot process sees its pipes end, holds
+    the arm at its last commanded set-point and exits; nothing moves on."""
+    import pickle
+    import subprocess
+    import sys
+
+    script = tmp_path / "study.py"
+    script.write_text(STUDY)
+    study = subprocess.Popen(
+        [sys.executable, str(script)], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
+    )
+    assert study.stdin is not None and study.stdout is not None
+    study.stdin.write(pickle.dumps(lab.hw).hex() + "\n")
+    study.stdin.flush()
+    robot_pid = int(study.stdout.readline())
+    assert study.wait(30) == -signal.SIGKILL
+    deadline = time.monotonic() + 5
+    while _alive(robot_pid) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not _alive(robot_pid)
+    topic = lab.hw["arm.command_topic"]
+    sent = lab.server.messages(topic)
+    time.sleep(0.3)
+    assert lab.server.messages(topic) == sent  # nothing after the robot process ended
+    last = [m["pose"]["position"] for _, m in sent[-2:]]
+    assert len(last) == 2 and last[0] == last[1]  # the hold repeats the last set-point
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().split()[2] != "Z"
+    except FileNotFoundError:
+        return False
