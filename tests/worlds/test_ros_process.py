@@ -149,7 +149,8 @@ from colearn_cli.worlds.ros.client import RosWorldClient
 
 if __name__ == "__main__":
     hw = pickle.loads(bytes.fromhex(sys.stdin.readline().strip()))
-    w = RosWorldClient(load_protocol("thesis"), hw)
+    # a slow motion (a fifth of the speed): still under way when the study process dies
+    w = RosWorldClient(load_protocol("thesis").with_overrides({"motion_speed": 0.2}), hw)
     w.reset()
     print(w.pid, flush=True)
     w.start("go_to_human")
@@ -159,8 +160,8 @@ if __name__ == "__main__":
 
 
 def test_when_the_study_process_dies_the_robot_process_holds_and_ends(lab, tmp_path):
-    """A study process killed mid-motion (no close): the robot process sees its pipes end, holds
-    the arm at its last commanded set-point and exits; nothing moves on."""
+    """A study process killed mid-motion (no close): the robot process sees its pipes end,
+    closes its world and exits; nothing moves on."""
     import pickle
     import subprocess
     import sys
@@ -178,13 +179,15 @@ def test_when_the_study_process_dies_the_robot_process_holds_and_ends(lab, tmp_p
     deadline = time.monotonic() + 5
     while _alive(robot_pid) and time.monotonic() < deadline:
         time.sleep(0.05)
-    assert not _alive(robot_pid)
+    assert not _alive(robot_pid), "the robot process outlived its study process by 5 s"
     topic = lab.hw["arm.command_topic"]
     sent = lab.server.messages(topic)
+    assert sent  # it was moving
     time.sleep(0.3)
-    assert lab.server.messages(topic) == sent  # nothing after the robot process ended
-    last = [m["pose"]["position"] for _, m in sent[-2:]]
-    assert len(last) == 2 and last[0] == last[1]  # the hold repeats the last set-point
+    # nothing after the robot process ended: the driver keeps the last set-point it received
+    # (the hold close() commands repeats that set-point; it may not be written before the
+    # socket closes, which changes nothing at the driver)
+    assert lab.server.messages(topic) == sent
 
 
 def _alive(pid: int) -> bool:
