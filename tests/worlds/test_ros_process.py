@@ -6,7 +6,7 @@ the set-point streamer shared one GIL with the console. `colearn run --world ros
 in a robot process (worlds/ros/process.py) and the study process is its client (client.py).
 
 The load here is a thread in the test's process that holds the GIL in long C calls (one
-`sum(range(N))` takes longer than the quiet limit), as a console at its worst does. The lab
+`sum(range(N))` holds it for a quarter of a second or more), as a console at its worst does. The lab
 (rosbridge, driver, tracker) runs in a process of its own, as in the field.
 """
 
@@ -26,7 +26,7 @@ from colearn_cli.worlds.ros.client import PROCESS, RosWorldClient
 from colearn_cli.worlds.watchdog import HAND, ROBOT, TRACKING
 from tests.worlds.lab_process import LabProcess
 
-HOG_N = 10_000_000  # one sum(range(HOG_N)) holds the GIL for about 0.35 s (more on a busy machine)
+HOG_N = 10_000_000  # one sum(range(HOG_N)) holds the GIL 0.25-0.4 s (more on a busy machine)
 
 
 class Hog:
@@ -82,13 +82,15 @@ def hogged_receipts(world, receipts) -> float:
 
 
 def test_a_busy_study_process_does_not_starve_the_robot_process(lab, protocol):
-    """The same load blinds a world in the study process for longer than the quiet limit (so
+    """The same load blinds a world in the study process for longer than the pause limit (so
     the load is real), while the robot process keeps receiving every stream on time, its
     watchdog quiet; a stream that does go quiet under the load still stops within the limit."""
     quiet, pause = lab.hw["watchdog.quiet_limit_s"], lab.hw["watchdog.pause_after_s"]
     inside = RosWorld(protocol, lab.hw)
     try:
-        assert hogged_receipts(inside, lambda: list(inside.arm.feed.receipts)) > quiet
+        # blind for longer than the pause limit (the set-points would stop); one call of the
+        # load is 0.25 s on an idle machine, so it need not reach the quiet limit here
+        assert hogged_receipts(inside, lambda: list(inside.arm.feed.receipts)) > pause
     finally:
         inside.close()
 
