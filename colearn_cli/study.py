@@ -49,6 +49,9 @@ class StudyControl:
     """What the console can ask of a running study, from another thread."""
 
     abort_cause: str | None = None
+    #: the last abort the study took from here (the experimenter's, the console's): an aborted
+    #: episode with another cause was ended by its world (a WorldError)
+    last_taken: str | None = None
     stop_after_episode: bool = False
     running: threading.Event = field(default_factory=lambda: _set_event())
     #: held by the controlling side whenever it changes `running` or `stop_after_episode`
@@ -76,6 +79,8 @@ class StudyControl:
 
     def take_abort(self) -> str | None:
         cause, self.abort_cause = self.abort_cause, None
+        if cause is not None:
+            self.last_taken = cause
         return cause
 
 

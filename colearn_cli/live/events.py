@@ -31,6 +31,7 @@ class StudyEvents:
     def admitted(self) -> None:
         """(Under the lock, in the study thread.) The next episode is on its way."""
         self.run.in_episode = True
+        self.run.control.last_taken = None
 
     def on_event(self, kind: str, payload: dict[str, Any]) -> None:
         """One event of the Study (its `emit`): the run's state, the mark, the listener."""
@@ -97,8 +98,14 @@ class StudyEvents:
         set_clock = run.study.set_clock
         if res.outcome == ABORTED:
             run.game.episode_stored_aborted(res.end_cause, set_clock)
-            if run.safety.is_watchdog_abort(res.end_cause) and run.state != st.QUITTING:
-                run.safety.watchdog_stopped(res.end_cause[len("aborted: ") :], set_clock)
+            cause = res.end_cause.removeprefix("aborted: ")
+            if run.state != st.QUITTING and (
+                run.safety.is_watchdog_abort(res.end_cause) or self.world_failed(cause)
+            ):
+                # the world cannot go on (a watchdog stop, a topic rosbridge refused, streams
+                # that never came): the run stops in plain sight until the experimenter
+                # resumes, instead of aborting every next episode at its reset
+                run.safety.watchdog_stopped(cause, set_clock)
         if (
             run.state in (st.PAUSING, st.STOPPING)
             and set_clock is not None
@@ -113,6 +120,12 @@ class StudyEvents:
             run.machine.fire(
                 "paused_after_episode" if run.state == st.PAUSING else "stopped_after_episode"
             )
+
+    def world_failed(self, cause: str) -> bool:
+        """Whether an aborted episode was ended by its world (a WorldError), not by the
+        experimenter, the console or the game's loss (which pauses the set on its own)."""
+        control = self.run.control
+        return cause != control.last_taken and "game disconnected" not in cause
 
     def mark(self, stage: str) -> None:
         """The episode in progress, so that a kill leaves a trace (cleared once committed)."""

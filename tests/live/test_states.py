@@ -12,6 +12,7 @@ import time
 
 import pytest
 
+from colearn_cli.core.world import WorldError
 from colearn_cli.live import states as st
 from colearn_cli.live.runner import RunOptions, open_run
 from colearn_cli.store import Store
@@ -200,3 +201,43 @@ def test_a_pause_between_the_release_and_the_next_episode_holds_that_episode(enr
         assert [e["episode"] for e in store.episodes(PID)] == [1]
         reasons = [p["reason"] for p in store.db.query("SELECT reason FROM pauses ORDER BY id")]
     assert reasons == ["operator", "operator"]
+
+
+def test_a_world_that_cannot_go_on_stops_the_run_once_not_at_every_reset(enrolled) -> None:  # noqa: ANN001
+    """A WorldError at every reset (rosbridge refused a topic mid-run, a tracker that never comes
+    back): the run stops in plain sight after one aborted episode and waits for the
+    experimenter; each resume costs one more aborted episode, never a set of them (before, a
+    set filled with aborted episodes, 302 in a 3 s set on the real robot)."""
+    db = enrolled(PID, seed=3, protocol=LONG)
+    run = open_run(RunOptions(PID, db=db, human="taker", speed=None))
+    refused = "rosbridge refused the arm command topic /iiwa/command/CartesianPose"
+    reset, resets = run.world.reset, [0]
+
+    def failing_reset():  # noqa: ANN202
+        resets[0] += 1
+        if resets[0] > 2:
+            raise WorldError(refused)
+        return reset()
+
+    run.world.reset = failing_reset
+    run.after_set = lambda set_index, last: run.between_done.set()
+    study = threading.Thread(target=run.run)
+    try:
+        study.start()
+        _wait(lambda: run.state == st.WAITING and run.study.set_clock is not None, "set 1")
+        assert run.start()
+        _wait(lambda: run.state == st.WATCHDOG, "the stop after the first failed reset")
+        assert run.watchdog_cause == refused
+        assert run.start()  # the experimenter resumes: the world fails again, one episode
+        _wait(lambda: run.state == st.WATCHDOG and resets[0] == 4, "the second stop")
+        assert run.quit()
+        study.join(timeout=20)
+    finally:
+        run.close()
+    with Store(db) as store:
+        episodes = store.episodes(PID)
+        reasons = [p["reason"] for p in store.db.query("SELECT reason FROM pauses ORDER BY id")]
+    aborted = [e for e in episodes if e["outcome"] == "aborted"]
+    assert len(episodes) == 4 and len(aborted) == 2
+    assert all(e["end_cause"] == f"aborted: {refused}" for e in aborted)
+    assert reasons == ["watchdog", "watchdog"]
