@@ -33,6 +33,11 @@ from tests.worlds.scripted import Absent, Catcher, Puller, ScriptedRobot, Taker,
 
 pytestmark = pytest.mark.physics
 FASTER = 3.0
+# The physics lab steps PyBullet in this process, beside the world's receive thread; its C calls
+# hold the interpreter, and on a loaded machine the world heard nothing for half a second (494 ms
+# on CI), which the real robot process never sees (tests/worlds/test_ros_process.py). These
+# tests are about the verdict through ROS, not the watchdog's timing (test_ros_watchdog.py).
+LAB_MAY_LAG = {"watchdog.quiet_limit_s": 2.0, "watchdog.max_ee_jump_m": 0.5}
 
 
 def play(human, pol, monkeypatch):
@@ -44,6 +49,7 @@ def play(human, pol, monkeypatch):
     hw = default_profile().with_values(
         {
             **QUICK,
+            **LAB_MAY_LAG,
             "bridge.host": "127.0.0.1",
             "bridge.port": server.port,
             "limits.max_speed_m_s": 0.1 * FASTER,
