@@ -123,7 +123,7 @@ def test_a_dead_robot_process_is_a_watchdog_stop_that_nothing_moves_after(lab, p
         w.reset()
         w.start("go_to_human")
         os.kill(w.pid, signal.SIGKILL)
-        w._proc.join(5)
+        w._join(5)
         commanded = len(lab.robot.accepted)
         with pytest.raises(WorldError) as info:
             w.advance(lambda s: False, 2.0)
@@ -198,3 +198,38 @@ def _alive(pid: int) -> bool:
             return f.read().split()[2] != "Z"
     except FileNotFoundError:
         return False
+
+
+def test_the_robot_process_death_is_told_the_same_by_every_thread(lab, protocol, monkeypatch):
+    """The exit status is read once from the forkserver's socket; threads that read it at once
+    (the watch thread's join, the close's, a caller's) left one with EOF, and the record said
+    "exit code 255" for a SIGKILL (seen in CI). The read is slowed here so that the threads
+    would meet in it."""
+    from multiprocessing import forkserver
+
+    read = forkserver.read_signed
+
+    def slow_read(fd):  # noqa: ANN001, ANN202
+        time.sleep(0.05)
+        return read(fd)
+
+    monkeypatch.setattr(forkserver, "read_signed", slow_read)
+    w = make_ros_world(protocol, lab.hw)
+    try:
+        told: list[str] = []
+
+        def waits_for_the_end() -> None:
+            w._join(5)
+            told.append(w._how())
+
+        threads = [threading.Thread(target=waits_for_the_end) for _ in range(8)]
+        for t in threads:
+            t.start()  # all of them waiting when the child dies, as the watch thread is
+        time.sleep(0.2)
+        os.kill(w.pid, signal.SIGKILL)
+        for t in threads:
+            t.join(5)
+        assert told == ["killed by SIGKILL"] * 8
+        assert "killed by SIGKILL" in w._died()
+    finally:
+        w.close()

@@ -45,6 +45,18 @@ def start_method() -> str:
     return "forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn"
 
 
+def how_it_ended(code: int | None) -> str:
+    """A process's exit code in words: still running, killed by SIGKILL, exit code 1."""
+    if code is None:
+        return "still running"
+    if code < 0:
+        try:
+            return f"killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"killed by signal {-code}"
+    return f"exit code {code}"
+
+
 class RosWorldClient(World):
     """The real handover setup, its robot loop in a process of its own. See docs/ros.md."""
 
@@ -72,6 +84,10 @@ class RosWorldClient(World):
         self._wait_for_acknowledge = True
         self._stops: list[Trip] = []  # the child's stop_log as last read, then its death
         self._main_lock, self._side_lock = threading.Lock(), threading.Lock()
+        #: the child's exit status is read once from the forkserver's socket: two threads reading
+        #: it at once (a join here, a join there) left one with EOF, and the death was recorded as
+        #: "exit code 255" instead of "killed by SIGKILL"; every join, poll and is_alive holds this
+        self._reap_lock = threading.RLock()
         method = start_method()
         ctx: Any = mp.get_context(method)
         if method == "forkserver":
@@ -103,16 +119,17 @@ class RosWorldClient(World):
         threading.Thread(target=self._watch, name="colearn-ros-watch", daemon=True).start()
 
     # ------------------------------------------------------------ the child's life
+    def _join(self, timeout: float) -> None:
+        with self._reap_lock:
+            self._proc.join(timeout=timeout)
+
+    def _alive(self) -> bool:
+        with self._reap_lock:
+            return self._proc.is_alive()
+
     def _how(self) -> str:
-        code = self._proc.exitcode
-        if code is None:
-            return "still running"
-        if code < 0:
-            try:
-                return f"killed by {signal.Signals(-code).name}"
-            except ValueError:
-                return f"killed by signal {-code}"
-        return f"exit code {code}"
+        with self._reap_lock:
+            return how_it_ended(self._proc.exitcode)
 
     def _watch(self) -> None:
         wait_for([self._proc.sentinel])
@@ -121,8 +138,12 @@ class RosWorldClient(World):
 
     def _died(self) -> str:
         """The robot process is gone: a watchdog stop, once, with its own line."""
+        with self._reap_lock:
+            return self._record_death()
+
+    def _record_death(self) -> str:
         if self._dead is None:
-            self._proc.join(timeout=1.0)
+            self._join(1.0)
             now = time.monotonic()
             self._dead = (
                 f"the robot process (pid {self._proc.pid}) died ({self._how()}): nothing commands "
@@ -261,7 +282,7 @@ class RosWorldClient(World):
         if self._closing:
             return
         self._closing = True
-        if self._dead is None and self._proc.is_alive():
+        if self._dead is None and self._alive():
             try:
                 with self._side_lock:
                     self._side.send(("close", ()))
@@ -273,15 +294,15 @@ class RosWorldClient(World):
 
     def _shut(self) -> None:
         self._closing = True
-        self._proc.join(timeout=3.0)  # after "close" (or a failed start) the child ends by itself
+        self._join(3.0)  # after "close" (or a failed start) the child ends by itself
         for conn in (self._main, self._side):
             conn.close()
-        if self._proc.is_alive():
+        if self._alive():
             self._proc.terminate()  # SIGTERM: the child closes its world (holds) and exits
-            self._proc.join(timeout=2.0)
-        if self._proc.is_alive():
+            self._join(2.0)
+        if self._alive():
             self._proc.kill()
-            self._proc.join(timeout=1.0)
+            self._join(1.0)
 
 
 def make_ros_world(
