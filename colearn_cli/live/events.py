@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING, Any
 from colearn_cli.core.episode import ABORTED, EpisodeResult
 from colearn_cli.live import recovery
 from colearn_cli.live import states as st
+from colearn_cli.live.game_coupling import is_game_abort
 from colearn_cli.live.records import episode_row
 
 if TYPE_CHECKING:
@@ -99,9 +100,7 @@ class StudyEvents:
         if res.outcome == ABORTED:
             run.game.episode_stored_aborted(res.end_cause, set_clock)
             cause = res.end_cause.removeprefix("aborted: ")
-            if run.state != st.QUITTING and (
-                run.safety.is_watchdog_abort(res.end_cause) or self.world_failed(cause)
-            ):
+            if run.state != st.QUITTING and self.world_failed(cause):
                 # the world cannot go on (a watchdog stop, a topic rosbridge refused, streams
                 # that never came): the run stops in plain sight until the experimenter
                 # resumes, instead of aborting every next episode at its reset
@@ -124,8 +123,7 @@ class StudyEvents:
     def world_failed(self, cause: str) -> bool:
         """Whether an aborted episode was ended by its world (a WorldError), not by the
         experimenter, the console or the game's loss (which pauses the set on its own)."""
-        control = self.run.control
-        return cause != control.last_taken and "game disconnected" not in cause
+        return cause != self.run.control.last_taken and not is_game_abort(cause)
 
     def mark(self, stage: str) -> None:
         """The episode in progress, so that a kill leaves a trace (cleared once committed)."""

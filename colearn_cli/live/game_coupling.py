@@ -10,12 +10,18 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
+from colearn_cli.game.inbound import GAME_DISCONNECTED as GAME_LOST_CAUSE
 from colearn_cli.live import states as st
 
 if TYPE_CHECKING:
     from colearn_cli.live.liverun import LiveRun
 
 GAME_DISCONNECTED = "game_disconnected"  # the pause reason
+
+
+def is_game_abort(end_cause: str) -> bool:
+    """Whether an episode was aborted because the game was lost (its WorldError's cause)."""
+    return GAME_LOST_CAUSE in end_cause
 
 
 class GameCoupling:
@@ -67,7 +73,7 @@ class GameCoupling:
         run = self.run
         if (
             run.state == st.RUNNING
-            and "game disconnected" in end_cause
+            and is_game_abort(end_cause)
             and set_clock is not None
             and set_clock.left() > 0
         ):

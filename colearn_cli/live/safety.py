@@ -62,9 +62,6 @@ class RunSafety:
         if interrupt is not None:
             interrupt.set()
 
-    def is_watchdog_abort(self, end_cause: str) -> bool:
-        return end_cause.startswith(WATCHDOG_CAUSE)
-
     def watchdog_stopped(self, cause: str, set_clock: Any) -> None:
         """The watchdog stopped the real robot and the episode was aborted (under the run's
         lock): no more episodes until the experimenter resumes (start() acknowledges the stop
