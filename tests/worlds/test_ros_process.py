@@ -183,13 +183,13 @@ def test_when_the_study_process_dies_the_robot_process_holds_and_ends(lab, tmp_p
         time.sleep(0.05)
     assert not _alive(robot_pid), "the robot process outlived its study process by 5 s"
     topic = lab.hw["arm.command_topic"]
-    sent = lab.server.messages(topic)
-    assert sent  # it was moving
+    time.sleep(0.3)  # the bridge reads what was written before the close a moment later
+    sent = [m for _, m in lab.server.messages(topic)]
+    # it was moving, and the last is the hold close() commanded
+    assert _ends_with_a_hold(lab.server.messages(topic))
     time.sleep(0.3)
     # nothing after the robot process ended: the driver keeps the last set-point it received
-    # (the hold close() commands repeats that set-point; it may not be written before the
-    # socket closes, which changes nothing at the driver)
-    assert lab.server.messages(topic) == sent
+    assert [m for _, m in lab.server.messages(topic)] == sent
 
 
 def _alive(pid: int) -> bool:
@@ -233,3 +233,35 @@ def test_the_robot_process_death_is_told_the_same_by_every_thread(lab, protocol,
         assert "killed by SIGKILL" in w._died()
     finally:
         w.close()
+
+
+def _seq(msg: dict) -> int:
+    return int((msg.get("header") or msg.get("poseStamped", {}).get("header") or {})["seq"])
+
+
+def test_the_hold_close_commands_is_written_before_the_robot_process_ends(lab, protocol):
+    """close() in the middle of a motion commands a hold (the last set-point again, the next
+    sequence number); the robot process ends right after it. roslibpy only queues a write for
+    its reactor thread, and the process used to end before the reactor wrote the hold and the
+    websocket's close: the bridge never got it. The hold is on the wire before close() returns."""
+    w = RosWorldClient(protocol.with_overrides({"motion_speed": 0.2}), lab.hw)
+    topic = lab.hw["arm.command_topic"]
+    try:
+        w.reset()
+        w.start("go_to_human")
+        w.advance(lambda s: False, 0.2)
+    finally:
+        w.close()
+    assert not w._proc.is_alive()
+    deadline = time.monotonic() + 2.0  # what was written is read by the bridge soon after
+    while time.monotonic() < deadline and not _ends_with_a_hold(lab.server.messages(topic)):
+        time.sleep(0.02)
+    assert _ends_with_a_hold(lab.server.messages(topic)), "the hold never reached the bridge"
+
+
+def _ends_with_a_hold(received: list[tuple[float, dict]]) -> bool:
+    """The last message repeats the set-point before it, numbered next: close()'s hold."""
+    if len(received) < 2:
+        return False
+    (_, last), (_, hold) = received[-2:]
+    return hold["pose"] == last["pose"] and _seq(hold) == _seq(last) + 1

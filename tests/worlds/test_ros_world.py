@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 import pytest
@@ -415,3 +416,29 @@ def test_no_set_point_is_lost_at_the_bridges_publisher_queue():
         assert lab.server.queue_sizes[lab.hw["arm.command_topic"]] >= lab.hw["arm.command_rate_hz"]
     finally:
         lab.close()
+
+
+def test_closing_the_bridge_returns_once_what_it_queued_is_written_and_the_socket_closed():
+    """roslibpy's publish and close only queue writes for its reactor thread; close() used to
+    return at once, and a process that ended then (the robot process does) lost the hold it
+    had just queued. close() returns when the close handshake has ended the connection, so
+    the bridge has read everything written before it."""
+    from colearn_cli.worlds.ros.bridge import RoslibpyBridge
+    from tests.worlds.rosbridge_server import RosbridgeServer
+
+    server = RosbridgeServer()
+    try:
+        b = RoslibpyBridge("127.0.0.1", server.port)
+        publish = b.publisher("/colearn_test/hold", "std_msgs/String")
+        publish({"data": "hold"})
+        b.close()
+        assert not b.ros.is_connected  # the connection is over when close() returns
+        got: list = []
+        for _ in range(100):  # the server's handler reads its queue of frames a moment later
+            got = [m for _, m in server.messages("/colearn_test/hold")]
+            if got:
+                break
+            time.sleep(0.01)
+        assert got == [{"data": "hold"}]
+    finally:
+        server.close()

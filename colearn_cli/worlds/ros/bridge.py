@@ -6,12 +6,17 @@ roslibpy is imported only when a real bridge is opened.
 from __future__ import annotations
 
 import json
+import threading
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from typing import Any
 from typing import Protocol as TypingProtocol
 
 from colearn_cli.worlds.base import WorldError
+
+#: how long close() waits for what it queued (a hold, the close frame) to be written and the
+#: bridge to answer the close; a hung bridge takes this long to give up on
+CLOSE_WAIT_S = 1.0
 
 
 class Publish(TypingProtocol):
@@ -175,7 +180,15 @@ class RoslibpyBridge(Bridge):
             except Exception:
                 pass
         self._stop_trying()
+        # roslibpy only queues writes for its reactor thread (a hold, the unadvertise, the close
+        # frame) and returns: a process that ends right after close() ended them unwritten.
+        # Wait, bounded, for the close handshake to end the connection: the bridge has then read
+        # everything written before the close frame. A hung bridge never answers: give up.
+        closed = threading.Event()
+        self.ros.on("close", lambda *_: closed.set())
         try:
-            self.ros.close(timeout=2.0)
+            if self.ros.is_connected:
+                self.ros.close(timeout=CLOSE_WAIT_S)
+                closed.wait(CLOSE_WAIT_S)
         except Exception:
             pass
