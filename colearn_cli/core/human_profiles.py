@@ -100,7 +100,7 @@ class LearningHuman(HumanModel):
         self.values = np.array([prior.get(_arm_name(a), 0.0) for a in self.arms], dtype=float)
         self.temperature = profile.temperature
         self.lapse_rate = profile.lapse_rate
-        self.episodes = 0
+        self.episodes = 0  # also works out what follows from it (the setter)
         self._arm = 0
         self._rng: np.random.Generator | None = None
         self._enter_at = 0.0
@@ -121,12 +121,25 @@ class LearningHuman(HumanModel):
         return self.profile.switch_after is not None and self.episodes >= self.profile.switch_after
 
     @property
+    def episodes(self) -> int:
+        """Episodes the person has learned from."""
+        return self._episodes
+
+    @episodes.setter
+    def episodes(self, n: int) -> None:
+        # what follows from the count is worked out once per change of it, not at every
+        # consultation: whether the person is switching, and practice**episodes for `chance`
+        self._episodes = n
+        self._switching = self.switching
+        self._practised = self.profile.practice**n
+
+    @property
     def catch_skill(self) -> float:
         return self.profile.catch_skill
 
     def chance(self, first: float) -> float:
         """A mistake's chance now: its first-episode chance, lowered by practice."""
-        return first * self.profile.practice**self.episodes
+        return first * self._practised
 
     def begin_episode(self, rng: np.random.Generator) -> None:
         p = self.profile
@@ -137,7 +150,7 @@ class LearningHuman(HumanModel):
             for i, (s, _) in enumerate(self.arms):
                 if s == p.prefer:
                     self.values[i] = max(self.values[i], best + 6.0)
-        if self.switching:
+        if self._switching:
             self._arm = self.arms.index((PULL, False)) if (PULL, False) in self.arms else 0
         else:
             self._arm = draws.softmax_choice(rng, self.values.tolist(), max(self.temperature, 1e-9))
@@ -155,8 +168,8 @@ class LearningHuman(HumanModel):
         self._withdrawn = False
 
     def reaction_time(self, rng: np.random.Generator) -> float:
-        p = self.profile
-        return max(0.08, draws.normal(rng, p.reaction_mean, p.reaction_sd))
+        p = self.profile  # draws.normal(rng, mean, sd), inline: the world asks at every change
+        return max(0.08, p.reaction_mean + p.reaction_sd * rng.standard_normal())
 
     def hold_attempt(self, rng: np.random.Generator, hold_seconds: float) -> float:
         p = self.profile
@@ -166,7 +179,7 @@ class LearningHuman(HumanModel):
 
     def holds_on(self, rng: np.random.Generator, released: bool, pulling: bool) -> bool:
         p = self.profile
-        if self.switching:  # training the robot to wait for the pull: nothing else is accepted
+        if self._switching:  # training the robot to wait for the pull: nothing else is accepted
             return released and pulling
         fail = self.chance(p.fumble) + (self.chance(p.yank) if pulling else 0.0)
         return not (fail and rng.random() < fail)
@@ -214,7 +227,7 @@ class LearningHuman(HumanModel):
         palm_up = self._palm_up
         held = perception.object_state in ("held_by_robot", "held_by_both")
         reachable = held or perception.grasping or p.takes_from_open_palm
-        if self.switching:
+        if self._switching:
             # training the robot: only a pull may end in a handover; a release is let fall
             if released and not perception.grasping:
                 self._withdrawn = True

@@ -2,10 +2,12 @@
 
 A frozen dataclass sets each field in `__init__` through `object.__setattr__`, looked up and
 called per field; for the records of the hot path (a world's Signals at every event, a Step per
-decision) that is most of their cost. `fast_init` replaces the generated `__init__` of a frozen,
-slotted dataclass by one that stores each field through its slot descriptor directly. The
-record stays what it was: frozen (assignment raises FrozenInstanceError), the same fields,
-defaults, default factories, equality, hash, repr and `dataclasses.replace`.
+decision) that is most of their cost. `fast_init` builds the record in `__new__` instead: a
+plain slotted twin of the class (the same slots, so the same memory layout) is filled by
+ordinary attribute stores, which the interpreter specialises to a direct slot write, and then
+becomes the record by one `__class__` assignment. The record stays what it was: frozen
+(assignment raises FrozenInstanceError), the same fields, defaults, default factories,
+equality, hash, repr, `dataclasses.replace`, copy and pickle.
 """
 
 from __future__ import annotations
@@ -17,18 +19,21 @@ T = TypeVar("T")
 
 
 def fast_init(cls: type[T]) -> type[T]:
-    """Give a frozen, slotted dataclass an `__init__` that sets its slots directly."""
+    """Give a frozen, slotted dataclass a `__new__` that fills its slots directly."""
     params = getattr(cls, "__dataclass_params__", None)
     if params is None or not params.frozen or "__slots__" not in cls.__dict__:
         raise TypeError(f"fast_init needs a frozen dataclass with slots, not {cls.__name__}")
     if hasattr(cls, "__post_init__"):
         raise TypeError(f"fast_init does not run __post_init__ ({cls.__name__} has one)")
-    ns: dict[str, Any] = {"_MISSING": dataclasses.MISSING}
-    args, body = [], []
+    if cls.__bases__ != (object,):
+        raise TypeError(f"fast_init takes a dataclass without base classes ({cls.__name__})")
+    # the twin: nothing but the same slots, so an instance of one can become the other
+    twin = type(f"_{cls.__name__}Fields", (), {"__slots__": cls.__dict__["__slots__"]})
+    ns: dict[str, Any] = {"_MISSING": dataclasses.MISSING, "_twin": twin, "_new": object.__new__}
+    args, body, init_names = [], [], []
     for k, f in enumerate(dataclasses.fields(cls)):  # type: ignore[arg-type]
         if f.kw_only:
             raise TypeError(f"fast_init does not handle keyword-only fields ({f.name})")
-        ns[f"_set{k}"] = getattr(cls, f.name).__set__
         if f.default is not dataclasses.MISSING:
             ns[f"_default{k}"] = f.default
             value = f.name if f.init else f"_default{k}"
@@ -46,12 +51,29 @@ def fast_init(cls: type[T]) -> type[T]:
                 raise TypeError(f"field {f.name} has init=False and no default")
             args.append(f.name)
             value = f.name
-        body.append(f"    _set{k}(self, {value})")
-    src = f"def __init__(self, {', '.join(args)}) -> None:\n" + "\n".join(body or ["    pass"])
+        if f.init:
+            init_names.append(f.name)
+        body.append(f"    self.{f.name} = {value}")
+    src = (
+        f"def __new__(cls, {', '.join(args)}):\n"
+        "    self = _new(_twin)\n"
+        + "\n".join(body)
+        + "\n    self.__class__ = cls\n    return self\n"
+    )
     exec(src, ns)  # the way dataclasses itself builds __init__
-    init = ns["__init__"]
-    init.__qualname__ = f"{cls.__qualname__}.__init__"
-    init.__module__ = cls.__module__
-    init.__doc__ = cls.__init__.__doc__
-    cls.__init__ = init  # type: ignore[method-assign]
+    new = ns["__new__"]
+    new.__qualname__ = f"{cls.__qualname__}.__new__"
+    new.__module__ = cls.__module__
+    new.__doc__ = cls.__init__.__doc__
+    cls.__new__ = staticmethod(new)  # type: ignore[method-assign]
+    # the fields are in place when __new__ returns: object's __init__ (which accepts the
+    # arguments, since __new__ is overridden) leaves them as they are
+    cls.__init__ = object.__init__  # type: ignore[method-assign]
+    getters = [getattr(cls, name).__get__ for name in init_names]
+
+    def __reduce__(self: Any) -> tuple[Any, tuple[Any, ...]]:
+        # copy and pickle rebuild the record through __new__ with its fields
+        return cls, tuple(g(self) for g in getters)
+
+    cls.__reduce__ = __reduce__  # type: ignore[method-assign]
     return cls

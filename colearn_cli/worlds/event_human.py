@@ -83,13 +83,15 @@ class SimulatedHand(EventState):
             self._cancel("hand_in")
             if not self._pending("hand_out"):
                 self._schedule(self._sample(d.hand_leave), "hand_out")
-        else:
-            self._cancel("hand_in" if self.hand_in else "hand_out")
+        else:  # self._cancel(...), inline: this runs at nearly every consultation
+            key = "hand_in" if self.hand_in else "hand_out"
+            if key in self._queued:
+                self._gen[key] += 1
         if intent.palm_up != self.palm_up:
             if not self._pending("palm"):
                 self._schedule(self._sample(d.palm_turn), "palm")
-        else:
-            self._cancel("palm")
+        elif "palm" in self._queued:  # self._cancel("palm"), inline
+            self._gen["palm"] += 1
         if intent.grasp and not self.grasping:
             if self._can_touch() and not self._pending("grasp_on"):
                 self._schedule(self._sample(d.grasp), "grasp_on")
@@ -111,7 +113,7 @@ class SimulatedHand(EventState):
             self.tracking = intent.tracking
             if not intent.tracking:
                 self.lost_since = self.t
-                self._schedule(self.protocol.track_grace_seconds + 1e-6, "track_fail")
+                self._schedule(self._grace_s + 1e-6, "track_fail")
             else:
                 self.lost_since = None
                 self._cancel("track_fail")

@@ -108,6 +108,10 @@ class EventState:
         self.partial = protocol.partial_closure
         self.displaced_m = protocol.displacement_m + 0.02
         self.speed = protocol.motion_speed  # the robot's motions take 1/speed as long
+        # read at every episode: plain attributes, not the protocol's dictionary lookups
+        self._reset_s: float = protocol.reset_seconds
+        self._hold_s: float = protocol.hold_seconds
+        self._grace_s: float = protocol.track_grace_seconds
 
     # -- resume -----------------------------------------------------------------------
     def state_dict(self) -> dict:
@@ -172,7 +176,10 @@ class EventState:
         heapq.heappush(self._heap, (self.t + dt, self._seq, kind, key, gen))
 
     def _cancel(self, key: str) -> None:
-        self._gen[key] = self._gen.get(key, 0) + 1
+        # only an event in the heap can be made stale (a key in _queued is in _gen too); one
+        # that is stale already stays so
+        if key in self._queued:
+            self._gen[key] += 1
 
     def _pending(self, key: str) -> bool:
         """An event of this key is in the heap and neither superseded nor cancelled."""

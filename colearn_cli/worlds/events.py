@@ -52,9 +52,7 @@ class EventWorld(SimulatedHand, World):
         self.human.begin_episode(self.human_rng)
         # the robot goes back home and takes the object (reset_seconds); then the human presses
         # the button after a reaction
-        self._schedule(
-            self.protocol.reset_seconds + self.human.reaction_time(self.human_rng), "button_down"
-        )
+        self._schedule(self._reset_s + self.human.reaction_time(self.human_rng), "button_down")
         return self.signals()
 
     def now(self) -> float:
@@ -178,7 +176,7 @@ class EventWorld(SimulatedHand, World):
         elif kind == "button_down":
             # held for hold_seconds the bar is full and the button comes up; released too soon
             # the bar empties and the human presses again after a reaction
-            hold = self.protocol.hold_seconds
+            hold = self._hold_s
             held = self.human.hold_attempt(self.human_rng, hold)
             if held >= hold:
                 self._schedule(held, "button_up")

@@ -120,6 +120,18 @@ def test_the_switcher_turns_to_training_the_robot_at_the_start_of_set_four():
     assert not h.holds_on(rng, released=False, pulling=True)
 
 
+def test_an_episode_count_set_from_outside_takes_effect_at_once():
+    # the switch and practice are worked out when the count changes (not at every
+    # consultation): a count given from outside (a resume, a test) changes them too
+    h = make_profile_human("switcher")
+    rng = np.random.default_rng(3)
+    h.episodes = SET4
+    assert not h.holds_on(rng, released=False, pulling=True)  # training: a pull-out falls
+    assert h.chance(0.5) == 0.5 * h.profile.practice**SET4
+    h.load_state_dict({**h.state_dict(), "episodes": 0})
+    assert not h.switching and h.chance(0.5) == 0.5
+
+
 def test_every_mistake_falls_with_practice_except_in_the_teams_that_did_not_improve():
     # thesis V-B: team C's human 'did not improve its policy at all'; VI-A: team E showed no
     # increase in performance

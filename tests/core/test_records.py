@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import copy
 import dataclasses
+import pickle
 from dataclasses import dataclass, field
 
 import pytest
@@ -76,3 +78,14 @@ def test_the_hot_records_are_built_as_their_fields_say():
     assert step.observation is obs and step.next_state == "in_ws"
     assert Transition(-1.0, False, "start", "in_ws", 0.0, 1.0, None).end_cause is None
     assert Choice("wait", True, 0.4) == Choice(action="wait", explored=True, epsilon=0.4)
+
+
+def test_a_fast_record_is_of_its_class_and_survives_copy_and_pickle():
+    # the pybullet and ROS worlds send Signals between processes (pickle)
+    sig = Signals(1.5, (0.1, 0.2, 0.3), None, 0.01, 0.5, frozenset({"human_hand"}), True, False)
+    for again in (pickle.loads(pickle.dumps(sig)), copy.copy(sig), copy.deepcopy(sig)):
+        assert type(again) is Signals and again == sig and hash(again) == hash(sig)
+    assert type(sig) is Signals and isinstance(sig.task, TaskStatus)
+    assert dataclasses.replace(sig, t=2.0) == Signals(
+        2.0, (0.1, 0.2, 0.3), None, 0.01, 0.5, frozenset({"human_hand"}), True, False
+    )
