@@ -57,6 +57,7 @@ from colearn_cli.worlds.pybullet_kinematics import (  # noqa: F401  (the world's
     TCP_REACH_LO,
     Reach,
 )
+from colearn_cli.worlds.pybullet_losses import HandLosses
 from colearn_cli.worlds.pybullet_motion import ACTIONS, ARM_ACTIONS, Motions  # noqa: F401
 from colearn_cli.worlds.pybullet_scene import (  # noqa: F401  (the world's public names)
     CATCH_BELOW,
@@ -165,6 +166,7 @@ class PyBulletWorld(World):
         self._idle_until = 0  # the control tick at which the robot is home after a reset
         self._sig: Signals | None = None
         self.motions = Motions(self.scene, protocol, self.rules)
+        self.losses = HandLosses(self.scene, self.motions, self.rng)
         self.hand = HumanPuppet(self)
 
     def invalidate(self) -> None:
@@ -174,6 +176,7 @@ class PyBulletWorld(World):
     def reset(self) -> Signals:
         self.scene.restore_home()
         self.motions.reset()
+        self.losses.reset()
         self.hand.reset()
         self._sig = None
         # the robot goes back home and takes the object (reset_seconds, as in the event world);
@@ -240,6 +243,7 @@ class PyBulletWorld(World):
         self._sig = None
         t = self._t
         self.motions.finish(t)
+        self.losses.after_tick(t)
         self.motions.slip()
         self.hand.grasp()
         self.hand.task(t, self._ticks, self._human_every)
@@ -301,6 +305,7 @@ class PyBulletWorld(World):
     def stop(self) -> None:
         """Hold the arm where it is, the hand as it is."""
         self.motions.stop()
+        self.losses.stop()
         self._sig = None
 
     def use_protocol(self, protocol: Protocol) -> None:

@@ -68,6 +68,9 @@ class Motions:
         self.after_motion: tuple[str, str | None] | None = None  # location, orientation at the end
         self.q_cmd = self.scene.q_home.copy()
         self.handover: tuple[float, float, float] | None = None
+        #: the opening that has just completed ("open_partial" or "open_full"), once, for the
+        #: hand's losses (worlds/pybullet_losses.py) to read in the same tick
+        self.opened: str | None = None
 
     @property
     def heading(self) -> str | None:
@@ -166,7 +169,11 @@ class Motions:
             if scene.grip is not None:
                 if c <= self.rules.holds_above:
                     scene.release_grip()  # the fingers no longer wrap it
-                else:
+                elif c == self.closure_target or self.closure_target <= self.rules.holds_above:
+                    # a partial opening loosens the hold once the hand is partly open, as in the
+                    # event world (a pulled object slides out after open_partial, not during it:
+                    # during it, an S3 took one step here and two there, which made the robot
+                    # prefer S3 to S2 in PyBullet only)
                     scene._pb.changeConstraint(
                         scene.grip, maxForce=GRIP_N * c, physicsClientId=scene.cid
                     )
@@ -183,6 +190,8 @@ class Motions:
             if (self.motion_until >= 0 and t >= self.motion_until - 1e-9) or (
                 self.motion_until < 0 and opening_done
             ):
+                if self.motion_until < 0:  # the hand did open (not: already as open as asked)
+                    self.opened = "open_full" if self.closure_target == 0.0 else "open_partial"
                 self.motion_done = True
                 self.motion_until = -1.0
 

@@ -92,3 +92,55 @@ def test_a_wait_ends_when_the_observation_changes(world):
     assert first.next_state == "in_ws"
     # it ended when the hand arrived, after the human set off at 1 s, before the 2 s timeout
     assert 1.0 < first.t_end < P.decision_timeout_s - 0.05
+
+
+class Onlooker(Catcher):
+    """Holds a hand in the workspace, palm down, and never takes the object (it waits)."""
+
+    name = "onlooker"
+
+    def __init__(self) -> None:
+        super().__init__(palm_up=False)
+
+
+@pytest.mark.parametrize("world", WORLDS)
+def test_an_object_left_on_the_open_palm_rolls_off_robot_liable(world):
+    # served onto the open palm of a person who does not take it: it lies there, then rolls
+    # off (docs/worlds.md); in PyBullet it used to lie there until the clock ran out
+    res = play(world, Onlooker(), policy(approach="serve", transfer="open_full"), seed=5)
+    assert (res.outcome, res.end_cause, res.liability) == ("failure", "dropped", "robot")
+    assert res.duration_s < 0.75 * P.episode_seconds, res.duration_s
+
+
+@pytest.mark.parametrize("world", WORLDS)
+def test_a_half_open_hand_palm_down_loses_the_object_by_itself(world):
+    # drop orientation, opened partially, nobody takes it: it slips from the fingers (the
+    # event world's slip); in PyBullet a half-open hand used to keep it until the timeout
+    res = play(
+        world,
+        Onlooker(),
+        policy(approach="drop", transfer="open_partial", transfer_after={"partly_open": "wait"}),
+        seed=5,
+    )
+    assert (res.outcome, res.end_cause, res.liability) == ("failure", "dropped", "robot")
+    assert res.duration_s < 0.75 * P.episode_seconds, res.duration_s
+
+
+@pytest.mark.parametrize("world", WORLDS)
+def test_a_pulled_object_slides_out_once_the_hand_is_partly_open(world):
+    # the pull on the closed hand, then open_partial: the object comes free after the opening
+    # (the robot sees pulled_partly_open and decides once more), not during it; in PyBullet it
+    # used to slide out mid-motion, an S3 in one step where the event world takes two
+    res = play(
+        world,
+        Puller(),
+        policy(
+            approach="serve",
+            transfer="wait",
+            transfer_after={"pulled_closed": "open_partial", "pulled_partly_open": "wait"},
+        ),
+    )
+    assert res.outcome == "success" and res.strategy == "S3", res.end_cause
+    opening = next(s for s in res.steps if s.action == "open_partial")
+    assert opening.state == "pulled_closed" and opening.next_state == "pulled_partly_open"
+    assert res.steps[-1].action == "wait"

@@ -163,13 +163,17 @@ def test_a_palm_up_hand_beneath_catches_the_dropped_object(world):
     assert sig.object_contacts == frozenset({HUMAN_HAND})
 
 
-def test_served_and_released_the_object_rests_on_the_open_palm(world):
-    begin(world, Catcher())
+def test_served_and_released_the_object_rests_on_the_open_palm_until_it_rolls_off(world):
+    begin(world, Absent())
     act(world, "go_to_human")
     act(world, "serve")
     act(world, "open_full")
-    sig = world.advance(lambda s: False, 1.0)
+    roll_at = world.losses.roll_at  # drawn from the world's stream as the hand came open
+    assert world.now() < roll_at < math.inf
+    sig = world.advance(lambda s: False, max(0.0, roll_at - world.now() - 0.05))
     assert state(world, sig).object_state == RESTING and ROBOT_HAND in sig.object_contacts
+    sig = world.advance(lambda s: state(world, s).object_state == ON_FLOOR, 2.0)
+    assert state(world, sig).object_state == ON_FLOOR  # nobody beneath: it fell to the floor
 
 
 def test_palm_normal_follows_the_hand_up_or_down(world):
