@@ -10,6 +10,10 @@ from typing import Annotated, Any
 import typer
 from typer.core import TyperGroup
 
+from colearn_cli.cli import absent_values
+
+absent_values.install()  # an option left out builds no pydantic adapter
+
 
 def _click_errors() -> tuple[type[Exception], type[Exception], type[BaseException]]:
     """(UsageError, NoArgsIsHelpError, Abort) of the click that Typer runs on (its own copy)."""

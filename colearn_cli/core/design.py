@@ -16,8 +16,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from colearn_cli.core.datafile import data_path, file_name, read_toml
 from colearn_cli.core.protocol import SCHEMA, Protocol, ProtocolError, load_protocol, resolve_path
 
@@ -205,6 +203,8 @@ class StudyDesign:
         seed and the participant's sequence number; `random` between uses permuted blocks of
         the groups, seeded the same way.
         """
+        import numpy as np  # here: loading a design (its status, a listing) needs none
+
         sequence = 1 + max((a.sequence for a in existing), default=0)
         names = self.condition_names
         if self.design == WITHIN and self.order_scheme == RANDOM:

@@ -8,10 +8,8 @@ from __future__ import annotations
 
 import secrets
 from dataclasses import dataclass
-from typing import Any, Final
+from typing import TYPE_CHECKING, Any, Final
 
-from colearn_cli.core.design import Assignment, StudyDesign
-from colearn_cli.core.protocol import Protocol
 from colearn_cli.errors import UsageError
 from colearn_cli.live.ids import (  # noqa: F401 - the ID rules, re-exported
     ID_PATTERN,
@@ -20,6 +18,10 @@ from colearn_cli.live.ids import (  # noqa: F401 - the ID rules, re-exported
     check_participant_id,
 )
 from colearn_cli.store import Store, StoreError
+
+if TYPE_CHECKING:  # types only: `participant list` loads no design (nor its numpy)
+    from colearn_cli.core.design import Assignment, StudyDesign
+    from colearn_cli.core.protocol import Protocol
 
 #: digits and capitals without the look-alikes 0/O, 1/I/L, 2/Z, 5/S, 8/B, U/V
 ALPHABET: Final = "34679ACDEFGHJKMNPQRTWXY"

@@ -1,5 +1,9 @@
 """Opening the study file (schema version, migrations, WAL) and its transactions: the
-outermost writing one takes the write lock at once, a read snapshot sees one moment."""
+outermost writing one takes the write lock at once, a read snapshot sees one moment.
+
+The connection is plain sqlite3; its sqlite-utils wrapper (`db`, for inserts, upserts and
+migrations) is made the first time it is asked for, so a read command that only queries
+(`participant list`) never imports sqlite-utils, nor the numpy sqlite-utils imports."""
 
 from __future__ import annotations
 
@@ -9,10 +13,9 @@ import sqlite3
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
+from functools import cached_property
 from pathlib import Path
-from typing import Any, Self
-
-import sqlite_utils
+from typing import TYPE_CHECKING, Any, Self
 
 from colearn_cli.store.schema import (
     SCHEMA_VERSION,
@@ -25,6 +28,9 @@ from colearn_cli.store.schema import (
     migrations,
     pending,
 )
+
+if TYPE_CHECKING:
+    import sqlite_utils
 
 
 class StoreBase:
@@ -48,9 +54,11 @@ class StoreBase:
             self.path = default_db_path(path)
             conn = connect(self.path, readonly=readonly, timeout_s=timeout_s)
         self.conn = conn
-        self.db = sqlite_utils.Database(conn)
         try:
             conn.execute("PRAGMA foreign_keys = ON")
+            # what sqlite_utils.Database sets on a connection it wraps: set here, so that the
+            # connection behaves the same whether or not `db` has been asked for yet
+            conn.execute("PRAGMA recursive_triggers = ON")
             self.schema_version = check_not_newer(conn, self.where)
             if readonly:
                 todo = pending(conn)
@@ -77,6 +85,20 @@ class StoreBase:
             raise StoreUnavailable(
                 f"{self.where}: not a colearn database or damaged ({exc})"
             ) from None
+
+    @cached_property
+    def db(self) -> sqlite_utils.Database:
+        """The connection wrapped by sqlite-utils (imported here, without pandas)."""
+        from colearn_cli.store._sqlite_utils import import_sqlite_utils
+
+        return import_sqlite_utils().Database(self.conn)  # type: ignore[no-any-return]
+
+    def _rows(self, sql: str, params: tuple[Any, ...] = ()) -> list[dict[str, Any]]:
+        """The rows as dicts of column to value, as sqlite-utils' `query` gives them, on the
+        plain connection (a listing needs no sqlite-utils)."""
+        cursor = self.conn.execute(sql, params)
+        names = [d[0] for d in cursor.description]
+        return [dict(zip(names, row)) for row in cursor.fetchall()]
 
     def close(self) -> None:
         self.conn.close()

@@ -51,11 +51,11 @@ class ParticipantRecords(StoreBase):
             self.audit(pid, "participant_added", {"kind": kind, "condition": condition})
 
     def participant(self, pid: str) -> dict[str, Any] | None:
-        rows = list(self.db.query("SELECT * FROM participants WHERE id = ?", [pid]))
+        rows = self._rows("SELECT * FROM participants WHERE id = ?", (pid,))
         return rows[0] if rows else None
 
     def participants(self) -> list[dict[str, Any]]:
-        return list(self.db.query("SELECT * FROM participants ORDER BY created_wall, id"))
+        return self._rows("SELECT * FROM participants ORDER BY created_wall, id")
 
     def withdraw(self, pid: str, reason: str | None = None) -> dict[str, int]:
         """Delete every row of a participant and leave nothing of the ID in the file: the rows

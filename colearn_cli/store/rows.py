@@ -7,9 +7,10 @@ import json
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from colearn_cli.core.episode import EpisodeResult
+if TYPE_CHECKING:
+    from colearn_cli.core.episode import EpisodeResult
 
 
 @dataclass(frozen=True)

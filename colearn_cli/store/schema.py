@@ -23,12 +23,13 @@ import re
 import sqlite3
 import time
 from pathlib import Path
-from typing import Final
-
-import sqlite_utils
-from sqlite_utils.migrations import Migrations
+from typing import TYPE_CHECKING, Final
 
 from colearn_cli.errors import EnvironmentFailure
+
+if TYPE_CHECKING:
+    import sqlite_utils
+    from sqlite_utils.migrations import Migrations
 
 MIGRATIONS_DIR = Path(__file__).resolve().parents[2] / "db" / "migrations"
 DEFAULT_DB = "colearn.db"
@@ -84,6 +85,11 @@ def migration_files() -> list[Path]:
 
 def migrations() -> Migrations:
     """Every db/migrations/NNNN_*.sql file, in order, as one sqlite-utils migration set."""
+    from colearn_cli.store._sqlite_utils import import_sqlite_utils
+
+    import_sqlite_utils()
+    from sqlite_utils.migrations import Migrations
+
     m = Migrations(MIGRATION_SET)
     for path in migration_files():
         sql = path.read_text(encoding="utf-8")

@@ -82,13 +82,19 @@ def test_library_log_messages_are_quiet_unless_verbose() -> None:
     assert "dropping connection to peer" in _log_a_library_warning("--verbose").stderr
 
 
+#: libraries a quick command has no use for (pydantic: what Typer builds its value adapters on)
+HEAVY = ("sqlite_utils", "pandas", "numpy", "textual", "matplotlib", "pybullet", "pydantic")
+
+
+def _probe(code: str) -> str:
+    """`code`, then a line naming the HEAVY modules it loaded."""
+    return f"import sys\n{code}\nprint(' '.join(m for m in {HEAVY!r} if m in sys.modules))"
+
+
 def _imported_after(code: str) -> set[str]:
-    probe = (
-        f"import sys\n{code}\n"
-        "print(' '.join(m for m in ('sqlite_utils', 'pandas', 'numpy', 'textual', 'pybullet')"
-        " if m in sys.modules))"
+    out = subprocess.run(
+        [sys.executable, "-c", _probe(code)], capture_output=True, text=True, check=True
     )
-    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
     return set(out.stdout.split())
 
 
@@ -98,19 +104,32 @@ def test_the_cli_imports_only_what_a_command_uses() -> None:
 
 
 def _run_cli_then(args: list[str], db: str) -> str:
-    # the command runs in-process as the console script does, then the probe lists what loaded
+    # the command runs in-process as the console script does, then the probe lists what
+    # loaded; what it printed goes to the probe's stderr
     return (
         "import os\n"
         f"os.environ['COLEARN_DB'] = {db!r}\n"
         "from colearn_cli.cli.main import main\n"
         f"sys.argv = ['colearn', *{args!r}]\n"
-        "import contextlib, io\n"
-        "with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):\n"
+        "import contextlib\n"
+        "with contextlib.redirect_stdout(sys.stderr):\n"
         "    try:\n        main()\n    except SystemExit:\n        pass\n"
     )
 
 
-def test_help_and_participant_list_load_no_data_frame_or_ui(tmp_path: Path) -> None:
+def _audit(args: list[str], db: str) -> tuple[set[str], str]:
+    out = subprocess.run(
+        [sys.executable, "-c", _probe(_run_cli_then(args, db))],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    return set(out.stdout.split()), out.stderr
+
+
+def test_help_and_participant_list_load_no_store_library_data_frame_or_ui(
+    tmp_path: Path,
+) -> None:
     db = str(tmp_path / "s.db")
     subprocess.run(
         [sys.executable, "-m", "colearn_cli.cli.main", "participant", "add", "P-7K3Q"],
@@ -118,11 +137,15 @@ def test_help_and_participant_list_load_no_data_frame_or_ui(tmp_path: Path) -> N
         capture_output=True,
         check=True,
     )
-    # printing the help (rich formats it) still opens no store, numpy, UI or simulator
-    assert _imported_after(_run_cli_then(["--help"], db)) == set()
-    # listing opens the store (sqlite-utils and its numpy) but not the data-frame library
-    # sqlite-utils would import for a type it maps, nor the console or the simulator
-    assert _imported_after(_run_cli_then(["participant", "list"], db)) == {"sqlite_utils", "numpy"}
+    # printing the help (rich formats it) opens no store, numpy, UI or simulator
+    imported, printed = _audit(["--help"], db)
+    assert imported == set() and "participant" in printed
+    # listing reads the file on plain sqlite3 (no sqlite-utils, so not the numpy it imports,
+    # nor the data-frame library it would import for a type it maps), opens no console or
+    # simulator, and builds no pydantic adapter for the options it was not given
+    imported, printed = _audit(["participant", "list"], db)
+    assert imported == set()
+    assert printed.splitlines()[1].split()[:5] == ["P-7K3Q", "-", "enrolled", "0", "0"]
 
 
 def test_the_store_still_imports_pandas_when_asked(tmp_path: Path) -> None:
