@@ -65,7 +65,8 @@ class StudyControl:
         and `on_admit` marks the episode begun, so no pause, stop or quit can fall in between
         and be told that no episode runs. False: the study is to stop instead."""
         while True:
-            self.running.wait()
+            if not self.running.is_set():  # (wait() takes the event's own lock even when set)
+                self.running.wait()
             with self.lock:
                 if self.stop_after_episode:
                     return False

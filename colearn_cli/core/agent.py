@@ -255,8 +255,9 @@ class QLearner:
 
     def preference(self, state: str) -> float | None:
         """P_s = Q(approach, s, drop) - Q(approach, s, serve) (docs/method.md section 7)."""
-        if self.decomposed:
-            return self.value("approach", state, "drop") - self.value("approach", state, "serve")
+        if self.decomposed:  # value() of both, on the plain buffer: asked after every episode
+            qb, index = self._qb, self.index
+            return qb[index[(APPROACH, state, DROP)]] - qb[index[(APPROACH, state, SERVE)]]
         return None
 
     # -- persistence ------------------------------------------------------------------

@@ -145,6 +145,18 @@ class _Watch:
         # (set_off_s, hold_open_s). Only the end stops the advance.
         return False
 
+    def quiet(self, t: float) -> bool:
+        """`self(sig)` for an instant at time `t` whose signals are the last ones this saw,
+        but for the time (core/world.py, Quiet). The last ones stopped nothing (or the advance
+        would have ended there), so of all the checks only the abort and the clock are left:
+        the abort is polled as at every instant, and the same deadline applies."""
+        if self.abort is not None:
+            cause = self.abort()
+            if cause:
+                self.aborted = cause
+                return True
+        return t >= self.deadline - 1e-9
+
 
 #: object states that end an episode: success (is_success) and the object dropped (is_dropped)
 _ENDS: Final = frozenset({HELD_BY_HUMAN, ON_FLOOR})
@@ -164,6 +176,7 @@ class Transition:
     end_cause: str | None
 
 
+@fast_init
 @dataclass(frozen=True, slots=True)
 class EpisodeEnd:
     """The outcome of a finished (not aborted) episode and its labels."""

@@ -47,7 +47,12 @@ class World(ABC):
     def advance(self, until: Until, timeout: float) -> Signals:
         """Let time pass until `until(signals)` is true or `timeout` seconds have passed,
         whichever is first, and return the signals at that instant. Simulated worlds check
-        `until` at every event or physics step; a real one at its sensor rate."""
+        `until` at every event or physics step; a real one at its sensor rate.
+
+        Quiet instants: if `until` has a `quiet(t)` method, a world may call `quiet(t)` in
+        place of `until(signals)` at an instant whose signals differ from the last ones `until`
+        was shown only in their time `t`; it answers as `until` would for them (docs/worlds.md,
+        the event world does this)."""
 
     @abstractmethod
     def signals(self) -> Signals:

@@ -9,11 +9,14 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
+from colearn_cli.core.records import fast_init
+
 if TYPE_CHECKING:
     from colearn_cli.core.episode import EpisodeResult
 
 
-@dataclass(frozen=True)
+@fast_init
+@dataclass(frozen=True, slots=True)
 class EpisodeRow:
     """One finished episode as the store writes it."""
 

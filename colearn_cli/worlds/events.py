@@ -101,6 +101,9 @@ class EventWorld(SimulatedHand, World):
         t_end = self.t + max(0.0, timeout)
         heap, gens, queued = self._heap, self._gen, self._queued
         handle, signals = self._handle, self.signals
+        # an `until` that can judge an instant from its time alone, when nothing else changed
+        # since the signals it judged last (core/world.py, Quiet)
+        quiet = getattr(until, "quiet", None)
         sig = signals()
         if until(sig):
             return sig
@@ -118,8 +121,18 @@ class EventWorld(SimulatedHand, World):
                 continue  # superseded or cancelled: nothing changed, `until` has seen it all
             if t > self.t:
                 self.t = t
+            shown = self._sig  # what `until` was shown last: every handler that changes any
+            handle(kind)  # of it clears _sig (a consultation that changes nothing does not)
+            if (
+                quiet is not None
+                and self._sig is shown
+                and (self.lost_since is None or self.stage != RUNNING)  # lost_for_s runs on
+            ):
+                if quiet(self.t):
+                    self._sig = None
+                    return signals()
+                continue
             self._sig = None
-            handle(kind)
             sig = signals()
             if until(sig):
                 return sig
@@ -185,6 +198,7 @@ class EventWorld(SimulatedHand, World):
         elif kind == "button_up":
             self.stage = RUNNING
             self.t0 = self.t
+            self._sig = None
             self._consult()
         elif kind == "hand_in":
             self.hand_in = True

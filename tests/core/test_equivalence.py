@@ -20,6 +20,7 @@ from colearn_cli.core.humans import PROFILES, make_profile_human
 from colearn_cli.core.protocol import load_protocol
 from colearn_cli.core.signals import Detection, DetectRules, Signals, TaskStatus, detect
 from colearn_cli.core.spaces import Observation, observation
+from colearn_cli.core.stepper import _Watch
 from colearn_cli.core.world import Until, WorldWrapper
 from colearn_cli.worlds.events import EventWorld
 
@@ -187,3 +188,43 @@ def test_detect_remembers_only_what_cannot_change_under_it():
     tight = dataclasses.replace(RULES, closed_above=1.5)  # other rules, other answer
     assert detect(dataclasses.replace(still, t=5.0), tight).partly_open
     assert not detect(dataclasses.replace(still, t=6.0), RULES).partly_open
+
+
+class EveryInstant(WorldWrapper):
+    """The same world, judged on whole signals at every instant: its `until` has no quiet()."""
+
+    def advance(self, until: Until, timeout: float) -> Signals:
+        return self.inner.advance(lambda s: until(s), timeout)
+
+
+@pytest.mark.parametrize("profile", list(PROFILES))
+def test_instants_judged_by_their_time_alone_end_each_advance_where_whole_signals_would(
+    profile, monkeypatch
+):
+    # the event world asks the episode's watch about an instant at which only the time moved
+    # (a consultation that changed nothing) by its time alone; the abort is polled as often
+    quiet_calls = []
+    judge = _Watch.quiet
+    monkeypatch.setattr(_Watch, "quiet", lambda self, t: quiet_calls.append(t) or judge(self, t))
+
+    def study(every_instant: bool):
+        world = EventWorld(
+            P, make_profile_human(profile), np.random.default_rng(8), np.random.default_rng(9)
+        )
+        w = EveryInstant(world) if every_instant else world
+        agent = PhaseQLearner(Hyper(), np.random.default_rng(10))
+        polls = 0
+
+        def abort() -> str | None:
+            nonlocal polls
+            polls += 1
+            return "operator" if polls in (150, 151, 600) else None
+
+        results = [run_episode(w, agent, P, RULES, abort=abort) for _ in range(30)]
+        return [dataclasses.replace(r, steps=tuple(r.steps)) for r in results], agent.q, polls
+
+    plain, q_plain, polls_plain = study(False)
+    assert quiet_calls  # the shortcut was taken
+    every, q_every, polls_every = study(True)
+    assert plain == every and np.array_equal(q_plain, q_every) and polls_plain == polls_every
+    assert [r.outcome for r in plain].count("aborted") >= 2
