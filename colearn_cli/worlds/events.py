@@ -101,9 +101,7 @@ class EventWorld(SimulatedHand, World):
         t_end = self.t + max(0.0, timeout)
         heap, gens, queued = self._heap, self._gen, self._queued
         handle, signals = self._handle, self.signals
-        # an `until` that can judge an instant from its time alone, when nothing else changed
-        # since the signals it judged last (core/world.py, Quiet)
-        quiet = getattr(until, "quiet", None)
+        quiet = getattr(until, "quiet", None)  # judges a time alone (core/world.py: quiet)
         sig = signals()
         if until(sig):
             return sig
