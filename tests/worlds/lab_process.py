@@ -24,11 +24,15 @@ def _resolve(root: Any, path: str) -> tuple[Any, str]:
     return obj, last
 
 
-def _serve(conn: Any, updates: dict | None) -> None:
+def _serve(conn: Any, updates: dict | None, lab_kw: dict) -> None:
     from tests.worlds.rosbridge_server import Lab
 
-    lab = Lab(world=False, updates=updates)
-    conn.send(lab.hw)
+    try:
+        lab = Lab(world=False, updates=updates, **lab_kw)
+    except Exception as exc:  # a bridge that does not answer: said at once, not after a time-out
+        conn.send(("error", RuntimeError(f"{type(exc).__name__}: {exc}")))
+        return
+    conn.send(("ok", lab.hw))
     try:
         while True:
             try:
@@ -75,19 +79,24 @@ class _Remote:
 
 
 class LabProcess:
-    """rosbridge_server.Lab(world=False, updates) in its own process; `hw` points at its bridge."""
+    """rosbridge_server.Lab(world=False, updates, **lab_kw) in its own process; `hw` points at
+    its bridge. `lab_kw`: as_client, bridge (a real rosbridge's (host, port)), namespace."""
 
-    def __init__(self, updates: dict | None = None) -> None:
+    def __init__(self, updates: dict | None = None, **lab_kw: Any) -> None:
         ctx = mp.get_context(start_method())
         self._conn, child = ctx.Pipe()
         self._lock = threading.Lock()
-        self._proc = ctx.Process(target=_serve, args=(child, updates), daemon=True)
+        self._proc = ctx.Process(target=_serve, args=(child, updates, lab_kw), daemon=True)
         self._proc.start()
         child.close()
         if not self._conn.poll(30):
             self._proc.kill()
             raise RuntimeError("the test lab process did not start")
-        self.hw = self._conn.recv()
+        kind, value = self._conn.recv()
+        if kind == "error":
+            self._proc.join(timeout=5)
+            raise value
+        self.hw = value
         self.robot = _Remote(self, "robot")
         self.server = _Remote(self, "server")
 

@@ -3,7 +3,11 @@
 `RosbridgeServer` speaks the rosbridge JSON operations roslibpy uses (advertise, unadvertise,
 subscribe, unsubscribe, publish, call_service) over a websocket, on an ephemeral port, in its
 own thread. It records every message clients publish with its arrival time, forwards them to
-subscribed clients and to server-side handlers, and answers /rosapi/topics.
+subscribed clients and to server-side handlers, and answers /rosapi/topics and
+/rosapi/subscribers. Between clients it routes as rosbridge does (one ROS node for them all): a
+client's advertise or subscribe gives the topic its type in the graph, another type is refused
+with rosbridge's status message, and every subscribed client (the publisher too) gets a message.
+So the laboratory can also be a client of it (ros_lab_client.py), as it must be of a real bridge.
 
 `KinematicLab` is the robot, the hand and the glove behind it, driven by a hardware profile: the
 end effector follows the last set-point (plus a pull offset the test sets), the hand closure
@@ -32,6 +36,9 @@ from colearn_cli.worlds.hardware import (
     joint_command,
     normalise_type,
 )
+
+#: the node rosbridge_websocket.launch starts: every client's publishers and subscribers are its
+ROSBRIDGE_NODE = "/rosbridge_websocket"
 
 
 class RosbridgeServer:
@@ -148,6 +155,10 @@ class RosbridgeServer:
                 await self._refuse(ws, "advertise", m, established)
                 return
             self.advertised[topic] = m.get("type", "")
+            # rosbridge makes a rospy publisher: the master has the topic with its type now,
+            # and another client's advertise or subscribe of another type is refused
+            if m.get("type"):
+                self.established.setdefault(topic, m["type"])
             self.queue_sizes[topic] = int(m.get("queue_size", 100))
         elif op == "unadvertise":
             self.advertised.pop(topic, None)
@@ -158,6 +169,8 @@ class RosbridgeServer:
                 return
             self._subs[topic].add(ws)
             self.advertised.setdefault(topic, m.get("type", ""))
+            if m.get("type"):  # a rospy subscriber sets the type the master did not have yet
+                self.established.setdefault(topic, m["type"])
         elif op == "unsubscribe":
             self._subs[topic].discard(ws)
         elif op == "publish":
@@ -176,7 +189,9 @@ class RosbridgeServer:
             else:
                 for h in list(self.handlers.get(topic, ())):
                     h(msg)
-            await self._send(topic, msg, exclude=ws)
+            # rospy delivers to every subscriber of the topic, the bridge's own included: a
+            # client subscribed to what it publishes gets its own messages back, as from rosbridge
+            await self._send(topic, msg)
         elif op == "call_service":
             handler = self.services.get(m.get("service", ""))
             reply = {"op": "service_response", "id": m.get("id"), "service": m.get("service")}
@@ -186,13 +201,11 @@ class RosbridgeServer:
                 reply.update(values=handler(m.get("args", {})), result=True)
             await ws.send(json.dumps(reply))
 
-    async def _send(self, topic: str, msg: dict, exclude: Any = None) -> None:
+    async def _send(self, topic: str, msg: dict) -> None:
         if self.hung:
             return  # what ROS publishes meanwhile never reaches the clients
         data = json.dumps({"op": "publish", "topic": topic, "msg": msg})
         for ws in list(self._subs.get(topic, ())):
-            if ws is exclude:
-                continue
             try:
                 await ws.send(data)
             except websockets.ConnectionClosed:
@@ -201,7 +214,9 @@ class RosbridgeServer:
     def _rosapi_subscribers(self, args: dict) -> dict:
         topic = args.get("topic", "")
         nodes = [self.drivers[topic]] if topic in self.drivers else []
-        nodes += [f"/rosbridge_client_{i}" for i, _ in enumerate(self._subs.get(topic, ()))]
+        if self._subs.get(topic):
+            # every client's subscription is rosbridge's own node's, as rosapi lists it
+            nodes.append(ROSBRIDGE_NODE)
         return {"subscribers": nodes}
 
     def _rosapi_topics(self, _args: dict) -> dict:
@@ -287,9 +302,9 @@ class KinematicLab:
     again), "nan" (a NaN coordinate), "jump" (every other frame 1 m away).
     """
 
-    def __init__(
-        self, server: RosbridgeServer, hw: HardwareProfile, rate_hz: float = 100.0
-    ) -> None:
+    def __init__(self, server: Any, hw: HardwareProfile, rate_hz: float = 100.0) -> None:
+        #: how the lab's nodes talk ROS: the test server's own handlers, or a client of a bridge
+        #: (ros_lab_client.BridgeClientLink); either has publish(topic, msg, type) and on(...)
         self.server = server
         #: the driver-side check of docs/ros.md: drop a set-point whose stamp is older than this
         self.ttl_s: float | None = None
@@ -301,12 +316,7 @@ class KinematicLab:
         self.joint_mode = joint_command(hw)
         self.state_is_joints = normalise_type(hw["arm.state_type"]) in JOINT_STATE_TYPES
         self.lock = threading.Lock()
-        self.ee = np.array(hw["poses.home_position"], float)
-        self.ee_q = tuple(hw["poses.home_orientation"])
-        self.q = tuple(hw["poses.home_joints"]) if self.joint_mode else (0.0,) * 7
-        if self.joint_mode:
-            pos, rot = rosmsg.iiwa7_fk(self.q, hw["arm.tool_offset_m"])
-            self.ee, self.ee_q = pos, rosmsg.matrix_to_quat(rot)
+        self._home()
         self.last_command_t = 0.0
         self.pull = np.zeros(3)  # the human's pull displaces the compliant arm from its set-point
         self.pull_goal = np.zeros(3)
@@ -329,6 +339,15 @@ class KinematicLab:
         server.on(hw["hand.command_topic"], self._on_hand_command, hw["hand.command_type"])
         self._thread = threading.Thread(target=self._run, name="test-kinematic-lab", daemon=True)
         self._thread.start()
+
+    def _home(self) -> None:
+        hw = self.hw
+        self.ee = np.array(hw["poses.home_position"], float)
+        self.ee_q = tuple(hw["poses.home_orientation"])
+        self.q = tuple(hw["poses.home_joints"]) if self.joint_mode else (0.0,) * 7
+        if self.joint_mode:
+            pos, rot = rosmsg.iiwa7_fk(self.q, hw["arm.tool_offset_m"])
+            self.ee, self.ee_q = pos, rosmsg.matrix_to_quat(rot)
 
     # ---------------------------------------------------------- commands in
     def _on_arm_command(self, msg: dict) -> None:
@@ -367,6 +386,21 @@ class KinematicLab:
             target = float(point["positions"][0])
             self.closure_rate = max(abs(target - self.closure) / max(seconds, 1e-3), 1e-3)
             self.closure_target = target
+
+    def restore(self) -> None:
+        """Every fault switched off, the driver obeying, the arm at home, the hand closed, the
+        person's hand back at rest (for a lab that serves one test after another)."""
+        with self.lock:
+            self._home()
+            self.closure = self.closure_target = 1.0
+            self.glove_mode = "ok"
+            self.arm_silent = self.hand_silent = self.arm_nan = False
+            self.ignore_commands = False
+            self.ttl_s = None
+            self.pull = np.zeros(3)
+            self.pull_goal = np.zeros(3)
+            self.force_n = 0.0
+        self.set_glove_base((0.2, 0.6, 0.3), palm_up=False, jump=True, wait=False)
 
     # ---------------------------------------------------------- what the test sees
     def set_glove_base(
@@ -550,7 +584,12 @@ QUICK = {
 
 
 class Lab:
-    """A test bridge, the kinematic laboratory behind it and a RosWorld connected through roslibpy."""
+    """A test bridge, the kinematic laboratory behind it and a RosWorld connected through roslibpy.
+
+    `as_client`: the laboratory is a rosbridge client of the bridge (its driver, hand and
+    glove publish and subscribe through it), not the server's own handlers. `bridge`: a real
+    rosbridge at (host, port) instead of a test server (the laboratory is then its client).
+    `namespace`: every topic under that prefix (ros_lab_client.namespaced)."""
 
     def __init__(
         self,
@@ -559,23 +598,30 @@ class Lab:
         updates: dict | None = None,
         human: Any = None,
         protocol_overrides: dict | None = None,
+        *,
+        as_client: bool = False,
+        bridge: tuple[str, int] | None = None,
+        namespace: str = "",
         **world_kw: Any,
     ) -> None:
         from colearn_cli.core.protocol import load_protocol
         from colearn_cli.worlds.hardware import default_profile
         from colearn_cli.worlds.ros import RosWorld
+        from tests.worlds.ros_lab_client import BridgeClientLink, namespaced
 
-        self.server = RosbridgeServer()
+        #: the test server (None on a real bridge)
+        self.server: Any = RosbridgeServer() if bridge is None else None
+        host, port = bridge if bridge is not None else ("127.0.0.1", self.server.port)
         base = profile if profile is not None else default_profile()
         self.hw = base.with_values(
-            {
-                **QUICK,
-                **(updates or {}),
-                "bridge.host": "127.0.0.1",
-                "bridge.port": self.server.port,
-            }
+            {**QUICK, **(updates or {}), "bridge.host": host, "bridge.port": port}
         )
-        self.robot = KinematicLab(self.server, self.hw)
+        if namespace:
+            self.hw = namespaced(self.hw, namespace)
+        self.link: Any = (
+            BridgeClientLink(host, port) if (as_client or bridge is not None) else self.server
+        )
+        self.robot = KinematicLab(self.link, self.hw)
         # the hand starts out of the workspace, palm down, beside the participant
         self.robot.set_glove_base((0.2, 0.6, 0.3), palm_up=False, jump=True, wait=False)
         self.protocol = load_protocol("thesis").with_overrides(protocol_overrides or {})
@@ -591,7 +637,10 @@ class Lab:
         if self.world is not None:
             self.world.close()
         self.robot.close()
-        self.server.close()
+        if self.link is not self.server:
+            self.link.close()
+        if self.server is not None:
+            self.server.close()
 
 
 class LabPerson:

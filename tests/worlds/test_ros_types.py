@@ -1,6 +1,7 @@
 """Types checked, not assumed (issue 16, findings 5-7): a profile topic of the wrong type is
 refused by rosbridge (its status message, as rosbridge words it) and by the world's rosapi check,
-with one line; an arm that does not follow its set-points is a fault, never an arrival."""
+with one line; an arm that does not follow its set-points is a fault, never an arrival. (The
+refused advertise is in test_ros_bridges.py, which runs it against a real rosbridge too.)"""
 
 from __future__ import annotations
 
@@ -33,25 +34,6 @@ def lab_for():
 def _world(lab: Lab, **updates) -> RosWorld:
     lab.world = RosWorld(lab.protocol, lab.hw.with_values(updates), wait_first_s=1.0)
     return lab.world
-
-
-def test_a_command_type_rosbridge_refuses_stops_the_run_with_its_words(lab_for):
-    """Finding 6: the driver subscribes geometry_msgs/PoseStamped, the profile says
-    iiwa_msgs/CartesianPose. rosbridge refuses the advertise (status message); the world says
-    so in one line at the next call and commands nothing."""
-    lab = lab_for()
-    w = _world(lab, **{"arm.driver": "other", "arm.command_type": "iiwa_msgs/CartesianPose"})
-    deadline = time.monotonic() + 5
-    while w.stops.refused is None and time.monotonic() < deadline:
-        time.sleep(0.01)
-    assert w.stops.refused is not None
-    assert "Tried to register topic /iiwa/command/CartesianPose" in w.stops.refused
-    assert lab.server.log  # rosbridge's log has it too
-    with pytest.raises(WorldError) as info:
-        w.reset()
-    assert "\n" not in info.value.cause and "arm command" in info.value.cause
-    assert not [k for _, k, _ in w.commands if k == "setpoint"]
-    assert not lab.server.messages(lab.hw["arm.command_topic"])
 
 
 def test_the_world_compares_its_types_with_rosapi_before_it_moves(lab_for):

@@ -2,6 +2,8 @@
 
 The 300 + 50 ms contract is checked on the monotonic timestamps the world itself records
 (when the last trustworthy message came, when the stop went out), not on the test's clock.
+A silent tracker and the arm state's loss during a motion are in test_ros_bridges.py (run
+against a real rosbridge too), with the helpers below.
 """
 
 from __future__ import annotations
@@ -118,14 +120,6 @@ def _assert_stopped_in_time(lab: Lab) -> None:
     assert "setpoint" not in later
 
 
-def test_the_tracker_stopping_stops_the_arm_and_aborts(lab):
-    _moving(lab)
-    lab.robot.glove_mode = "silent"
-    err = _expect_abort(lab, "tracking: quiet")
-    assert "watchdog" in err.cause
-    _assert_stopped_in_time(lab)
-
-
 def test_a_tracker_that_hangs_and_recovers_stays_stopped(lab):
     _moving(lab)
     lab.robot.glove_mode = "silent"  # the tracker hangs ...
@@ -213,25 +207,6 @@ def test_the_hold_is_the_last_commanded_set_point(lab):
     assert not np.allclose(
         [hold["pose"]["position"][k] for k in "xyz"], lab.hw["poses.handover_position"], atol=1e-3
     )
-
-
-def test_losing_the_arm_state_pauses_the_set_points_and_never_moves_the_arm_back(lab):
-    """Issue 16, finding 2: the arm state goes quiet during go_to_human. No set-point goes out
-    once it is stale (pause_after_s), and the hold is the last commanded set-point, so the arm
-    (which kept following the commands) is never sent back to the 300 ms old measured pose."""
-    _moving(lab)
-    lab.world.advance(lambda s: False, timeout=0.2)  # well under way
-    t_silent = lab.world.clock()
-    n_before = len(lab.robot.accepted)
-    lab.robot.arm_silent = True
-    _expect_abort(lab, "robot state: quiet")
-    time.sleep(0.1)
-    after = [k for t, k, _ in _setpoints(lab, since=t_silent)]
-    pause, rate = lab.hw["watchdog.pause_after_s"], lab.hw["arm.command_rate_hz"]
-    assert after.count("setpoint") <= pause * rate + 2  # not the 15 of the whole quiet limit
-    progress = _progress(lab, [p for _, p in lab.robot.accepted[n_before - 1 :]])
-    assert all(b >= a - 1e-9 for a, b in zip(progress, progress[1:])), progress
-    assert lab.world.paused_ticks > 0
 
 
 def test_a_hung_bridge_replays_no_motion_after_the_stop(lab):

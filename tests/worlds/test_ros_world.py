@@ -1,4 +1,6 @@
-"""The real robot world through real roslibpy messages, against the test rosbridge and a kinematic lab."""
+"""The real robot world through real roslibpy messages, against the test rosbridge and a kinematic lab.
+
+The S1 sequence of issue 16 (a hand lingering at the open hand) is in test_ros_bridges.py."""
 
 from __future__ import annotations
 
@@ -358,38 +360,6 @@ def test_iiwa_stack_joint_position_commands_work_too():
         assert set(msg["position"]) == {f"a{i}" for i in range(1, 8)}
     finally:
         lab.close()
-
-
-def _hand_over_with_open_full(lab):
-    """An S1 handover: the robot serves, the hand is at the object, the robot opens fully."""
-    w = lab.world
-    w.start("go_to_human")
-    w.advance(done, timeout=10)
-    w.start("serve")
-    w.advance(done, timeout=10)
-    lab.robot.glove_at_robot_hand(palm_up=True)
-    w.start("open_full")
-    sig = w.advance(lambda s: sg.is_success(detect(s, w.rules)), timeout=5)
-    assert sg.is_success(detect(sig, w.rules))
-
-
-def test_a_hand_lingering_at_the_open_hand_during_the_move_home_does_not_mark_the_next_episode(
-    lab,
-):
-    """Issue 16, finding 1: after an open_full success the human's hand stays where the object
-    was handed over while the robot goes home with its hand still reading open. Nothing seen
-    during that reset may mark the new episode: it starts with the robot holding the object."""
-    w = lab.world
-    w.reset()
-    _hand_over_with_open_full(lab)
-    sig = w.reset()  # the glove stays at the hand-over point; the hand still reads open at first
-    det = detect(sig, w.rules)
-    assert not sg.is_success(det)
-    assert det.object_state == sg.HELD_BY_ROBOT
-    sig = w.advance(lambda s: False, timeout=0.2)  # and it stays that way
-    assert detect(sig, w.rules).object_state == sg.HELD_BY_ROBOT
-    # the next handover is judged on its own
-    _hand_over_with_open_full(lab)
 
 
 def test_no_set_point_is_lost_at_the_bridges_publisher_queue():
