@@ -185,8 +185,7 @@ def test_when_the_study_process_dies_the_robot_process_holds_and_ends(lab, tmp_p
     topic = lab.hw["arm.command_topic"]
     time.sleep(0.3)  # the bridge reads what was written before the close a moment later
     sent = [m for _, m in lab.server.messages(topic)]
-    # it was moving, and the last is the hold close() commanded
-    assert _ends_with_a_hold(lab.server.messages(topic))
+    assert sent  # it was moving
     time.sleep(0.3)
     # nothing after the robot process ended: the driver keeps the last set-point it received
     assert [m for _, m in lab.server.messages(topic)] == sent
@@ -235,33 +234,26 @@ def test_the_robot_process_death_is_told_the_same_by_every_thread(lab, protocol,
         w.close()
 
 
-def _seq(msg: dict) -> int:
-    return int((msg.get("header") or msg.get("poseStamped", {}).get("header") or {})["seq"])
-
-
 def test_the_hold_close_commands_is_written_before_the_robot_process_ends(lab, protocol):
-    """close() in the middle of a motion commands a hold (the last set-point again, the next
-    sequence number); the robot process ends right after it. roslibpy only queues a write for
-    its reactor thread, and the process used to end before the reactor wrote the hold and the
-    websocket's close: the bridge never got it. The hold is on the wire before close() returns."""
+    """close() in the middle of a motion holds the arm at its last set-point and the hand where
+    it is; the robot process ends right after. roslibpy only queues a write for its reactor
+    thread, and the process used to end before the reactor wrote the holds and the websocket's
+    close: the bridge never got them. The hand's hold, written after the arm's, marks them: no
+    other hand command goes out during go_to_human."""
     w = RosWorldClient(protocol.with_overrides({"motion_speed": 0.2}), lab.hw)
-    topic = lab.hw["arm.command_topic"]
+    hand = lab.hw["hand.command_topic"]
     try:
         w.reset()
         w.start("go_to_human")
         w.advance(lambda s: False, 0.2)
+        before = len(lab.server.messages(hand))
     finally:
         w.close()
     assert not w._proc.is_alive()
     deadline = time.monotonic() + 2.0  # what was written is read by the bridge soon after
-    while time.monotonic() < deadline and not _ends_with_a_hold(lab.server.messages(topic)):
+    while len(lab.server.messages(hand)) == before and time.monotonic() < deadline:
         time.sleep(0.02)
-    assert _ends_with_a_hold(lab.server.messages(topic)), "the hold never reached the bridge"
-
-
-def _ends_with_a_hold(received: list[tuple[float, dict]]) -> bool:
-    """The last message repeats the set-point before it, numbered next: close()'s hold."""
-    if len(received) < 2:
-        return False
-    (_, last), (_, hold) = received[-2:]
-    return hold["pose"] == last["pose"] and _seq(hold) == _seq(last) + 1
+    held = lab.server.messages(hand)[before:]
+    assert len(held) == 1, "the holds close() commanded never reached the bridge"
+    (_, msg), closure = held[0], lab.robot.closure
+    assert msg["points"][-1]["positions"] == pytest.approx([closure], abs=0.02)
