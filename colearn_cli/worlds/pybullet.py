@@ -45,7 +45,7 @@ from colearn_cli.core.signals import (
     Workspace,
 )
 from colearn_cli.worlds.base import Until, World
-from colearn_cli.worlds.pybullet_hand import HumanPuppet
+from colearn_cli.worlds.pybullet_hand import HumanPuppet, object_falls
 from colearn_cli.worlds.pybullet_import import import_pybullet, pybullet_data_path
 from colearn_cli.worlds.pybullet_kinematics import (  # noqa: F401  (the world's public names)
     HANDOVER_TCP,
@@ -166,8 +166,10 @@ class PyBulletWorld(World):
         self._idle_until = 0  # the control tick at which the robot is home after a reset
         self._sig: Signals | None = None
         self.motions = Motions(self.scene, protocol, self.rules)
-        self.losses = HandLosses(self.scene, self.motions, self.rng)
         self.hand = HumanPuppet(self)
+        self.losses = HandLosses(
+            self.scene, self.motions, self.rng, lambda let_go: object_falls(self, let_go)
+        )
 
     def invalidate(self) -> None:
         self._sig = None  # something changed: the next signals() reads the scene afresh

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from colearn_cli.core.humans import HumanModel, Intent, Perception
+from colearn_cli.core.humans import AT_HUMAN, HumanModel, Intent, Perception
 from colearn_cli.core.signals import BUTTON, RUNNING, Signals, detect
 from colearn_cli.worlds.pybullet_kinematics import HANDOVER_TCP
 from colearn_cli.worlds.pybullet_scene import (
@@ -25,7 +25,6 @@ from colearn_cli.worlds.pybullet_scene import (
     HUMAN_HALF,
     HUMAN_SPEED,
     HUMAN_TURN,
-    MISS_M,
     OBJECT_HALF,
     PULL_M,
     SIDE_GAP,
@@ -65,6 +64,27 @@ def touchable(scene: Scene, yes: bool) -> None:
     )
 
 
+def object_falls(world: PyBulletWorld, let_go: bool) -> None:
+    """The object has left the robot's hand with nobody holding it (`let_go`: the robot opened
+    fully; else it slipped from a partly open hand). As in the event world, a palm held up
+    beneath it, not reaching to grasp, catches it if the model's `catches` says so; otherwise it
+    falls past the hand to the floor."""
+    hand, intent = world.hand, world.hand.intent
+    det = detect(world.signals(), world.rules)
+    beneath = (
+        hand.stage == RUNNING
+        and intent.hand_in_ws
+        and det.hand_in_ws
+        and det.palm_up
+        and not intent.grasp
+        and world.motions.loc == AT_HUMAN
+    )
+    world.invalidate()  # read mid-tick: the tick's own signals are read afresh after it
+    if not (beneath and world.human.catches(world.rng, let_go)):
+        hand.missed = True
+        touchable(world.scene, False)
+
+
 class HumanPuppet:
     """The human hand and the secondary task of one simulated participant."""
 
@@ -75,16 +95,16 @@ class HumanPuppet:
         self.reset()
 
     def reset(self) -> None:
-        if getattr(self, "fumbled", False):  # the hand and the object collide again
-            touchable(self.scene, True)
+        if getattr(self, "fumbled", False) or getattr(self, "missed", False):
+            touchable(self.scene, True)  # the hand and the object collide again
         self.intent = Intent(hand_in_ws=False, hold_button=True)
         self.hand_cmd: tuple[float, float, float] = self.scene.rest
         self.hand_roll = math.pi
         self.grip_anchor: tuple[float, float, float] | None = None
-        self.catch_offset = 0.0
         self.shared = False  # the person grasped the object while the robot held it
         self.received = False  # then it became the person's alone this episode
         self.fumbled = False  # and slipped from their fingers: they do not grasp again
+        self.missed = False  # a falling object the person did not catch falls past the hand
         self.stage = BUTTON
         self.t0 = math.inf
         self.tick0 = 0  # the control tick at which the episode clock started
@@ -107,12 +127,6 @@ class HumanPuppet:
             0.80 + w.rng.uniform(-0.04, 0.04),
         )
         self.spot = clamp(spot, tuple(a + 0.05 for a in lo), tuple(b - 0.05 for b in hi))
-        # a palm held up beneath the object fumbles the catch with the human's 1 - catch_skill (as
-        # the event world samples a catch): as the robot opens fully, the hand drifts off to one
-        # side, where the falling object misses it
-        skill = float(getattr(w.human, "catch_skill", 0.9))
-        miss = w.rng.random() >= skill
-        self.catch_offset = (MISS_M if w.rng.random() < 0.5 else -MISS_M) if miss else 0.0
         self.release_at = button_released_at(
             w.human, w.human_rng, t + idle_s, w.protocol.hold_seconds
         )
@@ -142,12 +156,7 @@ class HumanPuppet:
             target = (rx + reach_x + (0.002 if level else SIDE_GAP), ry, rz)
         elif hand_in and motions.arrived:  # the arm is there, still
             tx, ty, tz = motions.handover or HANDOVER_TCP
-            fumble = self.catch_offset if motions.closure_target == 0.0 else 0.0
-            target = (
-                (tx, ty + fumble, tz - CATCH_BELOW)
-                if palm_up
-                else (tx + reach_x + SIDE_GAP, ty, tz)
-            )
+            target = (tx, ty, tz - CATCH_BELOW) if palm_up else (tx + reach_x + SIDE_GAP, ty, tz)
         elif hand_in:
             target = self.spot
         else:

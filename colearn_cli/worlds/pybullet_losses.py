@@ -14,6 +14,7 @@ from the instant the opening motion completes, as the event world schedules them
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -37,8 +38,17 @@ def collides(scene: Scene, a: int, b: int, yes: bool) -> None:
 class HandLosses:
     """The slip of a partly open hand palm down, the roll-off of an object on the open palm."""
 
-    def __init__(self, scene: Scene, motions: Motions, rng: np.random.Generator) -> None:
+    def __init__(
+        self,
+        scene: Scene,
+        motions: Motions,
+        rng: np.random.Generator,
+        on_fall: Callable[[bool], None],
+    ) -> None:
         self.scene, self.motions, self.rng = scene, motions, rng
+        #: told whenever the object leaves the robot's hand with nobody holding it, to fall
+        #: (True: the robot opened fully; False: it slipped from a partly open hand)
+        self.on_fall = on_fall
         self.rolled = False
         self.reset()
 
@@ -48,6 +58,7 @@ class HandLosses:
         self.slip_at = math.inf
         self.roll_at = math.inf
         self.rolled = False
+        self.gripped = self.scene.grip is not None
 
     def stop(self) -> None:
         """After a stop nothing is scheduled any more (the event world clears its queue)."""
@@ -86,3 +97,11 @@ class HandLosses:
                 # the floor (as the event world's roll-off)
                 collides(scene, scene.robot_hand, scene.object, False)
                 self.rolled = True
+                self.on_fall(True)
+        gripped, self.gripped = self.gripped, scene.grip is not None
+        if gripped and scene.grip is None and alone:
+            # the hand let go of the object nobody else holds: it falls, unless it lies on the
+            # open palm (serve, at the human), where it may roll off later
+            served = motions.orient == "serve" and motions.loc == AT_HUMAN
+            if not (served and self._on_palm()):
+                self.on_fall(motions.closure_target == 0.0)

@@ -46,7 +46,6 @@ HUMAN_TURN: Final = 2.0 * math.pi  # rad/s: the palm turns over in 0.5 s
 PULL_M: Final = 0.15  # m, a pull draws the grasping hand this far away from the robot
 CATCH_BELOW: Final = 0.14  # m, a palm held up waits this far beneath the object
 SIDE_GAP: Final = 0.025  # m, a palm held down waits this far beside the object
-MISS_M: Final = 0.12  # m, a misplaced palm-up hand is this far to the side: the object misses it
 
 # -- poses, robot base frame (the world frame; the floor is z = 0) ------------------------------
 HOME_TCP: Final = (0.35, -0.25, 0.75)

@@ -144,3 +144,28 @@ def test_a_pulled_object_slides_out_once_the_hand_is_partly_open(world):
     opening = next(s for s in res.steps if s.action == "open_partial")
     assert opening.state == "pulled_closed" and opening.next_state == "pulled_partly_open"
     assert res.steps[-1].action == "wait"
+
+
+class Permission(Catcher):
+    """Holds a palm up beneath the object but catches only what the robot lets go (team A:
+    never takes the object without its permission)."""
+
+    name = "permission"
+
+    def catches(self, rng: np.random.Generator, let_go: bool) -> bool:
+        return let_go
+
+
+@pytest.mark.parametrize("world", WORLDS)
+def test_an_object_slipping_from_a_half_open_hand_is_let_fall_by_who_waits_for_permission(world):
+    # the human's own `catches` decides, in PyBullet as in the event world (PyBullet used to
+    # let geometry catch whatever fell onto the palm, so team A's profile saw S3)
+    res = play(
+        world,
+        Permission(),
+        policy(approach="drop", transfer="open_partial", transfer_after={"partly_open": "wait"}),
+        seed=5,
+    )
+    assert (res.outcome, res.end_cause, res.liability) == ("failure", "dropped", "robot")
+    res = play(world, Permission(), policy(approach="drop", transfer="open_full"), seed=5)
+    assert res.outcome == "success" and res.strategy == "S1", res.end_cause
