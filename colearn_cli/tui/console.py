@@ -118,6 +118,9 @@ class ConsoleApp(ConsoleKeys):
         first = min(run.start_set, p.sets)  # a run resumed after its last set: that set
         self.now = cs.ConsoleState(q=run.agent.q.copy(), epsilon=run.agent.epsilon, set_index=first)
         self._watchdog_shown: str | None = None
+        #: the episode the last run left cut off (stored as aborted): the prompt line says so,
+        #: where a notification would cover the log and the footer
+        self._recovered: int | None = run.recovered
         self._keys_for: tuple[Any, ...] = ()
         self.zero_shown_at: float | None = None  # when the set clock first showed 00:00 (bench)
         #: (what, seconds from the study thread's event to the first screen refresh showing it)
@@ -148,12 +151,6 @@ class ConsoleApp(ConsoleKeys):
         self.link = StudyLink(self, self.live, self.latencies)
         for r in self.live.ops.episodes_with_overrides(self.live.pid):
             self._add_row({**r, "steps": r["n_steps"]})  # a resumed run shows its history
-        if self.live.recovered is not None:
-            self.notify(
-                f"episode {self.live.recovered} was cut off when the last run ended; it is stored as aborted",
-                title="resumed",
-                timeout=15,
-            )
         self._draw_all()
         self.set_interval(self.tick_s, self._tick)
         self.run_worker(self.link.run_study, thread=True, exclusive=True, name="study")
@@ -250,6 +247,8 @@ class ConsoleApp(ConsoleKeys):
 
     def _draw_prompt(self) -> None:
         run = self.live
+        if run.state != WAITING:
+            self._recovered = None  # said until the experimenter first starts the set
         text, style = prompt_text(
             self.now,
             run.state,
@@ -257,6 +256,7 @@ class ConsoleApp(ConsoleKeys):
             in_episode=run.in_episode,
             watchdog_cause=run.watchdog_cause,
             keys=getattr(run.human, "keys", None),
+            recovered=self._recovered,
         )
         self.query_one(PromptLine).show(text, style)
 

@@ -96,7 +96,9 @@ async def test_abort_keeps_the_episode_as_aborted_and_learns_nothing(
 async def test_pause_waits_for_the_episode_then_stops_the_set_clock_and_is_logged(
     tmp_path: Path, closing
 ) -> None:
-    run = live_run(tmp_path, speed=1)  # a 30 s set in real time: the keys land inside it
+    # at 4x real time the 30 s set lasts 7.5 s and an episode at most 5 s: the pause lands
+    # inside the first episode and waits for its end, well before the set's
+    run = live_run(tmp_path, speed=4)
     closing(run)
     app = make_console(run)
     async with app.run_test(size=SIZE) as pilot:
@@ -410,3 +412,42 @@ async def test_resumed_after_the_last_questionnaire_the_clock_shows_the_last_set
         label = str(app.query_one("#setclock-label", Static).render())
         digits = app.query_one("#setclock", Digits).value
     assert (label, digits) == ("Set 2 of 2 · left", "00:00")
+
+
+async def test_a_resumed_console_says_which_episode_was_cut_off_and_covers_nothing(
+    tmp_path: Path, closing
+) -> None:
+    from colearn_cli.live.runner import RunOptions, open_run
+    from tests.conftest import enrol_on
+
+    class Crash(Exception):
+        pass
+
+    db = enrol_on(tmp_path, PID, name="console", seed=7)
+    run = open_run(RunOptions(PID, db=db, human="puller", speed=None, autostart=True))
+
+    def crash_at_episode_3(kind: str, payload: dict) -> None:
+        if kind == "episode_begin" and payload["episode"] == 3:
+            raise Crash()  # what kill -9 leaves: episode 3 marked as begun, never stored
+
+    run.listener = crash_at_episode_3
+    with pytest.raises(Crash):
+        run.run()
+    run.close()
+    again = open_run(RunOptions(PID, db=db, resume=True, given=frozenset()))
+    closing(again)
+    assert again.recovered == 3
+    app = make_console(again)
+    async with app.run_test(size=(100, 30)) as pilot:
+        await until(
+            pilot, lambda: again.state == WAITING and any(r["episode"] == 3 for r in app.rows)
+        )
+        await pilot.pause(0.1)
+        prompt = str(app.query_one("#prompt").render())
+        assert "Set 1 of 2 is ready" in prompt and "episode 3, cut off" in prompt, prompt
+        # nothing laid over the console: its log, the way to the P plot and the footer show
+        assert not app._notifications, [n.message for n in app._notifications]
+        await pilot.press("space")
+        await until(pilot, lambda: again.state != WAITING)
+        await pilot.pause(0.1)
+        assert "cut off" not in str(app.query_one("#prompt").render())  # said until the start

@@ -54,16 +54,9 @@ async def first_set(pilot) -> None:  # noqa: ANN001
     await pilot.pause(0.2)
 
 
-@pytest.mark.parametrize("size", SIZES, ids=lambda s: f"{s[0]}x{s[1]}")
-async def test_nothing_is_cut_at_this_size(tmp_path: Path, size: tuple[int, int]) -> None:
-    run = live_run(tmp_path, human="taker", seed=11)
-    app = make_console(run)
-    try:
-        async with app.run_test(size=size) as pilot:
-            await first_set(pilot)
-            lines = screen_text(app)
-    finally:
-        run.close()
+def cut_at_this_size(lines: list[str]) -> None:
+    """Nothing cut: the set clock's three rows of digits, every Q column, every log column,
+    the P plot or the way to it, the set clock and the prompt line."""
     text = "\n".join(lines)
     label = next(i for i, line in enumerate(lines) if "of 2 · left" in line)
     digits = [line[1:22] for line in lines[label + 1 : label + 4]]  # the three rows of Digits
@@ -80,8 +73,18 @@ async def test_nothing_is_cut_at_this_size(tmp_path: Path, size: tuple[int, int]
 
 @pytest.mark.parametrize("size", SIZES, ids=lambda s: f"{s[0]}x{s[1]}")
 def test_console_snapshot_at_this_size(snap_compare, tmp_path: Path, size) -> None:  # noqa: ANN001
+    # one run of the seeded first set serves both checks (it is the same run either way): the
+    # screen as it stands when the snapshot is taken is checked for anything cut, then compared
     run = live_run(tmp_path, human="taker", seed=11)
+    lines: list[str] = []
+
+    async def first_set_then_read(pilot) -> None:  # noqa: ANN001
+        await first_set(pilot)
+        lines.extend(screen_text(pilot.app))
+
     try:
-        assert snap_compare(make_console(run), terminal_size=size, run_before=first_set)
+        same = snap_compare(make_console(run), terminal_size=size, run_before=first_set_then_read)
     finally:
         run.close()
+    cut_at_this_size(lines)
+    assert same

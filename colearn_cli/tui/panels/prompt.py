@@ -81,8 +81,10 @@ def prompt_text(
     in_episode: bool,
     watchdog_cause: str | None = None,
     keys: Any = None,
+    recovered: int | None = None,
 ) -> tuple[str, str]:
-    """(text, style) of the prompt line."""
+    """(text, style) of the prompt line. `recovered`: the episode a resumed run found cut off
+    (stored as aborted), said while the run waits for its first start."""
     who, n = situation.who, st.episode
     if st.ended:
         if st.finished:
@@ -117,8 +119,13 @@ def prompt_text(
         )
     if run_state == WAITING:
         then = " Then follow this line: it says what to press." if who == KEYBOARD else ""
+        cut = (
+            ""
+            if recovered is None
+            else f" Resumed: episode {recovered}, cut off when the last run ended, is stored as aborted."
+        )
         return (
-            f"Set {st.set_index} of {situation.sets} is ready. Experimenter: space starts it.{then}",
+            f"Set {st.set_index} of {situation.sets} is ready. Experimenter: space starts it.{then}{cut}",
             "bold yellow",
         )
     if run_state == PAUSED:
