@@ -331,8 +331,10 @@ class QuestionnaireScreen(Screen[Answers | None]):
         # move on to the next unanswered statement, or the review when none is left
         following = [i for i in range(index + 1, self.n_items) if self.answers[i] is None]
         earlier = [i for i in range(self.n_items) if self.answers[i] is None]
-        self.current = following[0] if following else (earlier[0] if earlier else self.n_items)
-        self._refresh()
+        now = following[0] if following else (earlier[0] if earlier else self.n_items)
+        if now == self.current:
+            self._refresh()  # the same statement, a new answer: watch_current does not draw
+        self.current = now
 
     # --- actions ---------------------------------------------------------------------------
 

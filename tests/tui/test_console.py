@@ -248,9 +248,10 @@ async def test_f_shows_the_participants_figures_and_escape_returns(tmp_path: Pat
         await until(pilot, lambda: len(app.screen_stack) == 1)
 
 
-async def test_after_the_last_set_the_interview_follows_and_the_participant_is_finished(
+async def test_after_the_last_set_the_interview_follows_q_is_a_letter_there_and_it_finishes(
     tmp_path: Path, closing
 ) -> None:
+    # one run through both sets serves the interview's quitting rule and its finishing
     from colearn_cli.store import questionnaire as qs
     from colearn_cli.tui.interview import InterviewScreen
 
@@ -264,6 +265,14 @@ async def test_after_the_last_set_the_interview_follows_and_the_participant_is_f
             await until(pilot, lambda: isinstance(app.screen, QuestionnaireScreen))
             assert app.screen.set_no == set_no
             await pilot.press(*"444444444444444", "enter")
+        await until(pilot, lambda: isinstance(app.screen, InterviewScreen))
+        await pilot.pause(0.2)
+        assert app.check_action("quit_run", ()) is False  # not offered: q types a q
+        await pilot.press("q")
+        assert not isinstance(app.screen, ConfirmQuit)
+        await pilot.press("ctrl+q")
+        await until(pilot, lambda: isinstance(app.screen, ConfirmQuit))
+        await pilot.press("n")
         await until(pilot, lambda: isinstance(app.screen, InterviewScreen))
         await pilot.press(*"ok")
         await pilot.press("ctrl+d")
@@ -338,29 +347,6 @@ async def test_q_asks_on_the_questionnaire_and_quitting_there_leaves_it_due(
         await pilot.press("y")
         await until(pilot, lambda: app.ended)
     assert run.questionnaire_due(1)  # --resume opens it first
-
-
-async def test_in_the_interview_q_is_a_letter_and_ctrl_q_asks(tmp_path: Path, closing) -> None:
-    from colearn_cli.tui.interview import InterviewScreen
-
-    run = live_run(tmp_path)
-    closing(run)
-    app = make_console(run)
-    async with app.run_test(size=SIZE) as pilot:
-        for _ in (1, 2):
-            await until(pilot, lambda: run.state == WAITING and len(app.screen_stack) == 1)
-            await pilot.press("space")
-            await until(pilot, lambda: isinstance(app.screen, QuestionnaireScreen))
-            await pilot.press(*"444444444444444", "enter")
-        await until(pilot, lambda: isinstance(app.screen, InterviewScreen))
-        await pilot.pause(0.2)
-        assert app.check_action("quit_run", ()) is False  # not offered: q types a q
-        await pilot.press("q")
-        assert not isinstance(app.screen, ConfirmQuit)
-        await pilot.press("ctrl+q")
-        await until(pilot, lambda: isinstance(app.screen, ConfirmQuit))
-        await pilot.press("n")
-        await until(pilot, lambda: isinstance(app.screen, InterviewScreen))
 
 
 async def test_a_last_clock_tick_after_the_screens_are_gone_does_nothing(
