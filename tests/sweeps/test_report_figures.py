@@ -56,9 +56,8 @@ def _sweep() -> SweepRuns:
     return SweepRuns("test", ["a", "b"], ["puller", "switcher"], "b", len(runs), runs)
 
 
-@pytest.fixture
-def drawn(monkeypatch: pytest.MonkeyPatch) -> dict[str, matplotlib.figure.Figure]:
-    """The figures write_report saves, by file name, to look at their artists."""
+def _keeping_figures(monkeypatch: pytest.MonkeyPatch) -> dict[str, matplotlib.figure.Figure]:
+    """The figures write_report saves from now on, by file name, to look at their artists."""
     figures: dict[str, matplotlib.figure.Figure] = {}
     save = matplotlib.figure.Figure.savefig
 
@@ -68,6 +67,21 @@ def drawn(monkeypatch: pytest.MonkeyPatch) -> dict[str, matplotlib.figure.Figure
 
     monkeypatch.setattr(matplotlib.figure.Figure, "savefig", keep)
     return figures
+
+
+@pytest.fixture
+def drawn(monkeypatch: pytest.MonkeyPatch) -> dict[str, matplotlib.figure.Figure]:
+    return _keeping_figures(monkeypatch)
+
+
+@pytest.fixture(scope="module")
+def reported(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict[str, Any], Any]:
+    """(figures by name, files) of one write_report of _sweep(): the tests that read the same
+    report share it (a figure a measure takes seconds to draw)."""
+    with pytest.MonkeyPatch.context() as monkeypatch:
+        figures = _keeping_figures(monkeypatch)
+        _, _, files = write_report(_sweep(), tmp_path_factory.mktemp("sweep-report"))
+    return figures, files
 
 
 def _whisker_ys(fig: matplotlib.figure.Figure) -> list[float]:
@@ -93,11 +107,11 @@ def _footnote(fig: matplotlib.figure.Figure) -> str:
     return " ".join(" ".join(t.get_text() for t in fig.texts).split())  # unwrapped
 
 
-def test_percentage_and_share_whiskers_stop_at_their_range(tmp_path: Path, drawn) -> None:
+def test_percentage_and_share_whiskers_stop_at_their_range(reported) -> None:
     summary = {(s.variant, s.profile, s.measure): s for s in summarize(_sweep())}
     assert summary[("a", "puller", "final_performance")].ci_hi > 100  # what is to be clipped
     assert summary[("a", "puller", "robot_liability_share")].ci_lo < 0
-    write_report(_sweep(), tmp_path)
+    drawn, _ = reported
     perf = _whisker_ys(drawn["final_performance"])
     assert perf and max(perf) == pytest.approx(100.0) and min(perf) >= 0.0
     share = _whisker_ys(drawn["robot_liability_share"])
@@ -113,8 +127,8 @@ def test_percentage_and_share_whiskers_stop_at_their_range(tmp_path: Path, drawn
     assert "[0, 1]" in _footnote(drawn["robot_liability_share"])
 
 
-def test_the_stored_interval_is_not_clipped(tmp_path: Path, drawn) -> None:
-    _, _, files = write_report(_sweep(), tmp_path)
+def test_the_stored_interval_is_not_clipped(reported) -> None:
+    _, files = reported
     rows = {
         (r["variant"], r["profile"], r["measure"]): r
         for r in csv.DictReader(files.summary_csv.open())

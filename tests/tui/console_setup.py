@@ -7,15 +7,23 @@ from collections.abc import Callable
 from pathlib import Path
 
 from colearn_cli.live.runner import LiveRun, RunOptions, open_run
-from tests.conftest import enrol_on
+from tests.conftest import TINY, enrol_on
 
 PID = "P-TE57"
 
+#: TINY with a half-second button hold: a real-time test reaches the running episode 2.5 s sooner
+QUICK_HOLD = TINY + "[task]\nhold_seconds = 0.5\n"
+
 
 def live_run(
-    tmp_path: Path, *, human: str = "puller", speed: float | None = None, seed: int = 7
+    tmp_path: Path,
+    *,
+    human: str = "puller",
+    speed: float | None = None,
+    seed: int = 7,
+    protocol: str = TINY,
 ) -> LiveRun:
-    db = enrol_on(tmp_path, PID, name="console", seed=seed)
+    db = enrol_on(tmp_path, PID, name="console", seed=seed, protocol=protocol)
     return open_run(RunOptions(PID, db=db, human=human, speed=speed))
 
 

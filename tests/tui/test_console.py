@@ -11,7 +11,7 @@ from textual.widgets import DataTable
 from colearn_cli.live.runner import PAUSED, PAUSING, RUNNING, STOPPED, WAITING
 from colearn_cli.tui.console import ConfirmQuit, NoteScreen, OverrideScreen, make_console
 from colearn_cli.tui.questionnaire import QuestionnaireScreen
-from tests.tui.console_setup import PID, live_run, until
+from tests.tui.console_setup import PID, QUICK_HOLD, live_run, until
 
 SIZE = (160, 50)
 
@@ -69,7 +69,8 @@ async def test_the_set_boundary_moves_to_the_questionnaire_and_its_answers_are_s
 async def test_abort_keeps_the_episode_as_aborted_and_learns_nothing(
     tmp_path: Path, closing
 ) -> None:
-    run = live_run(tmp_path, speed=1)  # a 30 s set in real time: the keys land inside it
+    # a 30 s set in real time: the keys land inside it; the button's hold is no part of it
+    run = live_run(tmp_path, speed=1, protocol=QUICK_HOLD)
     closing(run)
     app = make_console(run)
     async with app.run_test(size=SIZE) as pilot:
