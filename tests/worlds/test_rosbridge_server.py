@@ -55,7 +55,7 @@ print(json.dumps({
 """
 
 
-def _ros1_facts() -> dict:
+def _ros1_facts(home: object) -> dict:
     rosmaster = shutil.which("rosmaster")
     if rosmaster is None or not os.path.exists(ROS_PYTHON):
         pytest.skip("no ROS 1 master here (Debian: apt-get install ros-core python3-rospy)")
@@ -65,7 +65,12 @@ def _ros1_facts() -> dict:
     s.bind(("127.0.0.1", 0))
     port = s.getsockname()[1]
     s.close()
-    env = {**os.environ, "ROS_MASTER_URI": f"http://127.0.0.1:{port}", "ROS_IP": "127.0.0.1"}
+    env = {
+        **os.environ,
+        "ROS_MASTER_URI": f"http://127.0.0.1:{port}",
+        "ROS_IP": "127.0.0.1",
+        "ROS_HOME": str(home),  # its logs go there, not to ~/.ros
+    }
     env.pop("PYTHONPATH", None)
     master = subprocess.Popen(
         [rosmaster, "--core", "-p", str(port)],
@@ -109,13 +114,13 @@ def _server_facts() -> dict:
         server.close()
 
 
-def test_the_server_routes_between_clients_as_a_ros_1_graph_does():
+def test_the_server_routes_between_clients_as_a_ros_1_graph_does(tmp_path):
     """rosbridge's clients are one ROS 1 node: what the master and rospy do with that node is
     what the bridge does with its clients. Checked against a real master and rospy (Debian's
     ROS 1) where they are installed: a topic only subscribed has the subscriber's type (so a
     client's subscribe fixes it), a node hears what it publishes, and every subscription is
     the bridge node's."""
-    ros = _ros1_facts()
+    ros = _ros1_facts(tmp_path)
     assert ros == {
         "type of a topic only subscribed": "geometry_msgs/PoseStamped",
         "the publisher gets its own": True,
