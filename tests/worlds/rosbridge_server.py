@@ -589,7 +589,8 @@ class Lab:
     `as_client`: the laboratory is a rosbridge client of the bridge (its driver, hand and
     glove publish and subscribe through it), not the server's own handlers. `bridge`: a real
     rosbridge at (host, port) instead of a test server (the laboratory is then its client).
-    `namespace`: every topic under that prefix (ros_lab_client.namespaced)."""
+    `namespace`: every topic under that prefix (ros_lab_client.namespaced). `rate_hz`: how often
+    the arm, the hand and the glove publish."""
 
     def __init__(
         self,
@@ -602,6 +603,7 @@ class Lab:
         as_client: bool = False,
         bridge: tuple[str, int] | None = None,
         namespace: str = "",
+        rate_hz: float = 100.0,
         **world_kw: Any,
     ) -> None:
         from colearn_cli.core.protocol import load_protocol
@@ -621,7 +623,7 @@ class Lab:
         self.link: Any = (
             BridgeClientLink(host, port) if (as_client or bridge is not None) else self.server
         )
-        self.robot = KinematicLab(self.link, self.hw)
+        self.robot = KinematicLab(self.link, self.hw, rate_hz=rate_hz)
         # the hand starts out of the workspace, palm down, beside the participant
         self.robot.set_glove_base((0.2, 0.6, 0.3), palm_up=False, jump=True, wait=False)
         self.protocol = load_protocol("thesis").with_overrides(protocol_overrides or {})

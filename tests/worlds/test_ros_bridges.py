@@ -39,6 +39,13 @@ from tests.worlds.test_ros_watchdog import (
 )
 
 DEFAULT_BRIDGE = "localhost:9090"
+#: the lab's streams: 15 messages within the 300 ms quiet limit; as a client the lab does twice
+#: the work per message (and, on the project's server, the server's too in the same process)
+RATE_HZ = 50.0
+#: QUICK runs the arm at 1 m/s, four times the profile's 0.25: the end-effector jump limit
+#: scales with it (0.05 m at 1 m/s is one late 50 ms tick of a lab or a bridge on a loaded
+#: machine; none of these tests is about a jump)
+UPDATES = {"watchdog.max_ee_jump_m": 0.2}
 SLOW = {"limits.max_speed_m_s": 0.1}  # a slow motion, so a fault hits it under way
 
 
@@ -70,11 +77,11 @@ def bench(request: pytest.FixtureRequest) -> Iterator[tuple[str, LabProcess]]:
     if request.param == "real":
         host, port = real_bridge()
         try:
-            lab = LabProcess(bridge=(host, port), namespace=NAMESPACE)
-        except RuntimeError as exc:
+            lab = LabProcess(UPDATES, bridge=(host, port), namespace=NAMESPACE, rate_hz=RATE_HZ)
+        except (RuntimeError, EOFError, OSError) as exc:
             pytest.skip(f"something listens at {host}:{port} but no rosbridge answered: {exc}")
     else:
-        lab = LabProcess(as_client=True, namespace=NAMESPACE)
+        lab = LabProcess(UPDATES, as_client=True, namespace=NAMESPACE, rate_hz=RATE_HZ)
     yield request.param, lab
     lab.close()
 
