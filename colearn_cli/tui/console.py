@@ -9,7 +9,7 @@ last set, the interview screen too; tui/between_sets.py); the study thread waits
 `LiveRun.between_done`.
 
 The layout fits 100x30 and grows to 200x60: below 120 columns the tables keep their natural
-width, from 160 they share the width; below 40 rows the P plot gives its place to the per-set
+width, from 160 they share the width and the log's columns stand further apart; below 40 rows the P plot gives its place to the per-set
 measures (f opens every figure, the P plot among them).
 
 `make_console(run)` is the one factory: `colearn run`, the tests and the benchmark build the
@@ -160,6 +160,7 @@ class ConsoleApp(ConsoleKeys):
 
     def _fit(self) -> None:
         self.query_one(QTables).set_spread(self.size.width >= 160)
+        self.query_one(EpisodeLog).fit(self.size.width)
         self._draw_q()
         short = self.size.height < 40  # no room for the P plot: say where it is
         self.query_one(PerfSummary).border_subtitle = "f: figures, P plot" if short else ""

@@ -88,3 +88,25 @@ def test_console_snapshot_at_this_size(snap_compare, tmp_path: Path, size) -> No
         run.close()
     cut_at_this_size(lines)
     assert same
+
+
+async def test_the_log_pane_grows_with_the_screen_as_the_q_tables_do(tmp_path: Path) -> None:
+    from colearn_cli.tui.panels.log import EpisodeLog
+
+    widths = {}
+    for size in [(100, 30), (160, 50), (200, 60)]:
+        (tmp_path / str(size[0])).mkdir()
+        run = live_run(tmp_path / str(size[0]), human="taker", seed=11)
+        app = make_console(run)
+        try:
+            async with app.run_test(size=size) as pilot:
+                await until(pilot, lambda: run.state == WAITING)  # noqa: B023
+                await pilot.pause()
+                widths[size[0]] = app.query_one(EpisodeLog).size.width
+                side = app.query_one("#side").size.width
+                assert side >= 27, (size, side)  # the per-set table and the P plot keep room
+        finally:
+            run.close()
+    # at 100 columns the log keeps its natural width; from 160 it takes a growing share
+    assert widths[100] < widths[160] < widths[200], widths
+    assert widths[200] >= 200 * 0.45, widths

@@ -17,8 +17,16 @@ class EpisodeLog(DataTable):
     DEFAULT_CSS = "EpisodeLog { width: auto; height: 1fr; border: round $panel; }"
     can_focus = False  # the keys belong to the console, never to the log
 
+    #: the space either side of a cell's text by the console's width: from 160 columns, where
+    #: the Q-tables spread over the width too, the log's columns stand further apart, so the
+    #: pane grows with the screen instead of staying at its narrowest beside a wide P plot
+    PADDING_FROM: tuple[tuple[int, int], ...] = ((200, 3), (160, 2), (0, 1))
+
     def __init__(self, *, id: str | None = None) -> None:  # noqa: A002
-        super().__init__(id=id, zebra_stripes=True, cursor_type="row")
+        super().__init__(id=id, zebra_stripes=True, cursor_type="row", cell_padding=1)
+
+    def fit(self, console_width: int) -> None:
+        self.cell_padding = next(p for w, p in self.PADDING_FROM if console_width >= w)
 
     def on_mount(self) -> None:
         self._columns()
