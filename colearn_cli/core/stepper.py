@@ -162,6 +162,21 @@ class _Watch:
 _ENDS: Final = frozenset({HELD_BY_HUMAN, ON_FLOOR})
 
 
+def _timing(p: Protocol) -> tuple[float, float, float, float]:
+    """(decision_timeout_s, set_off_s, hold_open_s, episode_seconds) of a protocol; every
+    episode of a study asks again with one protocol, so the last answer is kept (one entry,
+    like Rewards.from_protocol's)."""
+    last = _last_timing
+    if last and last[0][0] is p:
+        return last[0][1]
+    timing = (p.decision_timeout_s, p.set_off_s, p.hold_open_s, p.episode_seconds)
+    _last_timing[:] = [(p, timing)]
+    return timing
+
+
+_last_timing: list[tuple[Protocol, tuple[float, float, float, float]]] = []
+
+
 @fast_init
 @dataclass(frozen=True, slots=True)
 class Transition:
@@ -235,9 +250,9 @@ class EpisodeStepper:
         self.went_to_human = False
         self.at_pose_t: float | None = None  # world time the robot reached the handover pose
         # read at every decision: plain attributes, not the protocol's dictionary lookups
-        self._decision_timeout_s: float = protocol.decision_timeout_s
-        self._set_off_s: float = protocol.set_off_s
-        self._hold_open_s: float = protocol.hold_open_s
+        (self._decision_timeout_s, self._set_off_s, self._hold_open_s, self._episode_s) = (
+            _timing(protocol)
+        )
 
     def _hold_before(self, motion: str, t: float) -> float:
         """Seconds the robot keeps still before `motion` may begin: the protocol's set_off_s
@@ -296,7 +311,7 @@ class EpisodeStepper:
             return False
         self.sig = sig
         self.t0 = sig.t
-        self.deadline = self.t0 + self.protocol.episode_seconds
+        self.deadline = self.t0 + self._episode_s
         det = detect(sig, self.rules)
         self.watch = _Watch(self.rules, self.deadline, abort, det.bits(), self.initial_rows)
         self.watch.human_touched = HUMAN_HAND in sig.object_contacts

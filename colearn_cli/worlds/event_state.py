@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import heapq
 import math
+from heapq import heappush
 from dataclasses import dataclass
 
 import numpy as np
@@ -168,12 +169,13 @@ class EventState:
 
     def _schedule(self, dt: float, kind: str, key: str | None = None) -> None:
         """Schedule an event; a newer event of the same key makes the older one stale."""
-        key = key or kind
-        gen = self._gen.get(key, 0) + 1
-        self._gen[key] = gen
-        self._seq += 1
+        if key is None:
+            key = kind
+        gens = self._gen
+        gen = gens[key] = gens.get(key, 0) + 1
         self._queued[key] = gen
-        heapq.heappush(self._heap, (self.t + dt, self._seq, kind, key, gen))
+        seq = self._seq = self._seq + 1
+        heappush(self._heap, (self.t + dt, seq, kind, key, gen))
 
     def _cancel(self, key: str) -> None:
         # only an event in the heap can be made stale (a key in _queued is in _gen too); one
