@@ -30,23 +30,27 @@ class ParticipantRecords(StoreBase):
     ) -> None:
         if self.participant(pid) is not None:
             raise StoreError(f"participant {pid} already exists in {self.where}")
+        row = {
+            "id": pid,
+            "kind": kind,
+            "condition": condition,
+            "note": note,
+            "human": human,
+            "world": world,
+            "protocol_name": protocol_name,
+            "protocol_json": json.dumps(protocol_values, sort_keys=True),
+            "variant_json": json.dumps(variant, sort_keys=True) if variant else None,
+            "seed": seed,
+            "layout": layout,
+            "status": "enrolled",
+            "created_wall": time.time(),
+        }
         with self.atomic():
-            self.db.table("participants").insert(
-                {
-                    "id": pid,
-                    "kind": kind,
-                    "condition": condition,
-                    "note": note,
-                    "human": human,
-                    "world": world,
-                    "protocol_name": protocol_name,
-                    "protocol_json": json.dumps(protocol_values, sort_keys=True),
-                    "variant_json": json.dumps(variant, sort_keys=True) if variant else None,
-                    "seed": seed,
-                    "layout": layout,
-                    "status": "enrolled",
-                    "created_wall": time.time(),
-                }
+            # a plain INSERT (sqlite-utils' insert reads the table's schema first: a sweep or a
+            # power run enrols thousands)
+            self.conn.execute(
+                f"INSERT INTO participants ({', '.join(row)}) VALUES ({', '.join('?' * len(row))})",
+                tuple(row.values()),
             )
             self.audit(pid, "participant_added", {"kind": kind, "condition": condition})
 
