@@ -250,8 +250,8 @@ class EpisodeStepper:
         self.went_to_human = False
         self.at_pose_t: float | None = None  # world time the robot reached the handover pose
         # read at every decision: plain attributes, not the protocol's dictionary lookups
-        (self._decision_timeout_s, self._set_off_s, self._hold_open_s, self._episode_s) = (
-            _timing(protocol)
+        (self._decision_timeout_s, self._set_off_s, self._hold_open_s, self._episode_s) = _timing(
+            protocol
         )
 
     def _hold_before(self, motion: str, t: float) -> float:

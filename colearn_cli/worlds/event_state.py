@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import heapq
 import math
-from heapq import heappush
 from dataclasses import dataclass
+from heapq import heappush
 
 import numpy as np
 
