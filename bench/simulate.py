@@ -1,8 +1,10 @@
 """Episodes per second of a simulated study through the whole path, against the bare learner.
 
 The whole path: `colearn simulate`'s loop (study.py, the event-level world, the six learning
-human profiles, the thesis protocol) writing to a SQLite file (WAL, synchronous FULL, one
-transaction per set), and the same run with an in-memory store. The baseline is the bare
+human profiles, the thesis protocol) writing to a SQLite file as `colearn simulate` opens it
+(WAL, synchronous NORMAL, one transaction per participant), the same run into a file with
+synchronous FULL (a live run's setting: every commit waits for the disk) and with an in-memory
+store. The baseline is the bare
 learner: a pure-Python phase-decomposed Q(lambda) loop over the same 27 entries, epsilon-greedy
 with the thesis' epsilon rule, random transitions, no world, no human, no store. All three run
 in this process, interleaved, so machine noise hits them alike.
@@ -11,6 +13,12 @@ Targets (issue 17): the whole path to a file >= 10 % of the bare learner's episo
 >= 10,000 episodes/s on an idle machine; the store's cost (memory/file) <= 2 (issue 2).
 
     python bench/simulate.py [--participants 6] [--rounds 3] [--profile]
+
+--profile: after the timed rounds, one more run to a file is split by the wall clock into the
+episodes (core/episode.py's run_episode: world, human, learner), the store's writes (the
+episodes, steps and Q-tables, and each set's commit with its checkpoint), the participants'
+set-up (streams, world, agent, enrolment, session) and the rest, and a cProfile of it lists
+the functions with the most time of their own.
 """
 
 from __future__ import annotations
@@ -119,6 +127,55 @@ def bare_learner(episodes: int, seed: int) -> tuple[float, float]:
     return time.perf_counter() - t, time.process_time() - c
 
 
+def profile(participants: int, seed: int, tmp: Path, top: int = 25) -> None:
+    """Where the whole path's time goes: a split by the wall clock, then cProfile's top."""
+    import cProfile
+    import pstats
+
+    import colearn_cli.study as study_mod
+    import colearn_cli.sweeps.simulate as simulate_mod
+
+    spent = {"episodes": 0.0, "store writes": 0.0, "participant set-up": 0.0}
+
+    def timed(part: str, fn):  # type: ignore[no-untyped-def]
+        def wrapper(*args, **kw):  # type: ignore[no-untyped-def]
+            t = time.perf_counter()
+            try:
+                return fn(*args, **kw)
+            finally:
+                spent[part] += time.perf_counter() - t
+
+        return wrapper
+
+    originals = (
+        study_mod.run_episode,
+        study_mod.Study._commit,
+        simulate_mod.simulated_participant,
+    )
+    study_mod.run_episode = timed("episodes", originals[0])  # type: ignore[assignment]
+    # a set's commit holds its episodes' inserts: the commit is timed, not the inserts in it
+    study_mod.Study._commit = timed("store writes", originals[1])  # type: ignore[method-assign]
+    simulate_mod.simulated_participant = timed("participant set-up", originals[2])  # type: ignore[assignment]
+    try:
+        with Store(tmp / "profile-split.db", durable=False) as store:
+            n, wall, _ = run(store, participants, seed)
+    finally:
+        study_mod.run_episode = originals[0]  # type: ignore[assignment]
+        study_mod.Study._commit = originals[1]  # type: ignore[method-assign]
+        simulate_mod.simulated_participant = originals[2]  # type: ignore[assignment]
+    print(f"\nwhere the time goes ({n} episodes, {wall * 1e6 / n:.0f} us an episode):")
+    rest = wall - sum(spent.values())
+    for part, secs in [*spent.items(), ("the rest (set loop, records, commits)", rest)]:
+        print(f"  {part:38s} {secs * 1e6 / n:6.0f} us an episode  {100 * secs / wall:5.1f} %")
+    prof = cProfile.Profile()
+    with Store(tmp / "profile.db", durable=False) as store:
+        prof.enable()
+        run(store, participants, seed)
+        prof.disable()
+    print(f"\ncProfile of the same run (its own overhead inflates small functions), top {top}:")
+    pstats.Stats(prof).sort_stats("tottime").print_stats(top)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -126,10 +183,11 @@ def main() -> None:
     ap.add_argument("--participants", type=int, default=6)
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--bare-episodes", type=int, default=50_000)
+    ap.add_argument("--profile", action="store_true", help="then split and profile one more run")
     args = ap.parse_args()
     load = " ".join(f"{x:.2f}" for x in os.getloadavg())
     print(f"machine: {os.cpu_count()} cores; load average before: {load}")
-    file_rates, mem_rates, bare_rates = [], [], []
+    file_rates, mem_rates, bare_rates, full_rates = [], [], [], []
     file_cpu, bare_cpu = [], []
     with tempfile.TemporaryDirectory() as tmp:
         for r in range(args.rounds):
@@ -139,14 +197,20 @@ def main() -> None:
             with Store(memory=True) as mem:
                 n, dt, _ = run(mem, args.participants, seed=r)
                 mem_rates.append(n / dt)
-            with Store(Path(tmp) / f"bench{r}.db") as f:
+            with Store(Path(tmp) / f"bench{r}.db", durable=False) as f:  # colearn simulate's
                 n, dt, dc = run(f, args.participants, seed=r)
                 file_rates.append(n / dt)
                 file_cpu.append(n / dc)
+            with Store(Path(tmp) / f"full{r}.db") as f:
+                n, dt, _ = run(f, args.participants, seed=r)
+                full_rates.append(n / dt)
     best_file, best_mem, best_bare = max(file_rates), max(mem_rates), max(bare_rates)
     print(f"best of {args.rounds} rounds; {n} episodes a run ({args.participants} participants)")
     print(f"whole path, SQLite file : {best_file:8.0f} episodes/s  (target >= 10,000)")
     print(f"same run, in-memory     : {best_mem:8.0f} episodes/s")
+    print(
+        f"same run, file, FULL    : {max(full_rates):8.0f} episodes/s  (every commit waits for the disk)"
+    )
     print(f"bare learner            : {best_bare:8.0f} episodes/s")
     print(f"ratio whole path / bare : {best_file / best_bare:8.3f}  (target >= 0.10)")
     print(f"ratio memory/file       : {best_mem / best_file:8.2f}  (the store's cost; target <= 2)")
@@ -156,6 +220,9 @@ def main() -> None:
     print(f"per CPU second: whole path to a file {cf:.0f} episodes/s, bare learner {cb:.0f},")
     print(f"                ratio {cf / cb:.3f}")
     print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    if args.profile:
+        with tempfile.TemporaryDirectory() as tmp:
+            profile(args.participants, 0, Path(tmp))
 
 
 if __name__ == "__main__":

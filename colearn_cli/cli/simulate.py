@@ -100,7 +100,9 @@ def simulate_command(
     profiles = [p.strip() for p in profile.split(",") if p.strip()]
     planned = plan(profiles, participants)
     console = Console(stderr=True)
-    with Store(db) as store:
+    # synchronous NORMAL, as a sweep's or a power run's file: a power cut can lose the last
+    # simulated participants, never corrupt the file, and the same command re-creates them
+    with Store(db, durable=False) as store:
         if quiet:
             runs = simulate(
                 store, proto, profiles, participants=participants, seed=seed, world=world

@@ -56,7 +56,8 @@ def simulate(
     nest inside as savepoints): a crash leaves the participants before it whole and nothing
     of the one in progress, and running the same command again re-creates it. One commit per
     participant instead of about three per set is most of the difference between a file and
-    an in-memory store.
+    an in-memory store; `colearn simulate` opens the file with synchronous NORMAL, so that a
+    commit does not wait for the disk either (the seed re-creates what a power cut loses).
     """
     runs = []
     for index, profile in plan(profiles, participants):
