@@ -353,9 +353,8 @@ def test_doctor_fails_on_a_topic_type_that_ros_has_otherwise(app, tmp_path):
             "arm wrench: ROS has /iiwa/state/CartesianWrench as iiwa_msgs/CartesianWrench"
             in res.output
         )
-        assert (
-            "rosbridge refused: subscribe: Tried to register topic /iiwa/state/CartesianPose"
-            in res.output
-        )
+        # rosbridge refused the subscription in its own log only (it sends no status message):
+        # the two lines above, from rosapi's types, are what the experimenter reads
+        assert "rosbridge refused" not in res.output
     finally:
         lab.close()

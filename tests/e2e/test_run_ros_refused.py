@@ -1,7 +1,8 @@
 """`colearn run --world ros --headless` with a profile whose command type rosbridge refuses.
 
 Issue 16, finding 6, at the command line: the driver subscribes geometry_msgs/PoseStamped and
-the profile says iiwa_msgs/CartesianPose. rosbridge refuses the advertise (its status message).
+the profile says iiwa_msgs/CartesianPose. rosbridge refuses the advertise in its log only;
+colearn's comparison with rosapi's types refuses the run.
 Before this test the run went on: every reset raised the refusal, 302 episodes were stored as
 aborted in a 3 s set, the participant was marked finished and the exit code was 0. Now the
 run is refused before it writes anything: one line, a non-zero exit, the database as it was.

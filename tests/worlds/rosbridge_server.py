@@ -61,6 +61,11 @@ class RosbridgeServer:
         self.log: list[str] = []  # what rosbridge would log (its refusals)
         self.queue_sizes: dict[str, int] = {}
         self._levels: dict[Any, str] = {}
+        #: rosbridge_suite (ROS 1 and ROS 2) has no set_level operation and sends no status
+        #: message: its Protocol.log writes a refusal to the node's log only. True makes this
+        #: server answer set_level and send v2 status messages, as the protocol's spec
+        #: describes them, for a bridge that implements that part
+        self.status_replies = False
         #: None: server-side subscribers get each message at once; a number: they are served
         #: that often, from a queue of the advertised queue_size (rosbridge's publisher queue)
         self.deliver_every_s: float | None = None
@@ -124,14 +129,16 @@ class RosbridgeServer:
 
     async def _refuse(self, ws: Any, op: str, m: dict, established: str) -> None:
         """rosbridge's answer to a type conflict: its TypeConflictException's text, logged as
-        "[Client N] [id: ID] op: text" and, to a client that asked for it with set_level, sent
-        as a v2 status message {"op": "status", "level": "error", "msg": ..., "id": ...}."""
+        "[Client N] [id: ID] op: text", and nothing sent to the client (rosbridge_library's
+        Protocol.log goes to rospy's log only). With status_replies, a client that asked for it
+        with set_level also gets a v2 status message {"op": "status", "level": "error",
+        "msg": ..., "id": ...}."""
         text = (
             f"{op}: Tried to register topic {m.get('topic')} with type {m.get('type')} "
             f"but it is already established with type {established}"
         )
         self.log.append(text)
-        if self._levels.get(ws, "none") in ("error", "warning", "info"):
+        if self.status_replies and self._levels.get(ws, "none") in ("error", "warning", "info"):
             status = {"op": "status", "level": "error", "msg": text}
             if m.get("id") is not None:
                 status["id"] = m["id"]
@@ -147,6 +154,10 @@ class RosbridgeServer:
         op = m.get("op")
         topic = m.get("topic", "")
         if op == "set_level":
+            if not self.status_replies:
+                # rosbridge_suite: "Unknown operation: set_level. Allowed operations: ..."
+                self.log.append(f"Unknown operation: {op}")
+                return
             self._levels[ws] = str(m.get("level", "none"))
         elif op == "advertise":
             established = self._conflict(topic, m.get("type", ""))

@@ -173,30 +173,34 @@ def test_losing_the_arm_state_pauses_the_set_points_and_never_moves_the_arm_back
 
 
 # ---------------------------------------------------------------- finding 6: a refused type
-def test_a_command_type_rosbridge_refuses_stops_the_run_with_its_words(lab: BridgeLab) -> None:
+def test_a_command_type_ros_has_otherwise_is_refused_before_any_motion(lab: BridgeLab) -> None:
     """Finding 6: the driver subscribes geometry_msgs/PoseStamped, the profile says
-    iiwa_msgs/CartesianPose. rosbridge refuses the advertise (its status message: a type
-    conflict, or a type it cannot load); the world says so in one line at the next call and
-    nothing reaches the driver."""
+    iiwa_msgs/CartesianPose. rosbridge_suite refuses the advertise, but only in its own log:
+    it sends the client nothing (its Protocol.log writes to the node's log; it has no status
+    messages), so colearn cannot wait to be told. What stops the run is colearn's comparison
+    with rosapi's types before the first motion: one line naming the topic, both types and what
+    is allowed, and nothing reaches the driver."""
     topic = lab.hw["arm.command_topic"]
     accepted = len(lab.robot.accepted)
     published = len(lab.server.messages(topic)) if lab.server is not None else 0
     w = lab.make_world(
         {"arm.driver": "other", "arm.command_type": "iiwa_msgs/CartesianPose"}, wait_first_s=1.0
     )
-    deadline = time.monotonic() + 5
-    while w.stops.refused is None and time.monotonic() < deadline:
-        time.sleep(0.01)
-    assert w.stops.refused is not None
-    assert f"rosbridge refused the arm command topic {topic}: " in w.stops.refused
-    if lab.server is not None:  # the project's server words a conflict as rosbridge does
-        assert f"Tried to register topic {topic}" in w.stops.refused
-        assert lab.server.log  # and its log has it too
-        assert len(lab.server.messages(topic)) == published  # not one publish got through
     with pytest.raises(WorldError) as info:
         w.reset()
-    assert "\n" not in info.value.cause and "arm command" in info.value.cause
+    cause = info.value.cause
+    assert "\n" not in cause, cause
+    assert (
+        f"arm command {topic} is geometry_msgs/PoseStamped in ROS but the profile says "
+        "iiwa_msgs/CartesianPose" in cause
+    ), cause
+    assert "allowed: geometry_msgs/PoseStamped" in cause
     assert not [k for _, k, _ in w.commands if k == "setpoint"]
+    if lab.server is not None:
+        # the project's server, as rosbridge, logged the refusal and told the client nothing
+        assert any(f"Tried to register topic {topic}" in t for t in lab.server.log)
+        assert w.stops.refused is None
+        assert len(lab.server.messages(topic)) == published  # not one publish got through
     time.sleep(0.2)
     assert len(lab.robot.accepted) == accepted  # the driver got nothing
 
@@ -207,7 +211,7 @@ def test_doctor_compares_every_topic_type_with_what_rosapi_reports(
 ) -> None:
     """Finding 5: the driver publishes its state as geometry_msgs/PoseStamped; a profile that
     says sensor_msgs/JointState is not ready: doctor names the topic, both types, and what is
-    allowed (rosapi's type), and rosbridge's refusal of the subscription."""
+    allowed (rosapi's type); rosbridge's refusal of the subscription is in its log only."""
     from colearn_cli.cli import calibrate, doctor
 
     app = typer.Typer()
@@ -224,7 +228,6 @@ def test_doctor_compares_every_topic_type_with_what_rosapi_reports(
         f"arm state: ROS has {topic} as geometry_msgs/PoseStamped but the profile says "
         "sensor_msgs/JointState; allowed: geometry_msgs/PoseStamped" in res.output
     )
-    assert f"rosbridge refused: subscribe: Tried to register topic {topic}" in res.output
     assert "MISSING:" in res.output
 
 

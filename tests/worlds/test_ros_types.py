@@ -1,6 +1,7 @@
 """Types checked, not assumed (issue 16, findings 5-7): a profile topic of the wrong type is
-refused by rosbridge (its status message, as rosbridge words it) and by the world's rosapi check,
-with one line; an arm that does not follow its set-points is a fault, never an arrival. (The
+refused by the world's rosapi check before the first motion, with one line (rosbridge_suite
+logs its own refusal and tells the client nothing); a bridge that does send v2 status messages
+is heard too; an arm that does not follow its set-points is a fault, never an arrival. (The
 refused advertise is in test_ros_bridges.py, which runs it against a real rosbridge too.)"""
 
 from __future__ import annotations
@@ -48,8 +49,8 @@ def test_the_world_compares_its_types_with_rosapi_before_it_moves(lab_for):
     )
     lab.world = w = RosWorld(lab.protocol, old, wait_first_s=3.0)
     t0 = time.monotonic()
-    # rosbridge refuses the subscription (its status message) or, if that has not come yet,
-    # the world's own rosapi comparison does: either way one line with both types
+    # rosbridge refuses the subscription in its log only: the world's own rosapi comparison
+    # is what says so, in one line with both types
     with pytest.raises(WorldError) as info:
         w.reset()
     cause = info.value.cause
@@ -72,6 +73,24 @@ def test_an_arm_that_does_not_follow_is_a_fault_not_an_arrival(lab_for):
     with pytest.raises(WorldError, match="robot state: the arm did not follow its set-points"):
         w.advance(lambda s: False, timeout=3)
     assert w.stop_log[-1].cause.startswith("robot state: the arm did not follow")
+
+
+def test_a_bridge_that_sends_status_messages_is_heard_where_rosapi_cannot_tell(lab_for):
+    """rosbridge_suite sends no status message, but the v2 protocol describes them and a bridge
+    may implement them: with no rosapi to compare types, such a bridge's refusal of the command
+    topic stops the world at once with the bridge's words, and no set-point is sent."""
+    lab = lab_for()
+    lab.server.status_replies = True
+    lab.server.services.pop("/rosapi/topics")
+    while lab.hw["arm.command_topic"] not in lab.server.established:
+        time.sleep(0.01)  # the driver subscribes the command topic
+    w = _world(lab, **{"arm.driver": "other", "arm.command_type": "iiwa_msgs/CartesianPose"})
+    with pytest.raises(WorldError) as info:
+        w.reset()
+    cause = info.value.cause
+    assert cause.startswith("rosbridge refused the arm command topic /iiwa/command/CartesianPose")
+    assert "Tried to register topic /iiwa/command/CartesianPose with type iiwa_msgs" in cause
+    assert not [k for _, k, _ in w.commands if k == "setpoint"]
 
 
 def test_a_second_colearn_on_the_same_robot_is_refused_in_one_line(lab_for):

@@ -44,7 +44,8 @@ class Bridge(ABC):
 
     def on_status(self, callback: Callable[[dict], None]) -> None:
         """rosbridge's status messages (v2 protocol: op "status", level, msg, optional id), at
-        level error and above: how rosbridge says it refused an advertise, publish or subscribe."""
+        level error and above: how a bridge that implements them says it refused an advertise,
+        publish or subscribe (rosbridge_suite sends none: it logs its refusals)."""
         return None
 
     def topics(self, timeout: float = 2.0) -> dict[str, str] | None:

@@ -60,7 +60,8 @@ class Stops:
     def preflight(self, robot_lock: Any, bridge: Any) -> None:
         """Before the first motion, and before `colearn run` writes anything: no other colearn
         holds the robot, every topic has the profile's type (rosapi; once), and rosbridge refused
-        none of the profile's topics. Its status replies to our advertise and subscribe come on
+        none of the profile's topics (a bridge that sends v2 status messages: rosbridge_suite only
+        logs its refusals, so rosapi's types are the check that counts). Status replies come on
         the same socket before the answer to the rosapi call the type check makes."""
         if not self.checked:
             preflight(robot_lock, bridge, self.hw)
