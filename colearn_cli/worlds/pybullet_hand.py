@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from colearn_cli.core.humans import AT_HUMAN, HumanModel, Intent, Perception
+from colearn_cli.core.humans import HumanModel, Intent, Perception
 from colearn_cli.core.signals import BUTTON, RUNNING, Signals, detect
 from colearn_cli.worlds.pybullet_kinematics import HANDOVER_TCP
 from colearn_cli.worlds.pybullet_scene import (
@@ -66,21 +66,12 @@ def touchable(scene: Scene, yes: bool) -> None:
 
 def object_falls(world: PyBulletWorld, let_go: bool) -> None:
     """The object has left the robot's hand with nobody holding it (`let_go`: the robot opened
-    fully; else it slipped from a partly open hand). As in the event world, a palm held up
-    beneath it, not reaching to grasp, catches it if the model's `catches` says so; otherwise it
-    falls past the hand to the floor."""
-    hand, intent = world.hand, world.hand.intent
-    det = detect(world.signals(), world.rules)
-    beneath = (
-        hand.stage == RUNNING
-        and intent.hand_in_ws
-        and det.hand_in_ws
-        and det.palm_up
-        and not intent.grasp
-        and world.motions.loc == AT_HUMAN
-    )
-    world.invalidate()  # read mid-tick: the tick's own signals are read afresh after it
-    if not (beneath and world.human.catches(world.rng, let_go)):
+    fully; else it slipped from a partly open hand). As in the event world, the model's
+    `catches` says whether the person catches it (their skill, their will: team A lets fall
+    what the robot did not let go); if so, geometry decides whether the palm is beneath it.
+    Otherwise it falls past the hand to the floor."""
+    hand = world.hand
+    if not (hand.stage == RUNNING and world.human.catches(world.rng, let_go)):
         hand.missed = True
         touchable(world.scene, False)
 
