@@ -191,3 +191,54 @@ def test_set_points_dropped_as_too_late_never_make_a_jump_at_the_driver():
         assert np.allclose(pos[-1], goal)
     finally:
         w.close()
+
+
+def test_a_set_point_queued_behind_one_dropped_as_too_late_is_dropped_too():
+    """Two set-points wait in the bridge's queue; the first is past its TTL when the writer
+    comes, the second is not. Writing the second alone gave the driver two steps at once (seen
+    on a loaded machine: 19 mm where 10 mm was the limit); now it is dropped with the first and
+    the motion goes on from the last one written, one step at a time, to its goal."""
+    from colearn_cli.core.protocol import load_protocol
+    from colearn_cli.worlds.hardware import default_profile
+    from colearn_cli.worlds.ros import RosWorld
+
+    hw = default_profile().with_values({"arm.setpoint_ttl_s": 0.01})
+    bridge = HeldBridge()
+    w = RosWorld(load_protocol("thesis"), hw, bridge=bridge)
+    try:
+        w.arm.streamer.close()
+        home = tuple(hw["poses.home_position"])
+        w.arm.position, w.arm.orientation = np.array(home), tuple(hw["poses.home_orientation"])
+        goal = (home[0] + 0.05, home[1], home[2])  # 10 steps at 0.25 m/s, 50 Hz
+        w.stops.arm()
+        w.arm.move_to(goal)
+
+        def tick() -> None:
+            for s in w.watchdog.streams.values():
+                s.last_fresh = w.clock()
+            w.arm.tick()
+
+        tick()
+        bridge.write()  # the first goes out
+        time.sleep(1.0 / RATE)
+        tick()  # this one waits past its TTL ...
+        time.sleep(0.015)
+        tick()  # ... and this one, queued behind it, is still fresh when the writer comes
+        bridge.write()
+        n = 0
+        while w.arm.motion is not None and not (w.arm.motion.finished and not bridge.pending):
+            time.sleep(1.0 / RATE)
+            tick()
+            bridge.write()
+            n += 1
+            assert n < 100
+        pos = [
+            np.array([m["pose"]["position"][k] for k in "xyz"])
+            for m in bridge.written
+            if "pose" in m
+        ]
+        steps = [float(np.linalg.norm(b - a)) for a, b in zip(pos, pos[1:])]
+        assert max(steps) <= SPEED / RATE + 1e-9, steps
+        assert np.allclose(pos[-1], goal)
+    finally:
+        w.close()

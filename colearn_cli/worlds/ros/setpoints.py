@@ -40,10 +40,14 @@ class Streamer:
         *,
         t: float | None = None,
         hold: bool = False,
+        after: tuple[float, ...] | None = None,
     ) -> None:
         """One set-point (or a hold), numbered and stamped with the wall time: the driver side
         can drop one whose stamp is older than `arm.setpoint_ttl_s` (see docs/ros.md). A
-        set-point is only written while its epoch lasts (a stop ends it) and within its TTL."""
+        set-point is only written while its epoch lasts (a stop ends it), within its TTL, and
+        right after the one it steps on from (`after`): when one waiting in the bridge's queue is
+        dropped as too late, those queued behind it, computed from it, are dropped too (else the
+        driver gets two steps at once), and the motion goes on from the last one written."""
         arm = self.arm
         t = arm.clock() if t is None else t
         arm.seq += 1
@@ -65,6 +69,7 @@ class Streamer:
         assert arm.publish is not None
         if hold:
             arm.publish(msg)
+            self.delivered = (tuple(setpoint), None if orientation is None else tuple(orientation))
         else:
             epoch, made, ttl = arm.epoch, time.monotonic(), arm.setpoint_ttl_s
 
@@ -73,6 +78,9 @@ class Streamer:
             def valid() -> bool:
                 if arm.epoch != epoch:
                     return False  # a stop came: never written
+                if after is not None and self.delivered is not None and self.delivered[0] != after:
+                    self.resend = True  # the one it steps on from was dropped: so is this one
+                    return False
                 if time.monotonic() - made > ttl:
                     # too late: dropped; the motion goes on from the last set-point written,
                     # so that the driver never sees more than one step between two of ours
@@ -147,10 +155,11 @@ class Streamer:
             if allowed <= 0.0:
                 return
             before = motion.elapsed_s
+            previous = None if arm.setpoint is None else tuple(arm.setpoint)
             p, q = motion.advance(allowed)
             arm.pacer.spent(now, motion.elapsed_s - before)
             arm.setpoint, arm.setpoint_q = p, (q if q is not None else arm.setpoint_q)
-            self.publish(p, arm.setpoint_q, "setpoint", t=now)
+            self.publish(p, arm.setpoint_q, "setpoint", t=now, after=previous)
             if motion.finished:
                 motion.finished_at = now
 
