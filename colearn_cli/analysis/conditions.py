@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from colearn_cli.analysis.stats import Observation, WithinTests, within_tests
+from colearn_cli.analysis.stats import MixedModelResult, Observation, WithinTests, within_tests
 from colearn_cli.core.design import StudyDesign
 from colearn_cli.core.metrics import measures
 from colearn_cli.errors import UsageError
@@ -389,15 +389,29 @@ def _summary(
                 f"Friedman: chi-squared {f.statistic:.3f}, df {f.k - 1}, p {_p(f.p)} (n = {f.n}).",
             ]
         if t.mixed is not None:
-            mm = t.mixed
-            out += ["", "| mixed model term | estimate | 95 % CI | p |", "|---|---|---|---|"]
-            for term in mm.terms:
-                out.append(
-                    f"| {term.name} | {_f(term.estimate)} | [{_f(term.ci_low)}, {_f(term.ci_high)}] | {_p(term.p)} |"
-                )
-            out.append(
-                f"\nParticipant variance {_f(mm.participant_variance)}, residual {_f(mm.residual_variance)}"
-                + ("" if mm.converged else " (the fit did not converge: read with care)")
-                + "."
-            )
+            out += mixed_lines(t.mixed)
     return "\n".join(out) + "\n"
+
+
+def mixed_lines(mm: MixedModelResult) -> list[str]:
+    """The mixed model's table and its variances, saying why a cell is empty."""
+    out = ["", "| mixed model term | estimate | 95 % CI | p |", "|---|---|---|---|"]
+    for term in mm.terms:
+        out.append(
+            f"| {term.name} | {_f(term.estimate)} | [{_f(term.ci_low)}, {_f(term.ci_high)}] | "
+            f"{_p(term.p)} |"
+        )
+    notes = []
+    if not mm.converged:
+        notes.append("the fit did not converge: read with care")
+    missing = [term.name for term in mm.terms if term.se != term.se]
+    if missing:
+        notes.append(
+            f"no standard error for {', '.join(missing)}: the fit is singular (too few "
+            "participants or observations for these terms); read the paired differences"
+        )
+    out.append(
+        f"\nParticipant variance {_f(mm.participant_variance)}, residual "
+        f"{_f(mm.residual_variance)}" + "".join(f" ({n})" for n in notes) + "."
+    )
+    return out

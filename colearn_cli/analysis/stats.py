@@ -186,7 +186,10 @@ def mixed_model(
             fit = smf.mixedlm(formula, df, groups=df["participant"]).fit(reml=True)
         except (np.linalg.LinAlgError, ValueError):
             return None
-    ci = fit.conf_int()
+        # a singular fit's covariance has negative diagonal entries: its standard errors are
+        # NaN (said in the summary), not a RuntimeWarning on the researcher's screen
+        ci = fit.conf_int()
+        bse, pvalues = fit.bse_fe, fit.pvalues
     terms = []
     for name in fit.fe_params.index:
         label = name
@@ -196,10 +199,10 @@ def mixed_model(
             Term(
                 label,
                 float(fit.fe_params[name]),
-                float(fit.bse_fe[name]),
+                float(bse[name]),
                 float(ci.loc[name, 0]),
                 float(ci.loc[name, 1]),
-                float(fit.pvalues[name]),
+                float(pvalues[name]),
             )
         )
     return MixedModelResult(

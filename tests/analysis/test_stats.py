@@ -131,3 +131,36 @@ def test_mixed_model_estimates_equal_the_within_participant_least_squares_of_a_b
 def test_mixed_model_needs_three_participants():
     obs = latin_square_data(2, {"a": 0.0, "b": 1.0}, 0.0)
     assert mixed_model(obs, ["a", "b"]) is None
+
+
+def test_a_singular_mixed_fit_says_which_terms_have_no_standard_error():
+    """Seven observations of four participants from a simulated two-condition cohort (one
+    participant ran one block): statsmodels' REML fit is singular, the condition's and the
+    position's standard errors are NaN. That was a RuntimeWarning on the screen and an empty
+    CI in the summary with only 'did not converge'; now no warning, and the summary names the
+    terms without a standard error and points to the paired differences."""
+    import warnings
+
+    from colearn_cli.analysis.conditions import mixed_lines
+    from colearn_cli.analysis.stats import Observation, mixed_model
+
+    rows = [
+        ("1", "open", 1, 1.0),
+        ("1", "closed", 2, 1.0),
+        ("2", "closed", 1, 0.5),
+        ("3", "open", 1, 0.5),
+        ("3", "closed", 2, 1.0),
+        ("4", "closed", 1, 1.0),
+        ("4", "open", 2, 1.0),
+    ]
+    obs = [Observation(f"sim-two-1-00{p}", c, pos, v) for p, c, pos, v in rows]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        mm = mixed_model(obs, ["open", "closed"])
+    assert mm is not None and (mm.n_obs, mm.n_participants) == (7, 4)
+    assert mm.term("closed").se != mm.term("closed").se  # NaN
+    assert mm.term("Intercept").se == pytest.approx(0.259, abs=0.01)
+    text = "\n".join(mixed_lines(mm))
+    assert "| closed | 0.02 | [-, -] | - |" in text
+    assert "no standard error for closed, position: the fit is singular" in text
+    assert "read the paired differences" in text
