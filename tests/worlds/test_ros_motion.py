@@ -6,6 +6,9 @@ from __future__ import annotations
 import random
 import threading
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import Any
 
 import numpy as np
 import pytest
@@ -111,9 +114,10 @@ class HeldBridge(Bridge):
         return None
 
 
-def test_a_last_set_point_dropped_as_too_late_goes_out_again():
-    """A motion's final set-point that waited past its TTL is not written; the streamer sends
-    the latest set-point again, so the arm is not left short of its goal."""
+@contextmanager
+def _ttl_world(dx: float) -> Iterator[tuple[Any, HeldBridge, tuple[float, float, float]]]:
+    """A world whose set-points wait in a HeldBridge (written when the test says) with a 10 ms
+    TTL, its streamer ticked by hand, moving dx metres from home."""
     from colearn_cli.core.protocol import load_protocol
     from colearn_cli.worlds.hardware import default_profile
     from colearn_cli.worlds.ros import RosWorld
@@ -125,9 +129,18 @@ def test_a_last_set_point_dropped_as_too_late_goes_out_again():
         w.arm.streamer.close()  # the test ticks by hand
         home = tuple(hw["poses.home_position"])
         w.arm.position, w.arm.orientation = np.array(home), tuple(hw["poses.home_orientation"])
-        goal = (home[0] + 0.012, home[1], home[2])  # 12 mm: three ticks at 0.25 m/s, 50 Hz
+        goal = (home[0] + dx, home[1], home[2])
         w.stops.arm()
         w.arm.move_to(goal)
+        yield w, bridge, goal
+    finally:
+        w.close()
+
+
+def test_a_last_set_point_dropped_as_too_late_goes_out_again():
+    """A motion's final set-point that waited past its TTL is not written; the streamer sends
+    the latest set-point again, so the arm is not left short of its goal."""
+    with _ttl_world(0.012) as (w, bridge, goal):  # 12 mm: three ticks at 0.25 m/s, 50 Hz
 
         def fresh() -> None:
             for name in w.watchdog.streams:
@@ -148,28 +161,13 @@ def test_a_last_set_point_dropped_as_too_late_goes_out_again():
         bridge.write()
         pos = [[m["pose"]["position"][k] for k in "xyz"] for m in bridge.written if "pose" in m]
         assert np.allclose(pos[-1], goal)
-    finally:
-        w.close()
 
 
 def test_set_points_dropped_as_too_late_never_make_a_jump_at_the_driver():
     """Several set-points in a row wait past their TTL (a starved bridge thread) and are not
     written; the motion goes on from the last one written, so no two written set-points are
     more than one step apart (else the driver sees a jump: the arm state jumped 53 mm)."""
-    from colearn_cli.core.protocol import load_protocol
-    from colearn_cli.worlds.hardware import default_profile
-    from colearn_cli.worlds.ros import RosWorld
-
-    hw = default_profile().with_values({"arm.setpoint_ttl_s": 0.01})
-    bridge = HeldBridge()
-    w = RosWorld(load_protocol("thesis"), hw, bridge=bridge)
-    try:
-        w.arm.streamer.close()
-        home = tuple(hw["poses.home_position"])
-        w.arm.position, w.arm.orientation = np.array(home), tuple(hw["poses.home_orientation"])
-        goal = (home[0] + 0.05, home[1], home[2])  # 10 steps at 0.25 m/s, 50 Hz
-        w.stops.arm()
-        w.arm.move_to(goal)
+    with _ttl_world(0.05) as (w, bridge, goal):  # 10 steps at 0.25 m/s, 50 Hz
         n = 0
         while w.arm.motion is not None and not (w.arm.motion.finished and not bridge.pending):
             for s in w.watchdog.streams.values():
@@ -189,8 +187,6 @@ def test_set_points_dropped_as_too_late_never_make_a_jump_at_the_driver():
         steps = [float(np.linalg.norm(b - a)) for a, b in zip(pos, pos[1:])]
         assert max(steps) <= SPEED / RATE + 1e-9
         assert np.allclose(pos[-1], goal)
-    finally:
-        w.close()
 
 
 def test_a_set_point_queued_behind_one_dropped_as_too_late_is_dropped_too():
@@ -198,20 +194,7 @@ def test_a_set_point_queued_behind_one_dropped_as_too_late_is_dropped_too():
     comes, the second is not. Writing the second alone gave the driver two steps at once (seen
     on a loaded machine: 19 mm where 10 mm was the limit); now it is dropped with the first and
     the motion goes on from the last one written, one step at a time, to its goal."""
-    from colearn_cli.core.protocol import load_protocol
-    from colearn_cli.worlds.hardware import default_profile
-    from colearn_cli.worlds.ros import RosWorld
-
-    hw = default_profile().with_values({"arm.setpoint_ttl_s": 0.01})
-    bridge = HeldBridge()
-    w = RosWorld(load_protocol("thesis"), hw, bridge=bridge)
-    try:
-        w.arm.streamer.close()
-        home = tuple(hw["poses.home_position"])
-        w.arm.position, w.arm.orientation = np.array(home), tuple(hw["poses.home_orientation"])
-        goal = (home[0] + 0.05, home[1], home[2])  # 10 steps at 0.25 m/s, 50 Hz
-        w.stops.arm()
-        w.arm.move_to(goal)
+    with _ttl_world(0.05) as (w, bridge, goal):  # 10 steps at 0.25 m/s, 50 Hz
 
         def tick() -> None:
             for s in w.watchdog.streams.values():
@@ -240,5 +223,3 @@ def test_a_set_point_queued_behind_one_dropped_as_too_late_is_dropped_too():
         steps = [float(np.linalg.norm(b - a)) for a, b in zip(pos, pos[1:])]
         assert max(steps) <= SPEED / RATE + 1e-9, steps
         assert np.allclose(pos[-1], goal)
-    finally:
-        w.close()
