@@ -67,13 +67,12 @@ class Streamer:
                 seq=arm.seq,
             )
         assert arm.publish is not None
+        point = (tuple(setpoint), None if orientation is None else tuple(orientation))
         if hold:
             arm.publish(msg)
-            self.delivered = (tuple(setpoint), None if orientation is None else tuple(orientation))
+            self.delivered = point  # written unconditionally: the driver's last set-point now
         else:
             epoch, made, ttl = arm.epoch, time.monotonic(), arm.setpoint_ttl_s
-
-            point = (tuple(setpoint), None if orientation is None else tuple(orientation))
 
             def valid() -> bool:
                 if arm.epoch != epoch:
