@@ -71,6 +71,12 @@ def test_an_unknown_state_is_refused() -> None:
         st.RunState("dancing")
 
 
+def _follow(run) -> None:  # noqa: ANN001
+    """Keep `run_state` at this run's state, for _wait's message (not a previous test's)."""
+    run_state[0] = run.state
+    run.machine.on_change = lambda before, event, after: run_state.__setitem__(0, after)
+
+
 def _wait(cond, what: str, timeout: float = 60.0) -> None:  # noqa: ANN001
     end = time.monotonic() + timeout
     while not cond():
@@ -154,8 +160,16 @@ class _WakeHook(threading.Event):
     from waiting on it: the moment between a set's release and its next episode's begin."""
 
     hook: object = None
+    #: set as the study thread begins to wait: before that, a start finds the event set and
+    #: the study never waits (nor runs the hook), so the test must not press space earlier
+    waiting: threading.Event
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.waiting = threading.Event()
 
     def wait(self, timeout: float | None = None) -> bool:
+        self.waiting.set()
         woke = super().wait(timeout)
         hook, self.hook = self.hook, None
         if woke and callable(hook):
@@ -170,6 +184,7 @@ def test_a_pause_between_the_release_and_the_next_episode_holds_that_episode(enr
     run = open_run(RunOptions(PID, db=db, human="taker", speed=None))
     running = _WakeHook()
     run.control.running = running
+    _follow(run)
     begun_in: list[str] = []
     pauses: list[bool] = []
 
@@ -184,6 +199,9 @@ def test_a_pause_between_the_release_and_the_next_episode_holds_that_episode(enr
     try:
         study.start()
         _wait(lambda: run.state == st.WAITING and run.study.set_clock is not None, "set 1")
+        # (the study says waiting before it reaches its wait; on a loaded machine space came
+        # first, the study never waited, the hook never ran, and the test timed out on CI)
+        _wait(running.waiting.is_set, "the study thread waiting for space")
         running.hook = lambda: pauses.append(run.pause())  # the key lands at that moment
         assert run.start()
         _wait(lambda: pauses == [True], "the pause")
