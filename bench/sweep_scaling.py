@@ -12,9 +12,12 @@ participant from 10 to 10,000 runs, and the peak memory of the writer and of a w
    fresh process into a fresh file, so that its peak memory (ru_maxrss) is its own. Printed:
    participants/s and ms/participant of the wall time (pool start-up included), the workers'
    ms/participant (compute_run's own time), the file's size, the writer's and a worker's peak
-   memory. Targets: the cost per participant flat as the sweep and its database grow; the
-   writer's peak memory bounded (--memory-bound, MB) whatever the size: results stream, none
-   are kept.
+   memory, and the writer's own CPU time per participant (with 2 workers: how busy the parent
+   is; under 90 % of the wall time it is not the bottleneck). Targets: the cost per participant
+   flat as the sweep and its database grow; the writer's peak memory bounded (--memory-bound,
+   MB) whatever the size: results stream, none are kept.
+2b. The same at the thesis' sets (4 x 600 s, about 90 episodes a run), 10 to 10,000 runs
+   (--thesis-sizes; the 10,000 point is about 900,000 episodes and a 1.4 GB file: minutes).
 
 3. Power runs: `colearn study power`'s path (sweeps/power.py: plan, run through the executor,
    results streamed to power_runs through executor.write_batched, the curve read back a
@@ -23,7 +26,13 @@ participant from 10 to 10,000 runs, and the peak memory of the writer and of a w
    and file: participants/s, ms/participant, the writer's and a worker's peak memory (the
    writer's after the curve too). Target: the writer's peak flat as the runs grow.
 
+4. Dask: one grid (2 variants x 6 profiles x --dask-seeds seeds, 4 x 60 s) through the spawn
+   pool and through a local Dask cluster of as many worker processes: participants/s of each,
+   and a sha256 per table of both files (bench/golden.py's, wall stamps left out): the same
+   rows, or the tables that differ.
+
     python bench/sweep_scaling.py [--seeds 20] [--sizes 10,100,1000,10000] [--workers 2]
+                                  [--thesis-sizes 10,100,1000,10000] [--dask-seeds 5]
                                   [--power-sizes 10,100,1000,10000] [--skip-growth]
 
 The machine is shared: the load average is printed before and after; a loaded machine
@@ -48,21 +57,34 @@ from colearn_cli.store import Store
 from colearn_cli.sweeps.sweep import SweepPlan, plan_sweep, run_sweep
 
 
-def timed(path: Path, plan: SweepPlan, workers: int) -> tuple[float, float, int, float]:
-    """(wall seconds, steady runs/s, runs, seconds spent computing runs in the workers)."""
+def cpu_seconds() -> float:
+    """This process's own CPU time (user + system), its children's not counted."""
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
+
+
+def timed(
+    path: Path, plan: SweepPlan, workers: int, **executor: str
+) -> tuple[float, float, int, float, float]:
+    """(wall seconds, steady runs/s, runs, seconds spent computing runs in the workers, CPU
+    seconds of this process, the writer)."""
     stamps: list[float] = []
     with Store(path, durable=False) as store:
-        t = time.perf_counter()
+        t, c = time.perf_counter(), cpu_seconds()
         out = run_sweep(
-            store, plan, workers=workers, on_run=lambda n: stamps.append(time.perf_counter())
+            store,
+            plan,
+            workers=workers,
+            on_run=lambda n: stamps.append(time.perf_counter()),
+            **executor,  # type: ignore[arg-type]
         )
-        wall = time.perf_counter() - t
+        wall, cpu = time.perf_counter() - t, cpu_seconds() - c
     steady = (
         (len(stamps) - 1) / (stamps[-1] - stamps[0])
         if len(stamps) > 1 and stamps[-1] > stamps[0]
         else 0.0
     )
-    return wall, steady, out.ran, out.compute_seconds
+    return wall, steady, out.ran, out.compute_seconds, cpu
 
 
 def growth_plan(size: int, set_seconds: float) -> SweepPlan:
@@ -76,7 +98,7 @@ def one(size: int, workers: int, set_seconds: float) -> None:
     """Part 2's single case, in its own process: prints one JSON line."""
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "g.db"
-        wall, _, ran, compute = timed(path, growth_plan(size, set_seconds), workers)
+        wall, _, ran, compute, cpu = timed(path, growth_plan(size, set_seconds), workers)
         db_mb = path.stat().st_size / 1e6
     self_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     child_kb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
@@ -86,6 +108,7 @@ def one(size: int, workers: int, set_seconds: float) -> None:
                 "ran": ran,
                 "wall": wall,
                 "compute": compute,
+                "writer_cpu": cpu,
                 "db_mb": db_mb,
                 "writer_mb": self_kb / 1024,
                 "worker_mb": child_kb / 1024 if workers > 1 else None,
@@ -191,6 +214,104 @@ def power_part(sizes: list[int], workers_n: int, memory_bound: float) -> None:
     print(f"   writer peak {worst:.0f} MB: {verdict} the bound of {memory_bound:.0f} MB")
 
 
+def growth_part(
+    title: str, sizes: list[int], workers_n: int, set_seconds: float, memory_bound: float
+) -> None:
+    print(f"\n{title} growth: sets of 4 x {set_seconds:g} s, each case in a fresh process and file")
+    print(
+        "   runs  workers  participants/s  ms/participant  worker ms/participant"
+        "  writer CPU ms/participant    db MB  writer peak MB  worker peak MB"
+    )
+    worst = 0.0
+    cost: dict[int, list[tuple[int, float, float]]] = {}
+    busy: list[float] = []
+    for size in sizes:
+        for workers in sorted({1, workers_n}):
+            cmd = [sys.executable, __file__, "--one", str(size), "--workers", str(workers)]
+            cmd += ["--set-seconds", str(set_seconds)]
+            out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
+            r = json.loads(out.strip().splitlines()[-1])
+            worst = max(worst, r["writer_mb"])
+            n = r["ran"]
+            cost.setdefault(workers, []).append((n, r["wall"] / n, r["compute"] / n))
+            if workers > 1:
+                # the writer keeps up if its own CPU per run is below the pool's time per run
+                busy.append(r["writer_cpu"] / r["wall"])
+            worker = f"{r['worker_mb']:14.0f}" if r["worker_mb"] else f"{'-':>14}"
+            print(
+                f"   {n:5d}  {workers:7d}  {n / r['wall']:14.1f}"
+                f"  {1000 * r['wall'] / n:14.2f}  {1000 * r['compute'] / n:21.2f}"
+                f"  {1000 * r['writer_cpu'] / n:25.2f}"
+                f"  {r['db_mb']:7.1f}  {r['writer_mb']:14.0f}  {worker}",
+                flush=True,
+            )
+    for workers, rows in cost.items():
+        comp = [c for _, _, c in rows]
+        # the smallest sweeps carry the pool's start-up (about a second) in their wall time
+        big = [w for n, w, _ in rows if n >= 100]
+        walls, frm = (big, "from 100 runs") if big else ([w for _, w, _ in rows], "over all")
+        print(
+            f"   {workers} worker(s): compute per participant {1000 * min(comp):.2f}-"
+            f"{1000 * max(comp):.2f} ms over {rows[0][0]}-{rows[-1][0]} runs"
+            f" (max/min {max(comp) / min(comp):.2f}); wall per participant {frm}"
+            f" max/min {max(walls) / min(walls):.2f}"
+        )
+    if busy:
+        print(
+            f"   the writer (parent) was busy {100 * min(busy):.0f}-{100 * max(busy):.0f} % of the"
+            f" wall time with {workers_n} workers: "
+            + ("never the bottleneck" if max(busy) < 0.9 else "AT ITS LIMIT")
+        )
+    verdict = "within" if worst <= memory_bound else "OVER"
+    print(f"   writer peak {worst:.0f} MB: {verdict} the bound of {memory_bound:.0f} MB")
+
+
+def dask_part(seeds: int, workers: int) -> None:
+    """The same grid through the spawn pool and a local Dask cluster: the same rows, and the
+    participants/s of each."""
+    from golden import table_hashes  # bench/golden.py: a sha256 per table, wall stamps left out
+
+    try:
+        from distributed import LocalCluster
+    except ImportError:
+        print("\n4. Dask: dask.distributed is not installed (pip install 'dask[distributed]')")
+        return
+    short = load_protocol("thesis").with_overrides({"set_seconds": 60.0}, origin="bench")
+    grid = plan_sweep("bench", short, ["lambda=0,0.8"], list(PROFILES), seeds)
+    n = len(grid.runs)
+    print(
+        f"\n4. Dask vs the process pool: {n} runs (4 x 60 s sets), {workers} workers each"
+        " (a local Dask cluster of worker processes, one thread each)"
+    )
+    with tempfile.TemporaryDirectory() as tmp:
+        pool = timed(Path(tmp) / "pool.db", grid, workers)
+        with LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+        ) as cluster:
+            dask = timed(
+                Path(tmp) / "dask.db",
+                grid,
+                workers,
+                executor="dask",
+                scheduler=cluster.scheduler_address,
+            )
+        a, b = table_hashes(Path(tmp) / "pool.db"), table_hashes(Path(tmp) / "dask.db")
+    print(f"   process pool: {n / pool[0]:7.1f} participants/s   wall {pool[0]:6.2f} s")
+    print(
+        f"   Dask        : {n / dask[0]:7.1f} participants/s   wall {dask[0]:6.2f} s (cluster up)"
+    )
+    same = [t for t in a if a[t] == b.get(t)]
+    differ = sorted(set(a) ^ set(b) | {t for t in a if a[t] != b.get(t)})
+    print(
+        f"   rows: {len(same)} tables identical (sha256 over every row, wall stamps left out)"
+        + (f"; DIFFERENT: {', '.join(differ)}" if differ else "; none differs")
+    )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -206,6 +327,17 @@ def main() -> None:
     ap.add_argument("--skip-speedup", action="store_true", help="part 2 only")
     ap.add_argument("--skip-growth", action="store_true", help="no part 2")
     ap.add_argument("--power-sizes", default="10,100,1000,10000", help="part 3 ('' skips it)")
+    ap.add_argument(
+        "--thesis-sizes",
+        default="10,100,1000,10000",
+        help="sweep sizes at the thesis' sets of 4 x 600 s (part 2b; '' skips it)",
+    )
+    ap.add_argument(
+        "--dask-seeds",
+        type=int,
+        default=5,
+        help="seeds per variant and profile in part 4 (0 skips)",
+    )
     ap.add_argument("--one", type=int, help=argparse.SUPPRESS)  # part 2's case, in a child
     ap.add_argument("--one-power", type=int, help=argparse.SUPPRESS)  # part 3's, in a child
     args = ap.parse_args()
@@ -245,31 +377,25 @@ def main() -> None:
         )
 
     if not args.skip_growth:
-        print(
-            f"\n2. growth: sets of 4 x {args.set_seconds:g} s, each case in a fresh process and file"
+        growth_part(
+            "2.",
+            [int(x) for x in args.sizes.split(",")],
+            args.workers,
+            args.set_seconds,
+            args.memory_bound,
         )
-        print(
-            "   runs  workers  participants/s  ms/participant  worker ms/participant    db MB"
-            "  writer peak MB  worker peak MB"
+    if args.thesis_sizes:
+        growth_part(
+            "2b.",
+            [int(x) for x in args.thesis_sizes.split(",")],
+            args.workers,
+            600.0,
+            args.memory_bound,
         )
-        worst = 0.0
-        for size in [int(s) for s in args.sizes.split(",")]:
-            for workers in sorted({1, args.workers}):
-                cmd = [sys.executable, __file__, "--one", str(size), "--workers", str(workers)]
-                cmd += ["--set-seconds", str(args.set_seconds)]
-                out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
-                r = json.loads(out.strip().splitlines()[-1])
-                worst = max(worst, r["writer_mb"])
-                worker = f"{r['worker_mb']:14.0f}" if r["worker_mb"] else f"{'-':>14}"
-                print(
-                    f"   {r['ran']:5d}  {workers:7d}  {r['ran'] / r['wall']:14.1f}"
-                    f"  {1000 * r['wall'] / r['ran']:14.2f}  {1000 * r['compute'] / r['ran']:21.2f}"
-                    f"  {r['db_mb']:7.1f}  {r['writer_mb']:14.0f}  {worker}"
-                )
-        verdict = "within" if worst <= args.memory_bound else "OVER"
-        print(f"   writer peak {worst:.0f} MB: {verdict} the bound of {args.memory_bound:.0f} MB")
     if args.power_sizes:
         power_part([int(x) for x in args.power_sizes.split(",")], args.workers, args.memory_bound)
+    if args.dask_seeds:
+        dask_part(args.dask_seeds, args.workers)
     print(f"\nload average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 
