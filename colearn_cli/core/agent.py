@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from colearn_cli.core import draws
 from colearn_cli.core.protocol import Protocol
 from colearn_cli.core.records import fast_init
 from colearn_cli.core.spaces import (
@@ -169,14 +170,14 @@ class QLearner:
         eps = self.epsilon
         rng = self.rng
         if rng.random() < eps:
-            return Choice(actions[int(rng.integers(len(actions)))], True, eps)
+            return Choice(actions[draws.integers(rng, len(actions))], True, eps)
         qb = self._qb
         values = [qb[i] for i in self.row_list[(phase, state)]]
         best = max(values)
         if values.count(best) == 1:
             return Choice(actions[values.index(best)], False, eps)
         ties = [k for k, v in enumerate(values) if v == best]
-        return Choice(actions[ties[int(rng.integers(len(ties)))]], False, eps)
+        return Choice(actions[ties[draws.integers(rng, len(ties))]], False, eps)
 
     def next_phase(self, phase: str, action: str) -> str | None:
         """The phase an action leads to; None when the robot's part ends (open_full)."""

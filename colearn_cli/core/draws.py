@@ -1,10 +1,11 @@
 """numpy Generator draws, value for value, without numpy's per-call overhead.
 
-`Generator.choice(n, p=p)`, `.uniform(lo, hi)` and `.normal(mean, sd)` for one value each cost
-1-35 microseconds in argument checks and array wrapping; a simulated episode draws several.
-These functions consume the same bits of the same stream and do the same floating-point
-arithmetic (numpy's own: the cumulative sum in order, divided by its last entry, a right-sided
-search of one `random()`; `lo + (hi - lo) * random()`; `mean + sd * standard_normal()`), so a
+`Generator.choice(n, p=p)`, `.uniform(lo, hi)`, `.normal(mean, sd)` and `.integers(n)` for
+one value each cost 1-35 microseconds in argument checks and array wrapping; a simulated
+episode draws several. These functions consume the same bits of the same stream and do the
+same arithmetic (numpy's own: the cumulative sum in order, divided by its last entry, a
+right-sided search of one `random()`; `lo + (hi - lo) * random()`; `mean + sd *
+standard_normal()`; Lemire's bounded integer on the bit generator's own 32-bit draws), so a
 seed gives the same values: tests/core/test_draws.py holds them to numpy's on many parameters.
 """
 
@@ -61,3 +62,26 @@ def uniform(rng: np.random.Generator, lo: float, hi: float) -> float:
 def normal(rng: np.random.Generator, mean: float, sd: float) -> float:
     """`float(rng.normal(mean, sd))`."""
     return mean + sd * rng.standard_normal()
+
+
+def integers(rng: np.random.Generator, n: int) -> int:
+    """`int(rng.integers(n))` for 1 <= n <= 2**32: numpy's Lemire method for ranges that fit
+    in 32 bits (numpy/random/src/distributions/distributions.c,
+    buffered_bounded_lemire_uint32) on the bit generator's own next_uint32, so its 32-bit
+    buffer (PCG64 keeps half of a 64-bit draw for the next call) is the one numpy uses."""
+    if not 1 <= n <= 1 << 32:
+        return int(rng.integers(n))
+    if n == 1:
+        return 0  # numpy draws nothing for a range of one value
+    iface = rng.bit_generator.ctypes  # made once per bit generator, then kept by it
+    next32, state = iface.next_uint32, iface.state_address
+    if n == 1 << 32:
+        return next32(state)
+    m = next32(state) * n
+    leftover = m & 0xFFFFFFFF
+    if leftover < n:
+        threshold = (0xFFFFFFFF - (n - 1)) % n
+        while leftover < threshold:
+            m = next32(state) * n
+            leftover = m & 0xFFFFFFFF
+    return m >> 32
