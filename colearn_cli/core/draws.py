@@ -76,8 +76,8 @@ def integers(rng: np.random.Generator, n: int) -> int:
     iface = rng.bit_generator.ctypes  # made once per bit generator, then kept by it
     next32, state = iface.next_uint32, iface.state_address
     if n == 1 << 32:
-        return next32(state)
-    m = next32(state) * n
+        return int(next32(state))
+    m: int = next32(state) * n
     leftover = m & 0xFFFFFFFF
     if leftover < n:
         threshold = (0xFFFFFFFF - (n - 1)) % n
