@@ -77,6 +77,8 @@ class RosbridgeServer:
         self._running: asyncio.Event | None = None
         self._subs: dict[str, set] = defaultdict(set)
         self._clients: set = set()
+        #: each client's outgoing messages, written in order by its own writer task
+        self._outbox: dict[Any, asyncio.Queue] = {}
         self._loop = asyncio.new_event_loop()
         self._ready = threading.Event()
         self._server: Any = None
@@ -105,6 +107,9 @@ class RosbridgeServer:
             await ws.close()
             return
         self._clients.add(ws)
+        outbox: asyncio.Queue = asyncio.Queue()
+        self._outbox[ws] = outbox
+        writer = asyncio.ensure_future(self._write(ws, outbox))
         try:
             async for raw in ws:
                 await self._running.wait()  # a hung bridge leaves what comes in unread
@@ -115,6 +120,32 @@ class RosbridgeServer:
             self._clients.discard(ws)
             for subs in self._subs.values():
                 subs.discard(ws)
+            self._outbox.pop(ws, None)
+            writer.cancel()
+
+    async def _write(self, ws: Any, outbox: asyncio.Queue) -> None:
+        """One client's writer: its messages in the order they were sent, at its own pace.
+
+        rosbridge gives every client its own handler: a message is queued on that client's
+        connection (tornado's write_message, unbounded, in order), so a client that reads
+        slowly falls behind alone. This server awaited each subscriber's send in turn: a send
+        to a client that had begun to close waits for websockets' close timeout (10 s), so one
+        closing or stalled client held back every other client's messages, which then came
+        in a burst of old ones (and a client's own publish, echoed back to it while it
+        closed, held up its own close)."""
+        while True:
+            data = await outbox.get()
+            assert self._running is not None
+            await self._running.wait()  # a hung bridge writes nothing, what is queued waits
+            try:
+                await ws.send(data)
+            except websockets.ConnectionClosed:
+                return
+
+    def _out(self, ws: Any, data: str) -> None:
+        outbox = self._outbox.get(ws)
+        if outbox is not None:
+            outbox.put_nowait(data)
 
     async def _deliver(self) -> None:
         while True:
@@ -142,7 +173,7 @@ class RosbridgeServer:
             status = {"op": "status", "level": "error", "msg": text}
             if m.get("id") is not None:
                 status["id"] = m["id"]
-            await ws.send(json.dumps(status))
+            self._out(ws, json.dumps(status))
 
     def _conflict(self, topic: str, msg_type: str) -> str:
         established = self.established.get(topic, "")
@@ -210,17 +241,14 @@ class RosbridgeServer:
                 reply.update(values=f"no service {m.get('service')}", result=False)
             else:
                 reply.update(values=handler(m.get("args", {})), result=True)
-            await ws.send(json.dumps(reply))
+            self._out(ws, json.dumps(reply))
 
     async def _send(self, topic: str, msg: dict) -> None:
         if self.hung:
             return  # what ROS publishes meanwhile never reaches the clients
         data = json.dumps({"op": "publish", "topic": topic, "msg": msg})
-        for ws in list(self._subs.get(topic, ())):
-            try:
-                await ws.send(data)
-            except websockets.ConnectionClosed:
-                self._subs[topic].discard(ws)
+        for ws in self._subs.get(topic, ()):
+            self._out(ws, data)
 
     def _rosapi_subscribers(self, args: dict) -> dict:
         topic = args.get("topic", "")

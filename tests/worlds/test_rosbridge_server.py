@@ -3,6 +3,7 @@ its clients as a ROS 1 graph routes for rosbridge's one node (checked against a 
 
 from __future__ import annotations
 
+import base64
 import gc
 import json
 import logging
@@ -127,3 +128,64 @@ def test_the_server_routes_between_clients_as_a_ros_1_graph_does(tmp_path):
         "subscribers": ["/rosbridge_websocket"],
     }
     assert _server_facts() == ros
+
+
+# ---------------------------------------------------------------- one client's pace is its own
+def _never_reading_subscriber(port: int, topic: str) -> socket.socket:
+    """A websocket client that subscribes to `topic` and then reads nothing: the bridge's writes
+    to it fill its socket's buffers (a client process starved of CPU, or one that hung)."""
+    s = socket.create_connection(("127.0.0.1", port))
+    s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+    key = base64.b64encode(os.urandom(16)).decode()
+    s.sendall(
+        (
+            f"GET / HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nUpgrade: websocket\r\n"
+            f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n\r\n"
+        ).encode()
+    )
+    head = b""
+    while b"\r\n\r\n" not in head:
+        head += s.recv(1)
+    payload = json.dumps({"op": "subscribe", "topic": topic, "type": "std_msgs/String"}).encode()
+    assert len(payload) < 126
+    mask = os.urandom(4)
+    frame = bytes([0x81, 0x80 | len(payload)]) + mask  # a text frame, masked as from a client
+    s.sendall(frame + bytes(b ^ mask[i % 4] for i, b in enumerate(payload)))
+    return s
+
+
+def test_a_client_that_stops_reading_holds_back_no_other_client():
+    """rosbridge gives each client its own websocket handler: a message is queued on that
+    client's connection (send_message: IOLoop.add_callback(write_message), in order), so a
+    client that reads slowly falls behind alone. This server awaited each subscriber's send in
+    turn: behind a client that had stopped reading (the test process's own world, starved by
+    a deliberate load) the robot process got nothing, then a backlog of old messages in
+    reverse order, and its watchdog tripped on 'stale' frames (1 run in 7 of
+    test_a_busy_study_process_does_not_starve_the_robot_process). Before the fix the reader
+    here got 59 of 150 messages whenever a stalled client came first in the server's set."""
+    from websockets.sync.client import connect
+
+    server = RosbridgeServer()
+    stalled: list[socket.socket] = []
+    try:
+        stalled = [_never_reading_subscriber(server.port, "/big") for _ in range(6)]
+        with connect(f"ws://127.0.0.1:{server.port}") as reader:
+            reader.send(json.dumps({"op": "subscribe", "topic": "/big", "type": "std_msgs/String"}))
+            deadline = time.monotonic() + 10
+            while server.subscribers("/big") < 7:
+                assert time.monotonic() < deadline, "the subscriptions did not arrive"
+                time.sleep(0.01)
+            n, payload = 150, "x" * 65_536  # about 10 MB to each client: more than its buffers
+            for i in range(n):
+                server.publish("/big", {"data": f"{i} {payload}"})
+            got: list[int] = []
+            try:
+                while len(got) < n:
+                    got.append(int(json.loads(reader.recv(timeout=10))["msg"]["data"].split()[0]))
+            except TimeoutError:
+                pass
+        assert got == list(range(n)), f"the reader got {len(got)} of {n} messages"
+    finally:
+        for s in stalled:
+            s.close()
+        server.close()
