@@ -12,6 +12,7 @@ The load here is a thread in the test's process that holds the GIL in long C cal
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import threading
@@ -39,6 +40,12 @@ class Hog:
         return self
 
     def _run(self) -> None:
+        # the load is the GIL, not the CPU: at the lowest priority (Linux gives each thread its
+        # own nice value) the hog still holds this process's GIL for a quarter of a second per
+        # call, but on a 2-core machine it no longer takes a core from the robot and lab
+        # processes (at load 4 the robot process saw a 120 ms gap from the scheduler alone)
+        with contextlib.suppress(OSError, AttributeError):
+            os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), 19)
         while not self._stop.is_set():
             sum(range(HOG_N))
 
