@@ -142,7 +142,11 @@ QUESTIONNAIRE_CSS = """
     QuestionnaireScreen { align: center top; }
     #q-header { height: auto; padding: 0 1; background: $boost; }
     #q-instructions { height: auto; padding: 0 1; color: $text-muted; }
-    #q-items { height: 1fr; padding: 0 1; }
+    #q-items { height: 1fr; padding: 0 1; align-horizontal: center; }
+    /* one statement at a time: in the middle of a tall screen, not under the header */
+    QuestionnaireScreen.layout-item #q-items { align-vertical: middle; }
+    /* on a wide screen the seven points stay close enough to read as one scale */
+    .item-row, #q-review { max-width: 140; }
     .item-row { height: auto; margin: 1 0 0 0; padding: 0 1; border: round $panel; }
     .item-row.current { border: round $accent; }
     .item-row.answered .item-number { color: $success; }
