@@ -9,7 +9,10 @@ participant from 10 to 10,000 runs, and the peak memory of the writer and of a w
    on 2 cores.
 2. Growth: sweeps of 10, 100, 1,000 and 10,000 runs with short sets (4 x 60 s, about 12
    episodes a run, the overheads at their largest share), each with 1 and 2 workers, each in a
-   fresh process into a fresh file, so that its peak memory (ru_maxrss) is its own. Printed:
+   fresh process into a fresh file, so that its peak memory is its own (VmHWM, the process's
+   own high-water mark of resident memory, read from /proc; ru_maxrss is not: Linux carries
+   it over fork and exec, so a child reports at least what its parent held when it was
+   started, and the workers' peaks are sampled every 0.2 s while they run). Printed:
    participants/s and ms/participant of the wall time (pool start-up included), the workers'
    ms/participant (compute_run's own time), the file's size, the writer's and a worker's peak
    memory, and the writer's own CPU time per participant (with 2 workers: how busy the parent
@@ -57,6 +60,78 @@ from colearn_cli.store import Store
 from colearn_cli.sweeps.sweep import SweepPlan, plan_sweep, run_sweep
 
 
+def own_peak_mb() -> float:
+    """This process's peak resident memory since it was started (VmHWM). ru_maxrss is not
+    that on Linux: it is kept over fork and exec, so a fresh `python` started by a parent of
+    91 MB reports at least 91 MB whatever it does itself."""
+    try:
+        return _vm_hwm_kb("self") / 1024
+    except OSError:  # no /proc: the best there is
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def _vm_hwm_kb(pid: str) -> int:
+    with open(f"/proc/{pid}/status") as f:
+        for line in f:
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1])
+    raise OSError(f"no VmHWM in /proc/{pid}/status")
+
+
+class ChildPeaks:
+    """The largest VmHWM of this process's child processes (the workers), sampled every
+    `every` seconds by a thread while they run (a peak reached in a worker's last moments
+    before it exits can be missed; a worker's memory grows with its runs, not at its end)."""
+
+    def __init__(self, every: float = 0.2) -> None:
+        import threading
+
+        self.peak_kb = 0
+        self.every = every
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._watch, daemon=True)
+
+    def __enter__(self) -> ChildPeaks:
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        self._thread.join()
+
+    def _children(self) -> list[str]:
+        me = os.getpid()
+        out = []
+        for pid in os.listdir("/proc"):
+            if not pid.isdigit():
+                continue
+            try:
+                with open(f"/proc/{pid}/stat") as f:
+                    # the command may hold spaces and parentheses: the ppid follows the last ')'
+                    if int(f.read().rsplit(")", 1)[1].split()[1]) == me:
+                        out.append(pid)
+            except (OSError, ValueError, IndexError):
+                continue
+        return out
+
+    def _watch(self) -> None:
+        while True:
+            try:
+                for pid in self._children():
+                    try:
+                        self.peak_kb = max(self.peak_kb, _vm_hwm_kb(pid))
+                    except OSError:
+                        pass  # it has just exited
+            except OSError:
+                return  # no /proc
+            if self._stop.wait(self.every):
+                return
+
+    @property
+    def mb(self) -> float | None:
+        return self.peak_kb / 1024 if self.peak_kb else None
+
+
 def cpu_seconds() -> float:
     """This process's own CPU time (user + system), its children's not counted."""
     r = resource.getrusage(resource.RUSAGE_SELF)
@@ -98,10 +173,9 @@ def one(size: int, workers: int, set_seconds: float) -> None:
     """Part 2's single case, in its own process: prints one JSON line."""
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "g.db"
-        wall, _, ran, compute, cpu = timed(path, growth_plan(size, set_seconds), workers)
+        with ChildPeaks() as workers_peak:
+            wall, _, ran, compute, cpu = timed(path, growth_plan(size, set_seconds), workers)
         db_mb = path.stat().st_size / 1e6
-    self_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    child_kb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
     print(
         json.dumps(
             {
@@ -110,8 +184,8 @@ def one(size: int, workers: int, set_seconds: float) -> None:
                 "compute": compute,
                 "writer_cpu": cpu,
                 "db_mb": db_mb,
-                "writer_mb": self_kb / 1024,
-                "worker_mb": child_kb / 1024 if workers > 1 else None,
+                "writer_mb": own_peak_mb(),
+                "worker_mb": workers_peak.mb if workers > 1 else None,
             }
         )
     )
@@ -149,11 +223,11 @@ def one_power(size: int, workers: int) -> None:
         design = load_study(f)
         plan = plan_power(design, EVEN_MIX, [cohort], max(2, size // cohort))
         path = Path(tmp) / "p.db"
-        with Store(path, durable=False) as store:
+        with Store(path, durable=False) as store, ChildPeaks() as workers_peak:
             t = time.perf_counter()
             out = run_power(store, design, plan, workers=workers)
             wall = time.perf_counter() - t
-            run_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+            run_mb = own_peak_mb()
             compute = store.conn.execute("SELECT SUM(seconds) FROM power_runs").fetchone()[0]
             t = time.perf_counter()
             rows = power_curve(
@@ -176,11 +250,9 @@ def one_power(size: int, workers: int) -> None:
                 "curve_s": curve_s,
                 "power": rows[0].power,
                 "db_mb": db_mb,
-                "writer_mb": run_kb / 1024,
-                "writer_curve_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
-                "worker_mb": resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
-                if workers > 1
-                else None,
+                "writer_mb": run_mb,
+                "writer_curve_mb": own_peak_mb(),
+                "worker_mb": workers_peak.mb if workers > 1 else None,
             }
         )
     )
@@ -324,7 +396,7 @@ def main() -> None:
     )
     ap.add_argument("--set-seconds", type=float, default=60.0, help="set length in part 2")
     ap.add_argument("--memory-bound", type=float, default=200.0, help="MB, the writer's bound")
-    ap.add_argument("--skip-speedup", action="store_true", help="part 2 only")
+    ap.add_argument("--skip-speedup", action="store_true", help="no part 1")
     ap.add_argument("--skip-growth", action="store_true", help="no part 2")
     ap.add_argument("--power-sizes", default="10,100,1000,10000", help="part 3 ('' skips it)")
     ap.add_argument(
