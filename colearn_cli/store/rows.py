@@ -92,8 +92,11 @@ _INSERT_Q = "INSERT INTO qtables (participant_id, episode, q_json) VALUES (?, ?,
 
 
 #: round(x, 12) and its JSON text per Q-value seen: an episode changes a handful of a table's
-#: entries, so the rest are the texts of the episode before (cleared when it grows large)
+#: entries, so the rest are the texts of the episode before. Only those are worth keeping: the
+#: dictionary is cleared at _Q_TEXT_MAX entries (some 800 episodes of one participant, then 27
+#: misses). At 100,000 it held some 17 MB, a third of a sweep writer's peak memory
 _Q_TEXT: dict[float, str] = {}
+_Q_TEXT_MAX = 4096
 
 
 def q_json(q: Sequence[float]) -> str:
@@ -109,7 +112,7 @@ def q_json(q: Sequence[float]) -> str:
             x = float(x)
             if x != x or x in (math.inf, -math.inf):  # json's NaN and Infinity
                 return json.dumps([round(float(v), 12) for v in q])
-            if len(texts) > 100_000:
+            if len(texts) >= _Q_TEXT_MAX:
                 texts.clear()
             t = texts[x] = repr(round(x, 12))
         out.append(t)

@@ -26,3 +26,16 @@ def test_the_q_text_is_json_of_the_rounded_values_whatever_the_values():
     ]
     for q in tables + tables:  # twice: the second time from the remembered texts
         assert q_json(q) == reference(q)
+
+
+def test_the_remembered_texts_stay_few_over_many_episodes():
+    # a sweep's writer (or a worker) writes millions of Q-values: only the last episode's texts
+    # are worth keeping, and the texts are the same with the store cleared in between
+    from colearn_cli.store import rows
+
+    rng = np.random.default_rng(1)
+    q = rng.normal(0, 10, 27)
+    for _ in range(2_000):  # five entries change an episode, as a trace of five steps does
+        q[rng.integers(0, 27, 5)] += rng.normal(0, 1, 5)
+        assert q_json(q.tolist()) == reference(q)
+        assert len(rows._Q_TEXT) <= rows._Q_TEXT_MAX
