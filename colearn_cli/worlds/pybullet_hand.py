@@ -292,13 +292,20 @@ class HumanPuppet:
             p.task_stage,
         )
         now = w.now()
+        # a consultation that fell due since the last look happens now: a change seen at the
+        # same look must not put it off by another reaction time (it did: while the robot's
+        # hand opened, the closure changed at every look and the person, due to respond to the
+        # robot's arrival, responded only once the hand was open, a reaction time late; the
+        # event world consults at the moment due, worlds/event_state.py `_changed`)
+        due = now >= self.consult_at - 1e-9
+        if due:
+            self.consult_at = math.inf
         if seen != self.last_seen:
             self.last_seen = seen
             when = now + w.human.reaction_time(w.human_rng)
-            if when < self.consult_at or self.consult_at <= now:
+            if when < self.consult_at:
                 self.consult_at = when
-        if now >= self.consult_at - 1e-9:
-            self.consult_at = math.inf
+        if due:
             self.consult(p)
 
     def consult(self, perception: Perception | None = None) -> None:

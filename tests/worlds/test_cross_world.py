@@ -25,16 +25,19 @@ RULES = DetectRules.from_protocol(P)
 EPISODE_TOLERANCE = 0.15
 
 
-def one_set(world_name: str, human, pol) -> list:
+def make_world(world_name: str, human):
     rng, hrng = np.random.default_rng(3), np.random.default_rng(4)
     if world_name == "events":
         from colearn_cli.worlds.events import EventWorld
 
-        world = EventWorld(P, human, rng, hrng)
-    else:
-        from colearn_cli.worlds.pybullet import make_pybullet_world
+        return EventWorld(P, human, rng, hrng)
+    from colearn_cli.worlds.pybullet import make_pybullet_world
 
-        world = make_pybullet_world(P, human, rng, human_rng=hrng)
+    return make_pybullet_world(P, human, rng, human_rng=hrng)
+
+
+def one_set(world_name: str, human, pol) -> list:
+    world = make_world(world_name, human)
     robot = ScriptedRobot(pol)
     results, start = [], world.now()
     try:
@@ -74,3 +77,46 @@ def test_the_same_scripted_team_plays_the_same_way_in_both_worlds(human, pol, st
         waits = [r.t_start - r.t_reset for r in results]
         assert min(waits) >= P.reset_seconds + P.hold_seconds
         assert max(waits) <= P.reset_seconds + P.hold_seconds + 1.0
+
+
+class Watcher(Catcher):
+    """A palm held up in the workspace; notes what it perceives at every consultation."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.consults: list[tuple[float, str, float]] = []
+
+    def act(self, perception, t: float):
+        self.consults.append((t, perception.robot_location, perception.closure))
+        return super().act(perception, t)
+
+
+@pytest.mark.parametrize("world_name", ["events", "pybullet"])
+def test_the_person_responds_to_the_arrival_one_reaction_time_later_while_the_hand_opens(
+    world_name,
+):
+    # The robot arrives and at once opens its hand fully: the closure changes at every look
+    # the person takes for 0.5 s. The person (reaction 0.2 s) must still respond to the arrival
+    # 0.2 s after it, as in the event world (a consultation at the moment it falls due); in a
+    # stepped world that looks every human_tick_s (0.05 s), at most one look late to notice the
+    # arrival and one look late to respond, plus one control tick. PyBullet put the response
+    # off by a reaction time at every look that saw the closure change: 0.62 s, with the hand
+    # open already (the taker's grasp came after the object had fallen).
+    human = Watcher()
+    world = make_world(world_name, human)
+    try:
+        world.reset()
+        sig = world.advance(lambda s: s.task.stage == "running", 30.0)
+        t0 = sig.t
+        for action in ("go_to_human", "drop"):
+            world.start(action)
+            world.advance(lambda s: s.motion_done, 6.0)
+        arrived = world.now() - t0
+        world.start("open_full")
+        world.advance(lambda s: False, 1.5)
+    finally:
+        world.close()
+    reaction = human.reaction_time(np.random.default_rng(0))
+    first = min(t for t, where, _ in human.consults if where == "at_human")
+    late = 2 * P.human_tick_s + 1 / 60 if world_name == "pybullet" else 1e-9
+    assert reaction - 1e-9 <= first - arrived <= reaction + late, (first - arrived, human.consults)
