@@ -97,14 +97,18 @@ def test_motion_speed_half_takes_twice_as_long_to_reach_the_handover_pose(world)
 
 
 def test_motion_speed_slows_the_real_robots_commanded_speed_below_the_profile_limit():
-    from tests.worlds.rosbridge_server import Lab
+    from colearn_cli.worlds.ros import RosWorld
+    from tests.worlds.lab_process import LabProcess
 
-    lab = Lab(protocol_overrides={"motion_speed": 0.5})
+    # the lab (bridge, driver, tracker) in a process of its own, as in the field: sharing this
+    # process's GIL, its glove went quiet for 791 ms at load 5 and the watchdog stopped the run
+    lab = LabProcess()
+    world = RosWorld(THESIS.with_overrides({"motion_speed": 0.5}), lab.hw)
     try:
-        lab.world.reset()
-        lab.server.received.clear()
-        lab.world.start("go_to_human")
-        sig = lab.world.advance(lambda s: s.motion_done, timeout=20)
+        world.reset()
+        lab.request("call", "server.received.clear")  # (lab.server.received is a copy here)
+        world.start("go_to_human")
+        sig = world.advance(lambda s: s.motion_done, timeout=20)
         assert sig.motion_done
         points = [
             np.array([m["pose"]["position"][k] for k in "xyz"])
@@ -115,6 +119,7 @@ def test_motion_speed_slows_the_real_robots_commanded_speed_below_the_profile_li
         assert max(steps) <= 0.5 * limit + 1e-9
         assert max(steps) > 0.4 * limit  # it does move, at the slowed speed
     finally:
+        world.close()
         lab.close()
 
 

@@ -106,7 +106,7 @@ class HeldBridge(Bridge):
 
     def write(self) -> None:
         for msg, valid in self.pending:
-            if valid is None or valid():
+            if valid is None or valid(True):
                 self.written.append(msg)
         self.pending.clear()
 
@@ -223,3 +223,32 @@ def test_a_set_point_queued_behind_one_dropped_as_too_late_is_dropped_too():
         steps = [float(np.linalg.norm(b - a)) for a, b in zip(pos, pos[1:])]
         assert max(steps) <= SPEED / RATE + 1e-9, steps
         assert np.allclose(pos[-1], goal)
+
+
+def test_a_busy_reactor_never_makes_the_driver_take_two_steps_at_once():
+    """The real path (roslibpy's reactor thread writes the set-points): the reactor is busy for
+    five command periods, as on a loaded machine, so the set-points queued meanwhile are
+    written in one turn of it. The bridge used to drop every one after the first (something of
+    ours waiting in the socket) after it had counted as written, so the next one out stepped on
+    from a set-point the driver never got: 20 mm in one step where 10 mm was the limit, twice in
+    four runs of the motion-speed knob's test. Every step at the driver stays within one."""
+    from twisted.internet import reactor
+
+    lab = Lab(protocol_overrides={"motion_speed": 0.5})
+    try:
+        w, topic = lab.world, lab.hw["arm.command_topic"]
+        w.reset()
+        lab.server.received.clear()
+        w.start("go_to_human")
+        w.advance(lambda s: False, timeout=0.2)
+        reactor.callFromThread(time.sleep, 5 / RATE)  # below the 0.2 s TTL: nothing is late
+        assert w.advance(lambda s: s.motion_done, timeout=20).motion_done
+        points = [
+            np.array([m["pose"]["position"][k] for k in "xyz"])
+            for _, m in lab.server.messages(topic)
+        ]
+        steps = [float(np.linalg.norm(b - a)) for a, b in zip(points, points[1:])]
+        limit = 0.5 * lab.hw["limits.max_speed_m_s"] / lab.hw["arm.command_rate_hz"]
+        assert max(steps) <= limit + 1e-9, [round(s * 1000, 1) for s in steps if s > limit + 1e-9]
+    finally:
+        lab.close()

@@ -19,8 +19,15 @@ from colearn_cli.worlds.base import WorldError
 CLOSE_WAIT_S = 1.0
 
 
+#: asked in the writer's thread just before a message is written: `valid(writable)`. With
+#: writable True, False drops the message (a stop came, it is past its time-to-live, or the one
+#: it steps on from was dropped) and True means it is written. With writable False the bridge
+#: cannot write it now and drops it whatever the answer: the caller records the drop
+Valid = Callable[[bool], bool]
+
+
 class Publish(TypingProtocol):
-    def __call__(self, msg: dict, valid: Callable[[], bool] | None = None) -> None: ...
+    def __call__(self, msg: dict, valid: Valid | None = None) -> None: ...
 
 
 class Bridge(ABC):
@@ -35,9 +42,9 @@ class Bridge(ABC):
 
     @abstractmethod
     def publisher(self, topic: str, msg_type: str, queue_size: int = 10) -> Publish:
-        """A function that publishes one message. Its `valid` argument, when given, is asked
-        just before the message is written to the socket: False drops it (a stop came, or it
-        is older than its time-to-live)."""
+        """A function that publishes one message. Its `valid` argument (see `Valid`), when
+        given, is asked just before the message is written to the socket, and told whether the
+        bridge can write it at all."""
 
     @abstractmethod
     def on_close(self, callback: Callable[[], None]) -> None: ...
@@ -97,7 +104,7 @@ class RoslibpyBridge(Bridge):
         self._topics.append(t)
         bridge = self
 
-        def publish(msg: dict, valid: Callable[[], bool] | None = None) -> None:
+        def publish(msg: dict, valid: Valid | None = None) -> None:
             # never queue set-points while the bridge is down: roslibpy would replay them on reconnect
             if not bridge.connected:
                 return
@@ -109,21 +116,27 @@ class RoslibpyBridge(Bridge):
 
         return publish
 
-    def _send_if(self, payload: bytes, valid: Callable[[], bool]) -> None:
-        """Write `payload` from the reactor thread if `valid()` still holds there and the socket
-        has nothing of ours waiting to go out (a hung bridge: the message would sit behind it)."""
+    def _send_if(self, payload: bytes, valid: Valid) -> None:
+        """Write `payload` from the reactor thread if `valid` still holds there and the socket
+        has nothing of ours waiting to go out: not behind a hung bridge, and not as the second
+        of a burst (a busy reactor runs the set-points queued meanwhile in one turn; written,
+        they would reach the driver within a millisecond, several steps at once)."""
         from twisted.internet import reactor  # noqa: PLC0415 - roslibpy's own transport
 
         def send() -> None:
             proto = getattr(self.ros.factory, "_proto", None)
-            if proto is None or not valid():
-                self.dropped += 1
-                return
             transport = getattr(proto, "transport", None)
-            backlog = len(getattr(transport, "dataBuffer", b"")) + int(
-                getattr(transport, "_tempDataLen", 0)
+            # what the kernel has not taken yet, and what this reactor turn already wrote
+            backlog = (
+                len(getattr(transport, "dataBuffer", b""))
+                - int(getattr(transport, "offset", 0))
+                + int(getattr(transport, "_tempDataLen", 0))
             )
-            if backlog:
+            writable = proto is not None and backlog <= 0
+            # asked even when it cannot be written, so that the streamer hears of the drop: it
+            # used to count as written, and the next set-point out stepped on from one the
+            # driver never got (two to four steps at once at the driver)
+            if not valid(writable) or proto is None or not writable:
                 self.dropped += 1
                 return
             proto.sendMessage(payload, isBinary=False)

@@ -74,15 +74,16 @@ class Streamer:
         else:
             epoch, made, ttl = arm.epoch, time.monotonic(), arm.setpoint_ttl_s
 
-            def valid() -> bool:
+            def valid(writable: bool) -> bool:
                 if arm.epoch != epoch:
                     return False  # a stop came: never written
                 if after is not None and self.delivered is not None and self.delivered[0] != after:
                     self.resend = True  # the one it steps on from was dropped: so is this one
                     return False
-                if time.monotonic() - made > ttl:
-                    # too late: dropped; the motion goes on from the last set-point written,
-                    # so that the driver never sees more than one step between two of ours
+                if not writable or time.monotonic() - made > ttl:
+                    # too late, or the bridge could not take it: dropped; the motion goes on
+                    # from the last set-point written, so that the driver never sees more than
+                    # one step between two of ours
                     self.resend = True
                     return False
                 self.delivered = point
