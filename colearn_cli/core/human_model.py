@@ -33,6 +33,10 @@ class Perception:
     grasping: bool
     pulling: bool
     task_stage: str  # button | running | done
+    #: the robot's fingers are still moving (opening or closing): a person sees a hand on its
+    #: way open, not one held half-open (a world whose closure steps at the end of a motion,
+    #: as the event world's, never shows it moving)
+    hand_moving: bool = False
 
 
 @fast_init

@@ -239,8 +239,11 @@ class LearningHuman(HumanModel):
             adapting = p.adapts_palm_until is not None and self.episodes < p.adapts_palm_until
             if adapting and perception.robot_orientation == "drop":
                 palm_up = True  # the robot comes to drop: the person holds a palm beneath it
-            if p.never_grasps_uninvited and 0.0 < perception.closure <= 0.95 and closed is False:
-                palm_up = False  # a half-open hand is no permission: the palm turns away
+            # a hand held half-open is no permission: the palm turns away (one on its way open,
+            # as open_full's in a world whose closure moves, is the robot letting go)
+            half_open = 0.0 < perception.closure <= 0.95 and not perception.hand_moving
+            if p.never_grasps_uninvited and half_open:
+                palm_up = False
             if released and perception.object_state == "resting":
                 grasp = True  # the robot let go on its open palm: permission to take it
             elif impatient and not p.never_grasps_uninvited:

@@ -273,6 +273,7 @@ class HumanPuppet:
             grasping=grasping,
             pulling=grasping and self.intent.pull,
             task_stage=self.stage,
+            hand_moving=motions.closure != motions.closure_target,
         )
 
     def watch(self) -> None:
@@ -290,6 +291,7 @@ class HumanPuppet:
             p.grasping,
             p.pulling,
             p.task_stage,
+            p.hand_moving,
         )
         now = w.now()
         # a consultation that fell due since the last look happens now: a change seen at the

@@ -5,11 +5,13 @@ give the same strategies and about as many episodes a set in the event and the P
 from __future__ import annotations
 
 from collections import Counter
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from colearn_cli.core.episode import run_episode
+from colearn_cli.core.humans import CATCH, PROFILES, LearningHuman
 from colearn_cli.core.protocol import load_protocol
 from colearn_cli.core.signals import DetectRules
 from tests.worlds.scripted import Catcher, Puller, ScriptedRobot, policy
@@ -120,3 +122,38 @@ def test_the_person_responds_to_the_arrival_one_reaction_time_later_while_the_ha
     first = min(t for t, where, _ in human.consults if where == "at_human")
     late = 2 * P.human_tick_s + 1 / 60 if world_name == "pybullet" else 1e-9
     assert reaction - 1e-9 <= first - arrived <= reaction + late, (first - arrived, human.consults)
+
+
+class PalmDownTrainer(LearningHuman):
+    """Team A's profile without its mistakes (and a sure catch), holding the palm down: it turns
+    the palm up when the robot comes to drop (before set 3) and takes nothing the robot did not
+    let go."""
+
+    def __init__(self) -> None:
+        quiet = {"lapse_rate": 0.0, "absent": 0.0, "late": 0.0, "early_release": 0.0}
+        quiet["catch_skill"] = 1.0
+        super().__init__(replace(PROFILES["trainer"], **quiet))
+
+    def begin_episode(self, rng: np.random.Generator) -> None:
+        super().begin_episode(rng)
+        self._arm = self.arms.index((CATCH, False))
+        self._palm_up = False
+
+
+@pytest.mark.parametrize("world_name", ["events", "pybullet"])
+def test_a_hand_on_its_way_open_is_no_half_open_hand_to_turn_the_palm_from(world_name):
+    # The trainer turns the palm away from a hand held half-open (no permission to take), and
+    # holds it up beneath a robot that comes to drop. In the event world the closure steps at
+    # the end of open_full, so the person never sees it half-open on its way and catches what
+    # is dropped; in PyBullet the closure passes 0.95..0 while the hand opens and the person,
+    # consulted then, turned the palm away from the object about to fall into it (with the
+    # profile's own catch skill 13 of 26 caught, against 28 of 28 in the event world; 23 of 25
+    # with this fix).
+    pol = policy(approach="drop", transfer="open_full")
+    world = make_world(world_name, PalmDownTrainer())
+    robot = ScriptedRobot(pol)
+    try:
+        results = [run_episode(world, robot, P, RULES) for _ in range(6)]
+    finally:
+        world.close()
+    assert [r.strategy for r in results] == ["S1"] * 6, [(r.outcome, r.end_cause) for r in results]
