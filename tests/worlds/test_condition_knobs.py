@@ -99,6 +99,7 @@ def test_motion_speed_half_takes_twice_as_long_to_reach_the_handover_pose(world)
 def test_motion_speed_slows_the_real_robots_commanded_speed_below_the_profile_limit():
     from colearn_cli.worlds.ros import RosWorld
     from tests.worlds.lab_process import LabProcess
+    from tests.worlds.test_ros_motion import setpoint_steps
 
     # the lab (bridge, driver, tracker) in a process of its own, as in the field: sharing this
     # process's GIL, its glove went quiet for 791 ms at load 5 and the watchdog stopped the run
@@ -110,11 +111,7 @@ def test_motion_speed_slows_the_real_robots_commanded_speed_below_the_profile_li
         world.start("go_to_human")
         sig = world.advance(lambda s: s.motion_done, timeout=20)
         assert sig.motion_done
-        points = [
-            np.array([m["pose"]["position"][k] for k in "xyz"])
-            for _, m in lab.server.messages(lab.hw["arm.command_topic"])
-        ]
-        steps = [float(np.linalg.norm(b - a)) for a, b in zip(points, points[1:])]
+        _, steps = setpoint_steps([m for _, m in lab.server.messages(lab.hw["arm.command_topic"])])
         limit = lab.hw["limits.max_speed_m_s"] / lab.hw["arm.command_rate_hz"]
         assert max(steps) <= 0.5 * limit + 1e-9
         assert max(steps) > 0.4 * limit  # it does move, at the slowed speed

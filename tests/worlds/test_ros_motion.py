@@ -43,6 +43,12 @@ def test_the_pacer_keeps_every_window_within_its_budget():
         assert inside <= 0.1 + 1e-12
 
 
+def setpoint_steps(msgs: list[dict]) -> tuple[list[np.ndarray], list[float]]:
+    """The positions of the pose set-points among `msgs` and the step between each two (m)."""
+    points = [np.array([m["pose"]["position"][k] for k in "xyz"]) for m in msgs if "pose" in m]
+    return points, [float(np.linalg.norm(b - a)) for a, b in zip(points, points[1:])]
+
+
 def _commanded_speeds(times: list[float], points: list[np.ndarray], window: float) -> list[float]:
     """The speed of the commanded set-point (a step function of time) over every window: from the
     set-point in force at the window's start to the last one sent before its end."""
@@ -75,9 +81,8 @@ def test_with_a_jittery_clock_the_commanded_speed_over_100_ms_stays_within_the_l
         assert w.advance(lambda s: s.motion_done, timeout=10).motion_done
         sent = [(t, m) for t, k, m in list(w.commands) if k == "setpoint" and t >= since]
         times = [t for t, _ in sent]
-        points = [np.array([m["pose"]["position"][a] for a in "xyz"]) for _, m in sent]
+        points, steps = setpoint_steps([m for _, m in sent])
         assert len(points) > 10
-        steps = [float(np.linalg.norm(b - a)) for a, b in zip(points, points[1:])]
         assert max(steps) <= SPEED / RATE + 1e-9
         assert max(_commanded_speeds(times, points, WINDOW)) <= SPEED * (1 + 1e-6)
     finally:
@@ -179,12 +184,7 @@ def test_set_points_dropped_as_too_late_never_make_a_jump_at_the_driver():
             bridge.write()
             time.sleep(1.0 / RATE)
             assert n < 100
-        pos = [
-            np.array([m["pose"]["position"][k] for k in "xyz"])
-            for m in bridge.written
-            if "pose" in m
-        ]
-        steps = [float(np.linalg.norm(b - a)) for a, b in zip(pos, pos[1:])]
+        pos, steps = setpoint_steps(bridge.written)
         assert max(steps) <= SPEED / RATE + 1e-9
         assert np.allclose(pos[-1], goal)
 
@@ -215,12 +215,7 @@ def test_a_set_point_queued_behind_one_dropped_as_too_late_is_dropped_too():
             bridge.write()
             n += 1
             assert n < 100
-        pos = [
-            np.array([m["pose"]["position"][k] for k in "xyz"])
-            for m in bridge.written
-            if "pose" in m
-        ]
-        steps = [float(np.linalg.norm(b - a)) for a, b in zip(pos, pos[1:])]
+        pos, steps = setpoint_steps(bridge.written)
         assert max(steps) <= SPEED / RATE + 1e-9, steps
         assert np.allclose(pos[-1], goal)
 
@@ -243,11 +238,7 @@ def test_a_busy_reactor_never_makes_the_driver_take_two_steps_at_once():
         w.advance(lambda s: False, timeout=0.2)
         reactor.callFromThread(time.sleep, 5 / RATE)  # below the 0.2 s TTL: nothing is late
         assert w.advance(lambda s: s.motion_done, timeout=20).motion_done
-        points = [
-            np.array([m["pose"]["position"][k] for k in "xyz"])
-            for _, m in lab.server.messages(topic)
-        ]
-        steps = [float(np.linalg.norm(b - a)) for a, b in zip(points, points[1:])]
+        _, steps = setpoint_steps([m for _, m in lab.server.messages(topic)])
         limit = 0.5 * lab.hw["limits.max_speed_m_s"] / lab.hw["arm.command_rate_hz"]
         assert max(steps) <= limit + 1e-9, [round(s * 1000, 1) for s in steps if s > limit + 1e-9]
     finally:
