@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import sys
 import time
+from types import SimpleNamespace
 
 import pytest
 
@@ -19,7 +20,7 @@ from colearn_cli.core.protocol import load_protocol
 from colearn_cli.core.signals import RUNNING
 from colearn_cli.game.link import GAME_DISCONNECTED, GameLink, episode_seed
 from tests.game.terminal import Terminal, colearn_exe
-from tests.worlds.rosbridge_server import Lab
+from tests.worlds.lab_process import LabProcess
 from tests.worlds.scripted import ScriptedRobot, policy
 
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="needs a POSIX pseudo-terminal")
@@ -52,16 +53,24 @@ def hold_space(term: Terminal, seconds: float) -> None:
 
 @pytest.fixture
 def lab_with_game():
-    link = GameLink(load_protocol("thesis").with_overrides(TASK), port=0, participant="P-ROS")
-    lab = Lab(protocol_overrides=TASK, task_source=link)
+    from colearn_cli.worlds.ros import RosWorld
+
+    protocol = load_protocol("thesis").with_overrides(TASK)
+    link = GameLink(protocol, port=0, participant="P-ROS")
+    # the lab (bridge, driver, tracker) in a process of its own, as in the field: sharing this
+    # process's GIL with the world, the game link and the terminal's reader, its glove went
+    # quiet for 435 ms once on a quiet machine and the watchdog aborted the episode
+    lab = LabProcess()
+    world = RosWorld(protocol, lab.hw, task_source=link)
     port = link.start_in_thread()
     term = Terminal([colearn_exe(), "game", "--connect", f"127.0.0.1:{port}", "--sound", "off"])
     try:
         assert link.wait_connected(30.0)
-        yield lab, link, term
+        yield SimpleNamespace(world=world, protocol=protocol), link, term
     finally:
         term.close()
         link.close()
+        world.close()
         lab.close()
 
 
