@@ -42,4 +42,21 @@ if os.environ.get("COLEARN_MYPYC") == "1":
         group_name="colearn_cli._mypyc",
     )
 
+    # single numpy Generator draws in C (core/draws.py: stream), linked against the numpy C
+    # library numpy ships for extensions (numpy/random/lib/libnpyrandom.a): numpy's own
+    # functions, so the same values
+    import numpy as np
+    from setuptools import Extension
+
+    numpy_random = Path(np.__file__).parent / "random" / "lib"
+    ext_modules.append(
+        Extension(
+            "colearn_cli.core._streams",
+            ["colearn_cli/core/_streams.c"],
+            include_dirs=[np.get_include()],
+            library_dirs=[str(numpy_random)],
+            libraries=["npyrandom", "m"],
+        )
+    )
+
 setup(ext_modules=ext_modules, cmdclass={"build_ext": BuildAndRecord})

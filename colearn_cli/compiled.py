@@ -50,6 +50,10 @@ MODULES: tuple[str, ...] = (
     "worlds/events",
 )
 
+#: C extensions built beside them (paths under colearn_cli/, without .c): core/_streams, the
+#: single numpy draws of core/draws.py's `stream`, which only a compiled core/draws uses
+C_MODULES: tuple[str, ...] = ("core/_streams",)
+
 
 def dotted(module: str) -> str:
     return "colearn_cli." + module.replace("/", ".")
@@ -78,6 +82,13 @@ def record(package_dir: Path, source_dir: Path = PACKAGE_DIR) -> None:
     import json
 
     sources = {m: digest(source_dir / f"{m}.py") for m in MODULES}
+    sources.update(
+        {
+            f"{m}.c": digest(source_dir / f"{m}.c")
+            for m in C_MODULES
+            if (source_dir / f"{m}.c").is_file()
+        }
+    )
     (package_dir / MANIFEST).write_text(json.dumps(sources, indent=1, sort_keys=True) + "\n")
 
 
@@ -90,7 +101,21 @@ def stale(package_dir: Path = PACKAGE_DIR) -> list[str]:
         compiled_from = json.loads((package_dir / MANIFEST).read_text())
     except (OSError, ValueError):
         return modules
-    return [m for m in modules if compiled_from.get(m) != digest(package_dir / f"{m}.py")]
+    old = [m for m in modules if compiled_from.get(m) != digest(package_dir / f"{m}.py")]
+    for m in C_MODULES:  # a C extension built from another source sets the build aside too
+        c_source = package_dir / f"{m}.c"
+        if modules and c_source.is_file() and _extension(package_dir, m) is not None:
+            if compiled_from.get(f"{m}.c") != digest(c_source):
+                old.append(m)
+    return old
+
+
+def _extension(package_dir: Path, module: str) -> Path | None:
+    for suffix in importlib.machinery.EXTENSION_SUFFIXES:
+        ext = package_dir / f"{module}{suffix}"
+        if ext.is_file():
+            return ext
+    return None
 
 
 def loaded() -> list[str]:

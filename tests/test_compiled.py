@@ -10,6 +10,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from colearn_cli import compiled
@@ -113,3 +114,73 @@ def test_compiled_and_pure_write_the_same_tables(tmp_path: Path, extra: list[str
     assert sum(len(rows) for rows in got[True].values()) > 1_000  # steps, episodes, Q-tables
     for t in got[True]:
         assert got[False][t] == got[True][t], t
+
+
+def test_a_c_extension_from_another_source_is_stale(tmp_path: Path):
+    suffix = compiled.importlib.machinery.EXTENSION_SUFFIXES[0]
+    for module in compiled.MODULES:
+        (tmp_path / f"{module}.py").parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / f"{module}.py").write_text(f"# {module}\n")
+        (tmp_path / f"{module}{suffix}").write_bytes(b"")
+    (tmp_path / "core/_streams.c").write_text("/* as built */\n")
+    (tmp_path / f"core/_streams{suffix}").write_bytes(b"")
+    compiled.record(tmp_path, tmp_path)
+    assert compiled.stale(tmp_path) == []
+    (tmp_path / "core/_streams.c").write_text("/* edited after the build */\n")
+    assert compiled.stale(tmp_path) == ["core/_streams"]
+
+
+def _streams() -> object:
+    """core/_streams.c's Stream type, or a skip (a failure in CI's compiled run)."""
+    try:
+        from colearn_cli.core._streams import Stream  # type: ignore[import-not-found]
+    except ImportError:
+        why = "core/_streams is not built (COLEARN_MYPYC=1 python setup.py build_ext --inplace)"
+        if os.environ.get("COLEARN_MYPYC") == "1":
+            pytest.fail(f"COLEARN_MYPYC=1 but {why}")
+        pytest.skip(why)
+    return Stream
+
+
+def test_a_stream_draws_numpys_values_and_leaves_numpys_state():
+    # numpy's Generator against a Stream over a twin generator, the kinds of draw mixed as an
+    # episode mixes them (and integers, numpy's own, on the Stream's bit generator between)
+    stream_type = _streams()
+    for seed in range(5):
+        ref, twin = np.random.default_rng(seed), np.random.default_rng(seed)
+        s = stream_type(twin)
+        pick = np.random.default_rng(100 + seed)
+        for _ in range(4000):
+            kind = int(pick.integers(5))
+            if kind == 0:
+                want, got = ref.standard_normal(), s.standard_normal()
+            elif kind == 1:
+                want, got = ref.random(), s.random()
+            elif kind == 2:
+                scale = float(pick.uniform(0.1, 5.0))
+                want, got = ref.exponential(scale), s.exponential(scale)
+            elif kind == 3:
+                want, got = ref.integers(7), s.integers(7)  # the generator's own, delegated
+            else:
+                want, got = ref.integers(1 << 40), twin.integers(1 << 40)
+            assert got == want and type(got) is type(want)
+        assert twin.bit_generator.state == ref.bit_generator.state
+    assert s.bit_generator is twin.bit_generator and s.generator is twin
+    with pytest.raises(TypeError):
+        s.exponential("one")
+
+
+def test_the_compiled_world_draws_from_streams_and_the_sources_from_numpy():
+    # draws.stream is the Stream exactly where core/draws runs compiled
+    code = (
+        "import numpy as np, colearn_cli.core.draws as d;"
+        "print(type(d.stream(np.random.default_rng(0))).__name__)"
+    )
+    done = run([sys.executable, "-c", code], pure=True)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["Generator"]
+    if compiled.built() and not compiled.stale():
+        _streams()
+        done = run([sys.executable, "-c", code], pure=False)
+        assert done.returncode == 0, done.stderr
+        assert done.stdout.split() == ["Stream"]

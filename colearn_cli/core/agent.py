@@ -102,6 +102,7 @@ class QLearner:
         self.shape = shape
         self.hyper = hyper
         self.rng = rng
+        self._draw: Any = draws.stream(rng)  # its single random() (core/draws.py: stream)
         self.entries = shape.entries()
         self.index: dict[tuple[str, str, str], int] = {e: i for i, e in enumerate(self.entries)}
         # per (phase, state): the indices of its actions, in the phase's action order
@@ -172,7 +173,7 @@ class QLearner:
         actions = self.shape.actions[phase]
         eps = self.epsilon
         rng = self.rng
-        if rng.random() < eps:
+        if self._draw.random() < eps:
             return Choice(actions[draws.integers(rng, len(actions))], True, eps)
         qb = self._qb
         values = [qb[i] for i in self.row_list[(phase, state)]]

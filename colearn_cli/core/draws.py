@@ -7,12 +7,21 @@ same arithmetic (numpy's own: the cumulative sum in order, divided by its last e
 right-sided search of one `random()`; `lo + (hi - lo) * random()`; `mean + sd *
 standard_normal()`; Lemire's bounded integer on the bit generator's own 32-bit draws), so a
 seed gives the same values: tests/core/test_draws.py holds them to numpy's on many parameters.
+
+`stream(rng)` is what the event world and the learner draw single values from: the generator
+itself, or, where the optional compiled build runs (this module compiled, colearn_cli/
+compiled.py), a `core/_streams.c` Stream on the same bit generator, whose random(),
+standard_normal() and exponential(scale) call numpy's own C functions directly (some 40 ns
+instead of about 1 us): the same values and the same state afterwards.
 """
 
 from __future__ import annotations
 
+import importlib.machinery
 import math
+import sys
 from bisect import bisect_right
+from typing import Any
 
 import numpy as np
 
@@ -85,3 +94,30 @@ def integers(rng: np.random.Generator, n: int) -> int:
             m = next32(state) * n
             leftover = m & 0xFFFFFFFF
     return m >> 32
+
+
+def stream(rng: np.random.Generator) -> Any:
+    """`rng` for single draws: a Stream over its bit generator when the compiled build runs,
+    else `rng` itself. Either gives the same values of the same stream; anything a Stream does
+    not draw itself is the generator's own."""
+    global _stream_type
+    if _stream_type is _UNDECIDED:
+        _stream_type = _compiled_stream()
+    return rng if _stream_type is None else _stream_type(rng)
+
+
+def _compiled_stream() -> Any:
+    """core/_streams.c's Stream if this module runs compiled and it is built, else None: with
+    COLEARN_PURE=1 or a stale build the sources run, and so does numpy's Generator."""
+    me = sys.modules.get(__name__)
+    if not isinstance(getattr(me, "__loader__", None), importlib.machinery.ExtensionFileLoader):
+        return None
+    try:
+        from colearn_cli.core._streams import Stream  # type: ignore[import-not-found]
+    except ImportError:
+        return None
+    return Stream
+
+
+_UNDECIDED: Any = object()
+_stream_type: Any = _UNDECIDED

@@ -62,7 +62,7 @@ class RobotHand(SimulatedHand):
         elif self.obj == IN_ROBOT:
             if self.orient == "serve" and self.loc == AT_HUMAN:
                 self.obj = RESTING
-                self._schedule(float(self.rng.exponential(self.d.roll_off_mean)), "roll_off")
+                self._schedule(float(self._draw.exponential(self.d.roll_off_mean)), "roll_off")
                 self._changed()
             else:
                 self._release_falling()
@@ -77,7 +77,7 @@ class RobotHand(SimulatedHand):
                 if self.obj == BOTH and self.pulling:
                     self._schedule(self._sample(self.d.slide_out), "slide_out")
                 elif self.orient == "drop" and self.obj == IN_ROBOT:
-                    self._schedule(float(self.rng.exponential(self.d.slip_mean)), "slip")
+                    self._schedule(float(self._draw.exponential(self.d.slip_mean)), "slip")
         elif what == "open_full":  # the object left at the release, before this
             self._opening = None
             self.closure = 0.0

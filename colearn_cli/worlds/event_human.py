@@ -58,7 +58,7 @@ class SimulatedHand(EventState):
 
     def _receive(self, released: bool) -> None:
         """The object the human holds is theirs alone now, unless they fumble it."""
-        if self.human.holds_on(self.human_rng, released, self.pulling):
+        if self.human.holds_on(self._hdraw, released, self.pulling):
             self.obj = WITH_HUMAN
         else:  # it slips from the fingers that touched it: human liable
             self.grasping = self.pulling = False

@@ -11,9 +11,11 @@ import heapq
 import math
 from dataclasses import dataclass
 from heapq import heappush
+from typing import Any
 
 import numpy as np
 
+from colearn_cli.core import draws
 from colearn_cli.core.humans import HOME, HumanModel, Intent
 from colearn_cli.core.protocol import Protocol
 from colearn_cli.core.records import mypyc_attr
@@ -95,6 +97,10 @@ class EventState:
         self.human = human
         self.rng = rng
         self.human_rng = human_rng
+        # what the world's and the human's single draws come from: the generators, or their
+        # compiled streams (core/draws.py: stream), the same values
+        self._draw: Any = draws.stream(rng)
+        self._hdraw: Any = draws.stream(human_rng)
         self.d = durations or Durations()
         self.use_protocol(protocol)
         self.t = 0.0
@@ -164,7 +170,7 @@ class EventState:
 
     def _sample(self, spec: tuple[float, float]) -> float:
         mean, sd = spec
-        return max(0.3 * mean, mean + sd * float(self.rng.standard_normal()))
+        return max(0.3 * mean, mean + sd * float(self._draw.standard_normal()))
 
     def _motion(self, spec: tuple[float, float]) -> float:
         """A robot motion's duration at the protocol's motion_speed."""
@@ -202,7 +208,7 @@ class EventState:
     def _changed(self) -> None:
         """Something the human can perceive changed: they respond after their reaction time."""
         self._sig = None
-        when = self.t + self.human.reaction_time(self.human_rng)
+        when = self.t + self.human.reaction_time(self._hdraw)
         if when < self._consult_at or self._consult_at <= self.t:
             self._consult_at = when
             self._schedule(when - self.t, "consult")

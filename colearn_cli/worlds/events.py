@@ -53,10 +53,10 @@ class EventWorld(RobotHand, World):
     # -- the seam -----------------------------------------------------------------------
     def reset(self) -> Signals:
         self._reset_state()
-        self.human.begin_episode(self.human_rng)
+        self.human.begin_episode(self._hdraw)
         # the robot goes back home and takes the object (reset_seconds); then the human presses
         # the button after a reaction
-        self._schedule(self._reset_s + self.human.reaction_time(self.human_rng), "button_down")
+        self._schedule(self._reset_s + self.human.reaction_time(self._hdraw), "button_down")
         return self.signals()
 
     def now(self) -> float:
@@ -194,11 +194,11 @@ class EventWorld(RobotHand, World):
             # held for hold_seconds the bar is full and the button comes up; released too soon
             # the bar empties and the human presses again after a reaction
             hold = self._hold_s
-            held = self.human.hold_attempt(self.human_rng, hold)
+            held = self.human.hold_attempt(self._hdraw, hold)
             if held >= hold:
                 self._schedule(held, "button_up")
             else:
-                self._schedule(held + self.human.reaction_time(self.human_rng), "button_down")
+                self._schedule(held + self.human.reaction_time(self._hdraw), "button_down")
         elif kind == "button_up":
             self.stage = RUNNING
             self.t0 = self.t
