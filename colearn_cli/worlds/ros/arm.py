@@ -26,6 +26,7 @@ from colearn_cli.worlds.hardware import (
 )
 from colearn_cli.worlds.ros.bridge import Publish
 from colearn_cli.worlds.ros.feed import Feed
+from colearn_cli.worlds.ros.frames import ARM, Frames
 from colearn_cli.worlds.ros.motion import Motion, Pacer, cartesian_motion, joint_motion
 from colearn_cli.worlds.ros.setpoints import Streamer
 from colearn_cli.worlds.watchdog import ROBOT
@@ -47,7 +48,9 @@ class Arm:
         commands: deque,
         connected: Callable[[], bool],
         speed: float = 1.0,
+        frames: Frames | None = None,
     ) -> None:
+        self.frames = frames if frames is not None else Frames()  # positions for the judge
         self.hw = hw
         self.feed = feed
         self.lock = lock
@@ -103,6 +106,7 @@ class Arm:
         if self.feed.feed(ROBOT, t, joints or (), stamp=stamp, position=tuple(pos)) is None:
             with self.lock:
                 self.position, self.orientation, self.joints = pos, quat, joints
+            self.frames.add(ARM, t, pos, stamp)
 
     def on_wrench(self, msg: dict) -> None:
         try:

@@ -2,8 +2,9 @@
 
 It turns the glove rigid body's pose into the hand position and palm normal with the profile's
 calibration (p_base = rotation @ p_tracker + translation_m), feeds every frame to the watchdog
-and keeps the latest trustworthy one. Its interface to the world: `state()` (a copy of the
-latest frame) and the callbacks `on_msg`, `on_grasp`, `on_natnet_sample`, `on_frame`.
+and keeps the latest trustworthy one, and queues each for the outcome's judge (frames.py). Its
+interface to the world: `state()` (a copy of the latest frame) and the callbacks `on_msg`,
+`on_grasp`, `on_natnet_sample`, `on_frame`.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import numpy as np
 from colearn_cli.worlds import rosmsg
 from colearn_cli.worlds.hardware import HardwareProfile
 from colearn_cli.worlds.ros.feed import Feed
+from colearn_cli.worlds.ros.frames import GLOVE, GRASP, Frames
 from colearn_cli.worlds.watchdog import TRACKING
 
 
@@ -38,11 +40,13 @@ class Glove:
         feed: Feed,
         lock: threading.RLock,
         clock: Callable[[], float],
+        frames: Frames | None = None,
     ) -> None:
         self.hw = hw
         self.feed = feed
         self.lock = lock
         self.clock = clock
+        self.frames = frames if frames is not None else Frames()
         self._R = np.array(hw["calibration.rotation"], float)
         self._t = np.array(hw["calibration.translation_m"], float)
         axis = np.array(hw["calibration.palm_axis"], float)
@@ -82,8 +86,11 @@ class Glove:
         )
 
     def on_grasp(self, msg: dict) -> None:
+        t = self.clock()
+        grasp = rosmsg.read_bool(msg)
         with self.lock:
-            self.latest.grasp = rosmsg.read_bool(msg)
+            self.latest.grasp = grasp
+        self.frames.add(GRASP, t, grasp)  # std_msgs/Bool has no stamp: placed at its receipt
 
     def on_msg(self, msg: dict) -> None:
         t = self.clock()
@@ -92,7 +99,7 @@ class Glove:
         except rosmsg.MessageError as exc:
             self.feed.lost(TRACKING, t, f"unreadable message ({exc})")
             return
-        stamp = p.stamp
+        stamp = measured = p.stamp
         if stamp is None:
             # unstamped publishers: a pose repeated bit for bit is a frozen tracker, not a still hand
             raw = p.position + p.orientation
@@ -100,7 +107,7 @@ class Glove:
                 self._seq += 1
             self._last_raw = raw
             stamp = float(self._seq)
-        self.on_frame(t, p.position, p.orientation, valid=True, stamp=stamp)
+        self.on_frame(t, p.position, p.orientation, valid=True, stamp=stamp, measured=measured)
 
     def on_natnet_sample(self, sample: Any) -> None:
         """A NatNet frame (natnet.Sample): the glove's rigid body, or a frame without it."""
@@ -114,9 +121,20 @@ class Glove:
             )
 
     def on_frame(
-        self, t: float, position: Any, orientation: Any, *, valid: bool, stamp: float | None
+        self,
+        t: float,
+        position: Any,
+        orientation: Any,
+        *,
+        valid: bool,
+        stamp: float | None,
+        measured: float | None = None,
     ) -> None:
-        """One glove frame in the tracker's frame; transformed to the robot base frame here."""
+        """One glove frame in the tracker's frame; transformed to the robot base frame here.
+
+        `stamp` is what the watchdog checks for freshness (a time or a frame number);
+        `measured` the frame's time stamp in seconds, when it has one (NatNet frame numbers and
+        unstamped poses do not: the judge places those at their receipt)."""
         base_p: tuple[float, float, float] | None = None
         normal: tuple[float, float, float] | None = None
         values: tuple[float, ...] = ()
@@ -142,3 +160,7 @@ class Glove:
                     g.position, g.normal, g.valid, g.t = base_p, normal, True, t
                 elif not valid:
                     g.position, g.normal, g.valid, g.t = None, None, False, t
+            if valid and base_p is not None:
+                self.frames.add(GLOVE, t, (base_p, normal, True), measured)
+            elif not valid:
+                self.frames.add(GLOVE, t, (None, None, False), measured)

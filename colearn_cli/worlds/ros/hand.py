@@ -1,7 +1,8 @@
 """The hand adapter: the qb SoftHand's closure, commanded as a trajectory and read from its state.
 
 Its interface to the world: `command(closure, kind)`, `closure()` (measured when the hand state
-is read, else the target), `settled(t)` and the callback `on_state`.
+is read, else the target), `settled(t)` and the callback `on_state`. Every closure it reads (or,
+without a reading, commands) is queued for the outcome's judge (frames.py).
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from colearn_cli.worlds import rosmsg
 from colearn_cli.worlds.hardware import HardwareProfile
 from colearn_cli.worlds.ros.bridge import Publish
 from colearn_cli.worlds.ros.feed import Feed
+from colearn_cli.worlds.ros.frames import CLOSURE, Frames
 from colearn_cli.worlds.watchdog import HAND
 
 
@@ -26,7 +28,9 @@ class Hand:
         clock: Callable[[], float],
         commands: deque,
         speed: float = 1.0,
+        frames: Frames | None = None,
     ) -> None:
+        self.frames = frames if frames is not None else Frames()
         self.hw = hw
         self.feed = feed
         self.lock = lock
@@ -46,8 +50,10 @@ class Hand:
             self.feed.lost(HAND, t, f"unreadable message ({exc})")
             return
         if self.feed.feed(HAND, t, (closure,), stamp=stamp) is None:
+            measured = min(1.0, max(0.0, closure))
             with self.lock:
-                self.measured = min(1.0, max(0.0, closure))
+                self.measured = measured
+            self.frames.add(CLOSURE, t, measured, stamp)
 
     def closure(self) -> float:
         with self.lock:
@@ -76,3 +82,6 @@ class Hand:
         with self.lock:
             self.target = closure
             self.done_at = t + seconds
+            unread = self.measured is None
+        if unread:  # closure() gives the target until the hand state is read: so does the judge
+            self.frames.add(CLOSURE, t, closure)

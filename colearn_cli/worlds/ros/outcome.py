@@ -4,16 +4,20 @@ Object contacts cannot be sensed on the real robot. `EpisodeOutcome` holds what 
 seen of the object; the world makes a new one when an episode starts (the end of its reset), so
 nothing observed before (the move home after a handover, the hand still open and the human still
 there) can mark it. The experimenter's mark (`success`, `drop`) overrides the inference.
+`Judge` feeds it every received frame in the order the frames were measured (frames.py).
 """
 
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 from colearn_cli.core.signals import FLOOR, HUMAN_HAND, ROBOT_HAND, DetectRules
+from colearn_cli.worlds.ros.frames import ARM, CLOSURE, GLOVE, GRASP, Frames
+from colearn_cli.worlds.ros.glove import GloveState
 
 SUCCESS = "success"
 DROP = "drop"
@@ -28,31 +32,6 @@ class EpisodeOutcome:
     released_at: float | None = None
     taken: bool = False
     was_at_object_open: bool = False
-
-    def judge(
-        self,
-        t: float,
-        closure: float,
-        hand_at_object: bool,
-        grasping: bool,
-        grasp_signal: bool | None,
-        rules: DetectRules,
-        hw: Any,
-        hand_and_tcp: Callable[[], tuple[object, object]],
-    ) -> frozenset[str]:
-        """`contacts` with the hardware profile's outcome settings."""
-        return self.contacts(
-            t,
-            closure,
-            hand_at_object,
-            grasping,
-            grasp_signal,
-            rules=rules,
-            inferred=hw["outcome.mode"] == "inferred",
-            fall_s=float(hw["outcome.fall_s"]),
-            take_away_m=float(hw["calibration.take_away_m"]),
-            hand_and_tcp=hand_and_tcp,
-        )
 
     def contacts(
         self,
@@ -118,3 +97,76 @@ class EpisodeOutcome:
         if self.released_at is not None and t - self.released_at >= fall_s:
             return frozenset({FLOOR})
         return frozenset()  # falling
+
+
+class Judge:
+    """The episode's outcome judged frame by frame (frames.py), not from a look's latest values.
+
+    It keeps its own view of the streams (the glove, its grasp signal, the closure, the tool
+    position) as of the frame being judged, and judges the episode at every frame measured since
+    the episode began, then once more at the look's time (for the fall time). Frames measured
+    before `begin` only bring the view up to date. It has a lock of its own: a look that judges
+    a long queue never holds up the receive thread (which takes the world's lock).
+    """
+
+    def __init__(
+        self,
+        frames: Frames,
+        at: Callable[[GloveState, Any], tuple[bool, bool]],
+        rules: DetectRules,
+        hw: Any,
+        closure: float = 1.0,
+    ) -> None:
+        self.frames = frames
+        self.at = at
+        self.rules = rules
+        self.inferred = hw["outcome.mode"] == "inferred"
+        self.fall_s = float(hw["outcome.fall_s"])
+        self.take_away_m = float(hw["calibration.take_away_m"])
+        self.glove = GloveState()
+        self.closure = closure
+        self.ee: Any = None
+        self.since = -math.inf
+        self._lock = threading.Lock()
+
+    def begin(self, t: float) -> None:
+        """An episode begins at `t`: what is queued was measured before it."""
+        with self._lock:
+            for _, _, kind, value in self.frames.take():
+                self._see(kind, value)
+            self.since = t
+
+    def look(self, t: float, episode: EpisodeOutcome) -> frozenset[str]:
+        """Judge `episode` at every queued frame in the order measured, then at `t`."""
+        with self._lock:
+            for at, _, kind, value in self.frames.take():
+                self._see(kind, value)
+                if at >= self.since:
+                    self._judge(at, episode)
+            return self._judge(t, episode)
+
+    def _see(self, kind: str, value: Any) -> None:
+        g = self.glove
+        if kind == CLOSURE:
+            self.closure = value
+        elif kind == ARM:
+            self.ee = value
+        elif kind == GLOVE:
+            g.position, g.normal, g.valid = value
+        elif kind == GRASP:
+            g.grasp = value
+
+    def _judge(self, t: float, episode: EpisodeOutcome) -> frozenset[str]:
+        hand_at_object, grasping = self.at(self.glove, self.ee)
+        return episode.contacts(
+            t,
+            self.closure,
+            hand_at_object,
+            grasping,
+            self.glove.grasp,
+            rules=self.rules,
+            inferred=self.inferred,
+            fall_s=self.fall_s,
+            take_away_m=self.take_away_m,
+            hand_and_tcp=lambda: (self.glove.position, self.ee),
+        )

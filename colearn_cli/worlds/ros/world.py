@@ -24,10 +24,11 @@ from colearn_cli.worlds.ros.actions import Actions
 from colearn_cli.worlds.ros.arm import Arm
 from colearn_cli.worlds.ros.bridge import Bridge, RoslibpyBridge
 from colearn_cli.worlds.ros.feed import Feed
+from colearn_cli.worlds.ros.frames import Frames
 from colearn_cli.worlds.ros.glove import Glove
 from colearn_cli.worlds.ros.hand import Hand
 from colearn_cli.worlds.ros.lock import RobotLock
-from colearn_cli.worlds.ros.outcome import MARKS, EpisodeOutcome
+from colearn_cli.worlds.ros.outcome import MARKS, EpisodeOutcome, Judge
 from colearn_cli.worlds.ros.stops import Stops
 from colearn_cli.worlds.ros.task import ImmediateTask, TaskSource
 from colearn_cli.worlds.ros.topics import connect_topics, refusal
@@ -88,13 +89,14 @@ class RosWorld(World):
                 hw["bridge.host"], int(hw["bridge.port"]), float(hw["bridge.connect_timeout_s"])
             )
         )
-        self.arm = Arm(
-            hw, feed, self.lock, self.clock, self.commands, lambda: self.bridge.connected, speed
-        )
-        self.hand = Hand(hw, feed, self.lock, self.clock, self.commands, speed)
-        self.glove = Glove(hw, feed, self.lock, self.clock)
-        # the episode's inferred object state (a new one at every episode start)
+        self.frames = frames = Frames()  # every accepted frame, queued for the outcome's judge
+        args = (hw, feed, self.lock, self.clock, self.commands)
+        self.arm = Arm(*args, lambda: self.bridge.connected, speed, frames)
+        self.hand = Hand(*args, speed, frames)
+        self.glove = Glove(hw, feed, self.lock, self.clock, frames)
+        # the episode's object state (a new one at every episode start), judged at every frame
         self.episode = EpisodeOutcome()
+        self.judge = Judge(self.frames, self.glove.at, self.rules, hw)
         self._closed = False
         self.bridge.on_status(self._on_status)  # before the advertisements it may refuse
         self._pub_action, self._natnet = connect_topics(
@@ -187,7 +189,7 @@ class RosWorld(World):
         with self.lock:
             self.arm.halted = False
             # what the move home sees is judged against a throw-away record, never the new episode's
-            self.episode = EpisodeOutcome()
+            self._begin_episode()
             self.actions.action = None
         self.hand.command(1.0)
         self.actions.go_home()
@@ -196,8 +198,7 @@ class RosWorld(World):
         if not sig.motion_done:
             self.stop()
             raise WorldError("the arm did not reach home in time")
-        with self.lock:
-            self.episode = EpisodeOutcome()  # the episode starts here, with nothing seen yet
+        self._begin_episode()  # the episode starts here, with nothing seen yet
         # the secondary task's button stage begins once the robot is home with the object
         reset_task = getattr(self.task_source, "reset", None)
         if callable(reset_task):
@@ -221,6 +222,12 @@ class RosWorld(World):
                 return sig
             time.sleep(min(self.sensor_period, max(0.0, deadline - self.clock())))
 
+    def _begin_episode(self) -> None:
+        """A new record of the object: frames measured before now never mark it."""
+        with self.lock:
+            self.episode = EpisodeOutcome()
+            self.judge.begin(self.clock())
+
     def operator_mark(self, outcome: str) -> None:
         """The experimenter's judgement of the object: `success` (the human holds it) or `drop`."""
         if outcome not in MARKS:
@@ -236,18 +243,9 @@ class RosWorld(World):
         motion_done = self.arm.arrived(t, displacement) and self.hand.settled(t)
         with self.lock:
             ee, force = self.arm.position, self.arm.force_n
-        hand_at_object, grasping = self.glove.at(glove, ee)
-        with self.lock:
-            contacts = self.episode.judge(
-                t,
-                closure,
-                hand_at_object,
-                grasping,
-                glove.grasp,
-                self.rules,
-                self.hw,
-                lambda: (self.glove.state().position, self.arm.position),
-            )
+        _, grasping = self.glove.at(glove, ee)
+        # every frame since the last look, in the order measured (frames.py)
+        contacts = self.judge.look(t, self.episode)
         return Signals(
             t=t,
             hand_position=glove.position if glove.valid else None,
