@@ -49,6 +49,8 @@ if os.environ.get("COLEARN_MYPYC") == "1":
     from setuptools import Extension
 
     numpy_random = Path(np.__file__).parent / "random" / "lib"
+    # the frozen records' __new__ in C (core/records.py: fast_init)
+    ext_modules.append(Extension("colearn_cli.core._records", ["colearn_cli/core/_records.c"]))
     ext_modules.append(
         Extension(
             "colearn_cli.core._streams",

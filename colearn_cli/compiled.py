@@ -50,9 +50,10 @@ MODULES: tuple[str, ...] = (
     "worlds/events",
 )
 
-#: C extensions built beside them (paths under colearn_cli/, without .c): core/_streams, the
-#: single numpy draws of core/draws.py's `stream`, which only a compiled core/draws uses
-C_MODULES: tuple[str, ...] = ("core/_streams",)
+#: C extensions built beside them (paths under colearn_cli/, without .c), used only where the
+#: compiled build runs: core/_streams, the single numpy draws of core/draws.py's `stream`;
+#: core/_records, the frozen records' constructor (core/records.py's fast_init)
+C_MODULES: tuple[str, ...] = ("core/_records", "core/_streams")
 
 
 def dotted(module: str) -> str:
@@ -133,6 +134,12 @@ def loaded() -> list[str]:
 def variant() -> str:
     """'compiled' when the compiled modules this process imported run compiled, else 'pure'."""
     return "compiled" if loaded() else "pure"
+
+
+def in_use() -> bool:
+    """Whether this process runs the compiled build: it is there, and `choose()` did not set
+    it aside (COLEARN_PURE=1, a stale build)."""
+    return bool(built()) and not any(isinstance(f, SourceFinder) for f in sys.meta_path)
 
 
 class SourceFinder:

@@ -184,3 +184,86 @@ def test_the_compiled_world_draws_from_streams_and_the_sources_from_numpy():
         done = run([sys.executable, "-c", code], pure=False)
         assert done.returncode == 0, done.stderr
         assert done.stdout.split() == ["Stream"]
+
+
+def _record_new() -> object:
+    """core/_records.c's record_new, or a skip (a failure in CI's compiled run)."""
+    try:
+        from colearn_cli.core._records import record_new  # type: ignore[import-not-found]
+    except ImportError:
+        why = "core/_records is not built (COLEARN_MYPYC=1 python setup.py build_ext --inplace)"
+        if os.environ.get("COLEARN_MYPYC") == "1":
+            pytest.fail(f"COLEARN_MYPYC=1 but {why}")
+        pytest.skip(why)
+    return record_new
+
+
+def _record_pair() -> tuple[type, type]:
+    """The same frozen record twice: with the sources' __new__ and with the C one."""
+    import dataclasses
+
+    from colearn_cli.core import records
+
+    def make() -> type:
+        @dataclasses.dataclass(frozen=True, slots=True)
+        class Rec:
+            a: float
+            b: str
+            c: tuple[int, ...] = (1, 2)
+            d: list[int] = dataclasses.field(default_factory=lambda: [7])
+
+        return Rec
+
+    saved = records._record_new
+    try:
+        records._record_new = None  # the sources' __new__
+        py = records.fast_init(make())
+        records._record_new = _record_new()
+        c = records.fast_init(make())
+    finally:
+        records._record_new = saved
+    return py, c
+
+
+def test_the_c_record_constructor_binds_and_builds_as_the_sources_do():
+    import copy
+    import dataclasses
+
+    py, c = _record_pair()
+    assert type(c.__dict__["__new__"].__func__).__name__ == "RecordNew"
+    assert type(py.__dict__["__new__"].__func__).__name__ == "function"
+    calls = [((1.0, "x"), {}), ((2.0,), {"b": "y", "c": (3,)}), ((), {"a": 0, "b": ""})]
+    calls += [((1.5, "z", (4,), [1]), {}), ((0.5,), {"d": [2], "b": "w"})]
+    for args, kw in calls:
+        p, k = py(*args, **kw), c(*args, **kw)
+        assert type(k) is c and dataclasses.astuple(k) == dataclasses.astuple(p)
+        assert repr(k) == repr(p) and k == c(*args, **kw)
+    one, two = c(1.0, "x"), c(1.0, "x")
+    assert one.d == [7] and one.d is not two.d and one.c is py(1.0, "x").c  # same default object
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        one.a = 2.0  # type: ignore[misc]
+    for again in (copy.copy(one), copy.deepcopy(one)):  # (a local class does not pickle)
+        assert type(again) is c and again == one
+    assert dataclasses.replace(one, b="q") == c(1.0, "q")
+    for args, kw in [((1.0,), {}), ((1.0, "x"), {"e": 3}), ((1.0, "x"), {"a": 2.0})]:
+        with pytest.raises(TypeError):
+            py(*args, **kw)
+        with pytest.raises(TypeError):
+            c(*args, **kw)
+    with pytest.raises(TypeError):
+        c(1.0, "x", (1,), [1], 5)
+
+
+def test_the_compiled_build_builds_the_hot_records_in_c_and_the_sources_in_python():
+    code = (
+        "from colearn_cli.core.signals import Signals;"
+        "print(type(Signals.__dict__['__new__'].__func__).__name__)"
+    )
+    done = run([sys.executable, "-c", code], pure=True)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["function"]
+    if compiled.built() and not compiled.stale():
+        _record_new()
+        done = run([sys.executable, "-c", code], pure=False)
+        assert done.returncode == 0, done.stderr
+        assert done.stdout.split() == ["RecordNew"]

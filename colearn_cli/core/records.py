@@ -8,6 +8,11 @@ ordinary attribute stores, which the interpreter specialises to a direct slot wr
 becomes the record by one `__class__` assignment. The record stays what it was: frozen
 (assignment raises FrozenInstanceError), the same fields, defaults, default factories,
 equality, hash, repr, `dataclasses.replace`, copy and pickle.
+
+Where the optional compiled build runs (colearn_cli/compiled.py), `__new__` is the same
+constructor in C instead (core/_records.c: the record allocated and its slots written, the
+arguments bound as this `__new__` binds them), about a fifth of the cost; the sources
+(COLEARN_PURE=1, a stale or no build) keep the generated Python one.
 """
 
 from __future__ import annotations
@@ -65,6 +70,19 @@ def fast_init(cls: type[T]) -> type[T]:
     new.__qualname__ = f"{cls.__qualname__}.__new__"
     new.__module__ = cls.__module__
     new.__doc__ = cls.__init__.__doc__
+    compiled_new = _compiled_new()
+    fields = dataclasses.fields(cls)  # type: ignore[arg-type]
+    if compiled_new is not None and all(f.init for f in fields):
+        new = compiled_new(
+            cls,
+            tuple(f.name for f in fields),
+            tuple(f.default for f in fields),
+            tuple(
+                None if f.default_factory is dataclasses.MISSING else f.default_factory
+                for f in fields
+            ),
+            dataclasses.MISSING,
+        )
     cls.__new__ = staticmethod(new)  # type: ignore[method-assign]
     # the fields are in place when __new__ returns: object's __init__ (which accepts the
     # arguments, since __new__ is overridden) leaves them as they are
@@ -77,6 +95,27 @@ def fast_init(cls: type[T]) -> type[T]:
 
     cls.__reduce__ = __reduce__  # type: ignore[method-assign]
     return cls
+
+
+def _compiled_new() -> Any:
+    """core/_records.c's record_new where the compiled build runs, else None (decided once)."""
+    global _record_new
+    if _record_new is _UNDECIDED:
+        _record_new = None
+        from colearn_cli import compiled
+
+        if compiled.in_use():
+            try:
+                from colearn_cli.core._records import record_new  # type: ignore[import-not-found]
+            except ImportError:
+                pass
+            else:
+                _record_new = record_new
+    return _record_new
+
+
+_UNDECIDED: Any = object()
+_record_new: Any = _UNDECIDED
 
 
 # `mypyc_attr` marks a class for mypyc when the optional compiled build compiles its module
