@@ -44,6 +44,7 @@ MODULES: tuple[str, ...] = (
     "core/outcome",
     "core/signals",
     "core/stepper",
+    "store/rows",
     "worlds/event_hand",
     "worlds/event_human",
     "worlds/event_state",

@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, Any
 from colearn_cli.core.records import fast_init
 
 if TYPE_CHECKING:
-    from colearn_cli.core.episode import EpisodeResult
+    from colearn_cli.core.outcome import EpisodeResult
 
 
 @fast_init
@@ -24,7 +24,11 @@ class EpisodeRow:
     episode: int
     set_index: int
     session_id: int | None
-    result: EpisodeResult
+    #: an EpisodeResult (core/outcome.py), typed Any: the optional compiled build compiles this
+    #: module, and a compiled field of a class from a module not yet imported (the store is
+    #: imported before any episode ran, and `colearn participant list` never imports one)
+    #: would be checked against a class that does not exist yet
+    result: Any
     q_after: Sequence[float]
     set_clock_start_s: float
     wall_start: float
@@ -120,7 +124,7 @@ def q_json(q: Sequence[float]) -> str:
 
 
 def _episode_values(row: EpisodeRow) -> tuple[Any, ...]:
-    r = row.result
+    r: EpisodeResult = row.result
     return (
         row.participant_id,
         row.episode,
