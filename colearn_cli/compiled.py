@@ -43,6 +43,7 @@ MODULES: tuple[str, ...] = (
     "core/humans",
     "core/outcome",
     "core/signals",
+    "core/spaces",
     "core/stepper",
     "store/rows",
     "worlds/event_hand",

@@ -85,14 +85,19 @@ class Observation:
         }
 
 
-_OBSERVATIONS: dict[tuple[bool, bool, bool, bool, bool], Observation] = {}
+_OBSERVATIONS: dict[tuple[object, ...], Observation] = {}
 
 
 def observation(
-    hand_in_ws: bool, palm_up: bool, displaced: bool, partly_open: bool, initial: bool = False
+    hand_in_ws: object,
+    palm_up: object,
+    displaced: object,
+    partly_open: object,
+    initial: object = False,
 ) -> Observation:
     """The Observation of these values: one shared (frozen) instance per combination, since
-    the episode loop asks for the same few thousands of times."""
+    the episode loop asks for the same few thousands of times. Any truth values (a physics
+    world's numpy bools too: typed `object`, which the compiled build checks nothing of)."""
     key = (hand_in_ws, palm_up, displaced, partly_open, initial)
     obs = _OBSERVATIONS.get(key)
     if obs is None:
