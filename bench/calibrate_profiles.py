@@ -3,13 +3,15 @@
 For each profile, a small grid over the parameters that shape its team's pattern (below);
 every combination is simulated with seeds 1..S in the event world under the thesis protocol
 and judged against protocols/profiles/thesis_teams.toml (as `colearn profiles check` does).
-The combination that meets the most expectations wins (ties: the largest smallest margin, then
-the first in grid order); with --pybullet the winner is then checked in the PyBullet world.
-It prints every combination's score and what it chose; the chosen values are the defaults in
+A combination scores the expectations it meets, then its smallest margin (in half-widths of
+the 95 % interval). With --pybullet the best `--finalists` combinations of the event world are
+simulated in the PyBullet world too (seeds 1..`--pybullet-seeds`, the workers given the
+combination), and the winner is the best by the worse of its two worlds. It prints every
+combination's score and what it chose; the chosen values are the defaults in
 colearn_cli/core/humans.py.
 
     python bench/calibrate_profiles.py                      # every profile, events
-    python bench/calibrate_profiles.py --profile overloaded --seeds 10 --pybullet
+    python bench/calibrate_profiles.py --profile trainer,explorer --pybullet
 """
 
 from __future__ import annotations
@@ -28,12 +30,16 @@ from colearn_cli.sweeps.profiles import judge, load_expectations, run_profiles  
 
 #: the searched parameters of each profile (each grid includes the shipped value)
 GRIDS: dict[str, dict[str, tuple]] = {
-    "trainer": {"learning_rate": (0.15, 0.25, 0.4), "temperature": (1.0, 2.0)},
+    "trainer": {
+        "learning_rate": (0.25, 0.4),
+        "leaves_served": (0.5, 0.75, 1.0),
+        "keeps_palm_down": (0.7, 0.85, 1.0),
+    },
     "puller": {"learning_rate": (0.05, 0.1, 0.2), "patience_s": (2.0, 4.0)},
     "taker": {"learning_rate": (0.03, 0.05, 0.08), "patience_s": (6.0, 10.0)},
     "overloaded": {"lapse_rate": (0.35, 0.45), "late": (0.05, 0.1), "fumble": (0.2, 0.25)},
     "switcher": {"practice": (0.85, 0.88), "yank": (0.08, 0.12)},
-    "explorer": {"fidget": (0.0, 0.05), "temperature": (10.0, 16.0, 25.0), "patience_s": (2.0,)},
+    "explorer": {"temperature": (16.0, 25.0), "lapse_rate": (0.12, 0.2, 0.25, 0.3)},
 }
 
 
@@ -55,56 +61,110 @@ def score(verdicts: list) -> tuple[int, float]:
     return met, min(margins, default=0.0)
 
 
-def evaluate(name: str, params: dict, seeds: int, world: str, expectations) -> list:
+def _apply(name: str, params: dict) -> humans.Profile:
+    """Put the combination in place of the shipped profile; returns the shipped one."""
     base = humans.PROFILES[name]
     changes = dict(params)
     if "temperature" in changes and base.temperature == base.min_temperature:
         changes["min_temperature"] = changes["temperature"]  # a profile that does not settle
     humans.PROFILES[name] = dataclasses.replace(base, **changes)
-    try:
-        runs = run_profiles(load_protocol("thesis"), [name], seeds, world)
-        return judge(name, runs[name], expectations.for_profile(name))
-    finally:
-        humans.PROFILES[name] = base
+    return base
+
+
+def _one(job: tuple) -> list:
+    """One participant in a worker that `_apply` gave the combination (spawned workers import
+    the shipped profiles afresh: without it they simulated the shipped values, not the
+    combination)."""
+    from colearn_cli.sweeps.profiles import simulate_rows
+
+    return simulate_rows(*job)
+
+
+def evaluate(
+    name: str, params: dict, seeds: int, world: str, expectations, workers=None, pooled=None
+) -> list:
+    """The combination's verdicts: the event world in this process, PyBullet (or `pooled`) in
+    spawned workers, one participant each."""
+    from colearn_cli.sweeps.sweep import profile_index
+
+    protocol = load_protocol("thesis")
+    if not (world != "events" if pooled is None else pooled):
+        base = _apply(name, params)
+        try:
+            runs = run_profiles(protocol, [name], seeds, world, workers=1)[name]
+        finally:
+            humans.PROFILES[name] = base
+    else:
+        import multiprocessing
+        import os
+        from concurrent.futures import ProcessPoolExecutor
+
+        jobs = [(protocol, name, s, profile_index(name), world) for s in range(1, seeds + 1)]
+        with ProcessPoolExecutor(
+            max_workers=workers or os.cpu_count() or 1,
+            mp_context=multiprocessing.get_context("spawn"),
+            initializer=_apply,
+            initargs=(name, params),
+        ) as pool:
+            runs = list(pool.map(_one, jobs))
+    return judge(name, runs, expectations.for_profile(name))
+
+
+def _line(name: str, params: dict, world: str, verdicts: list) -> str:
+    s = score(verdicts)
+    failed = [v.expectation.text for v in verdicts if not v.passed]
+    return f"{name} {params} {world}: {s[0]}/{len(verdicts)} met, margin {s[1]:.2f} {failed}"
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--profile", default=",".join(GRIDS))
     ap.add_argument("--seeds", type=int, default=40)
-    ap.add_argument("--pybullet", action="store_true", help="check the winner in PyBullet too")
+    ap.add_argument("--pybullet", action="store_true", help="judge the finalists in PyBullet too")
+    ap.add_argument("--pybullet-seeds", type=int, default=20)
+    ap.add_argument("--finalists", type=int, default=3)
     args = ap.parse_args()
     names = args.profile.split(",")
     unknown = [n for n in names if n not in GRIDS]
-    if unknown or args.seeds < 2:
-        what = (
-            f"--profile {', '.join(unknown)!s}: no such profile; allowed: {', '.join(GRIDS)}"
-            if unknown
-            else f"--seeds {args.seeds}: a 95 % interval needs at least 2 seeds"
-        )
-        print(f"calibrate_profiles: error: {what}", file=sys.stderr)
+    problem = None
+    if unknown:
+        problem = f"--profile {', '.join(unknown)!s}: no such profile; allowed: {', '.join(GRIDS)}"
+    elif args.seeds < 2 or args.pybullet_seeds < 2:
+        problem = "--seeds and --pybullet-seeds: a 95 % interval needs at least 2 seeds"
+    elif args.finalists < 1:
+        problem = f"--finalists {args.finalists}: at least 1"
+    if problem:
+        print(f"calibrate_profiles: error: {problem}", file=sys.stderr)
         raise SystemExit(2)
     expectations = load_expectations()
     for name in names:
         grid = GRIDS[name]
         keys = list(grid)
-        best = None
+        scored = []
         for values in itertools.product(*(grid[k] for k in keys)):
             params = dict(zip(keys, values))
             verdicts = evaluate(name, params, args.seeds, "events", expectations)
-            s = score(verdicts)
-            failed = [v.expectation.text for v in verdicts if not v.passed]
-            print(f"{name} {params}: {s[0]}/{len(verdicts)} met, margin {s[1]:.2f} {failed}")
-            if best is None or s > best[0]:
-                best = (s, params)
-        assert best is not None
-        print(f"chosen for {name}: {best[1]} ({best[0][0]} expectations met in events)")
+            print(_line(name, params, "events", verdicts), flush=True)
+            scored.append((score(verdicts), len(scored), params))
+        # the best first; equal scores keep grid order
+        scored.sort(key=lambda x: (-x[0][0], -x[0][1], x[1]))
+        best = scored[0]
         if args.pybullet:
-            verdicts = evaluate(name, best[1], 2, "pybullet", expectations)
-            failed = [v.expectation.text for v in verdicts if not v.passed]
+            finals = []
+            for s_ev, order, params in scored[: args.finalists]:
+                verdicts = evaluate(name, params, args.pybullet_seeds, "pybullet", expectations)
+                print(_line(name, params, f"pybullet ({args.pybullet_seeds} seeds)", verdicts))
+                s_pb = score(verdicts)
+                worse = (min(s_ev[0], s_pb[0]), min(s_ev[1], s_pb[1]))
+                finals.append((worse, order, params))
+            finals.sort(key=lambda x: (-x[0][0], -x[0][1], x[1]))
+            best = finals[0]
             print(
-                f"  pybullet, 2 seeds: {sum(v.passed for v in verdicts)}/{len(verdicts)} {failed}"
+                f"chosen for {name}: {best[2]} (by the worse world: {best[0][0]} met, margin "
+                f"{best[0][1]:.2f})"
             )
+        else:
+            print(f"chosen for {name}: {best[2]} ({best[0][0]} expectations met in events)")
 
 
 if __name__ == "__main__":
