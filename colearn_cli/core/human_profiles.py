@@ -73,6 +73,14 @@ class Profile:
     #: until this episode a palm held down turns up when the robot comes to drop (the person
     #: adapts to the robot); from then on it stays down, to train the robot to serve instead
     adapts_palm_until: int | None = None
+    #: until `adapts_palm_until`, the chance per episode that the person leaves an object served
+    #: on the robot's open palm lying there: they train the robot to drop, their way (thesis
+    #: V-C: participant A's main goal was to train the robot to follow their preferred strategy)
+    leaves_served: float = 0.0
+    #: from `adapts_palm_until` on, the chance per episode that the person holds the palm down
+    #: whatever it learned, to train the robot to serve it (thesis V-D: team A's robot turned
+    #: to serving the palm held down just after the start of the third set)
+    keeps_palm_down: float = 0.0
     #: from this episode on the person prefers `prefer` (a new idea of what works best)
     prefer_after: int | None = None
     prefer: str | None = None
@@ -112,6 +120,7 @@ class LearningHuman(HumanModel):
         self._palm_up = True
         self._withdrawn = False
         self._preferring = False
+        self._leaves_served = False
 
     @property
     def strategy(self) -> str | None:
@@ -135,6 +144,14 @@ class LearningHuman(HumanModel):
         self._episodes = n
         self._switching = self.switching
         self._practised = self.profile.practice**n
+        until = self.profile.adapts_palm_until
+        self._adapting = until is not None and n < until
+
+    def _training_serve(self, rng: np.random.Generator) -> bool:
+        p = self.profile
+        if not p.keeps_palm_down or p.adapts_palm_until is None or self._adapting:
+            return False
+        return bool(rng.random() < p.keeps_palm_down)
 
     @property
     def catch_skill(self) -> float:
@@ -164,9 +181,19 @@ class LearningHuman(HumanModel):
                 rng, [float(self.values[i]) for i in mine], max(self.temperature, 1e-9)
             )
             self._arm = mine[pick]
+        elif self._training_serve(rng):
+            # teaching the robot to serve: the palm held down, the arm chosen among those
+            mine = [i for i, (_, up) in enumerate(self.arms) if not up]
+            pick = draws.softmax_choice(
+                rng, [float(self.values[i]) for i in mine], max(self.temperature, 1e-9)
+            )
+            self._arm = mine[pick]
         else:
             self._arm = draws.softmax_choice(rng, self.values.tolist(), max(self.temperature, 1e-9))
         self._palm_up = self.arms[self._arm][1]
+        self._leaves_served = bool(
+            p.leaves_served and self._adapting and rng.random() < p.leaves_served
+        )
         self._enter_at = draws.uniform(rng, *p.enter_delay)
         self._lapse = None
         if rng.random() < self.lapse_rate:
@@ -248,7 +275,7 @@ class LearningHuman(HumanModel):
             elif at_human and in_ws:
                 grasp = pull = True
         elif strategy == CATCH:
-            adapting = p.adapts_palm_until is not None and self.episodes < p.adapts_palm_until
+            adapting = self._adapting
             if adapting and perception.robot_orientation == "drop":
                 palm_up = True  # the robot comes to drop: the person holds a palm beneath it
             # a hand held half-open is no permission: the palm turns away (one on its way open,
@@ -257,7 +284,9 @@ class LearningHuman(HumanModel):
             if p.never_grasps_uninvited and half_open:
                 palm_up = False
             if released and perception.object_state == "resting":
-                grasp = True  # the robot let go on its open palm: permission to take it
+                # the robot let go on its open palm: permission to take it (unless the person
+                # is teaching the robot to drop, and leaves it lying)
+                grasp = not self._leaves_served
             elif impatient and not p.never_grasps_uninvited:
                 grasp = pull = True
         elif strategy == PULL:

@@ -41,16 +41,19 @@ PROFILES: dict[str, Profile] = {
     for p in (
         Profile(
             "trainer",
-            "team A: catches only what the robot lets go, never takes without permission; from "
-            "set 3 keeps a palm down to teach the robot to serve it",
+            "team A: catches only what the robot lets go, never takes without permission; "
+            "teaches the robot to drop in sets 1-2 (leaves half of what it serves lying), and "
+            "from set 3 keeps a palm down to teach it to serve",
             team="A",
             strategies=(CATCH,),
             prior=(("catch/up", 12.0), ("catch/down", 9.0)),
-            learning_rate=0.4,
+            learning_rate=0.25,
             temperature=2.0,
             patience_s=None,
             never_grasps_uninvited=True,
             adapts_palm_until=SET3,
+            leaves_served=0.5,
+            keeps_palm_down=0.7,
             lapse_rate=0.05,
             absent=0.1,
             late=0.15,

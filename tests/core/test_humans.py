@@ -103,13 +103,17 @@ def test_a_human_who_always_fails_with_a_strategy_stops_choosing_it():
 
 
 def test_the_explorer_never_settles_and_the_trainer_does():
+    # in sets 1-2 (48 episodes): from set 3 on the trainer holds the palm down to teach the
+    # robot, whatever it learned (test_the_trainer_teaches_the_robot_to_drop_then_to_serve...)
+    from colearn_cli.core.humans import SET3
+
     def shares(name):
         h, rng, c = make_profile_human(name), np.random.default_rng(1), Counter()
-        for _ in range(200):
+        for _ in range(SET3):
             h.begin_episode(rng)
             c[h.arms[h._arm]] += 1
             h.end_episode(20.0 if h.arms[h._arm] == h.arms[0] else 12.0)
-        return max(c.values()) / 200
+        return max(c.values()) / SET3
 
     assert shares("trainer") > 0.8
     assert shares("explorer") < 0.5
@@ -259,3 +263,51 @@ def test_a_pull_under_way_goes_on_while_the_robot_hand_opens_under_it():
         assert intent.grasp and intent.pull, (closure, moving)
     not_yet = dataclasses.replace(_pulling(0.5, False), grasping=False, pulling=False)
     assert not h.act(not_yet, 3.0).pull  # a half-open hand is not one waiting for the pull
+
+
+def _served() -> Perception:
+    """The robot served the object and let go of it: it lies on the robot's open palm."""
+    return Perception(
+        t=4.0,
+        time_left=16.0,
+        robot_location="at_human",
+        robot_orientation="serve",
+        closure=0.0,
+        object_state="resting",
+        object_falling=False,
+        hand_in_ws=True,
+        palm_up=False,
+        grasping=False,
+        pulling=False,
+        task_stage="running",
+        hand_moving=False,
+    )
+
+
+def test_the_trainer_teaches_the_robot_to_drop_then_to_serve_a_palm_held_down():
+    # thesis V-C and V-D (team A): the person's goal was to train the robot to their way; the
+    # robot dropped whatever the palm in sets 1-2 and served the palm held down from just after
+    # the start of set 3. So until set 3 the trainer leaves an object served on the robot's
+    # open palm lying in leaves_served (0.5) of its episodes (of 2,000: 1,000, three standard
+    # deviations 67); from set 3 it always takes it, and holds the palm down in keeps_palm_down
+    # (0.7) of its episodes even when it has learned that a palm held up pays: with catch/up
+    # worth 30 and catch/down 0 at temperature 2 the softmax alone gives the palm down with
+    # chance e^-15 (none in 2,000), so the palm is down in 0.7 of them (1,400, 3 sd 61)
+    from colearn_cli.core.humans import SET3
+
+    h = make_profile_human("trainer")
+    p = h.profile
+    assert (p.leaves_served, p.keeps_palm_down, p.adapts_palm_until) == (0.5, 0.7, SET3)
+    rng = np.random.default_rng(7)
+    h.values[:] = [30.0 if up else 0.0 for _, up in h.arms]
+    for done in (0, SET3 - 1, SET3, SET3 + 30):
+        h.episodes = done
+        takes = downs = 0
+        for _ in range(2000):
+            h.begin_episode(rng)
+            takes += h.act(_served(), 4.0).grasp
+            downs += not h._palm_up
+        if done < SET3:
+            assert abs(takes - 1000) <= 67 and downs == 0, (done, takes, downs)
+        else:
+            assert takes == 2000 and abs(downs - 1400) <= 61, (done, takes, downs)
