@@ -158,7 +158,7 @@ PROFILES: dict[str, Profile] = {
         Profile(
             "explorer",
             "team E: never settles: keeps trying all three strategies and both palms; loses the "
-            "asteroid often at first",
+            "asteroid often, so the robot learns slowly",
             team="E",
             # the palm mostly down (appendix B, Figure B.5: the robot learned to serve a palm
             # held down and to drop into one held up, and kept both)
@@ -176,7 +176,11 @@ PROFILES: dict[str, Profile] = {
             takes_from_open_palm=False,
             reaction_mean=TACTILE_REACTION_S,
             pulls_closed_only=True,
-            lapse_rate=0.12,
+            # appendix B, Figure B.5: team E failed the secondary task often in its first
+            # episodes, so its robot seldom reached phase 2 (here throughout: practice 1, team
+            # E did not improve); chosen by bench/calibrate_profiles.py. At 0.12 the robot
+            # converged: top share 66 % in set 4, performance +7, over 120 event-world seeds
+            lapse_rate=0.3,
             absent=0.06,
             late=0.12,
             early_release=0.12,
