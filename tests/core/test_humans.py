@@ -267,20 +267,14 @@ def test_a_pull_under_way_goes_on_while_the_robot_hand_opens_under_it():
 
 def _served() -> Perception:
     """The robot served the object and let go of it: it lies on the robot's open palm."""
-    return Perception(
+    return dataclasses.replace(
+        _pulling(0.0, False),
         t=4.0,
         time_left=16.0,
-        robot_location="at_human",
         robot_orientation="serve",
-        closure=0.0,
         object_state="resting",
-        object_falling=False,
-        hand_in_ws=True,
-        palm_up=False,
         grasping=False,
         pulling=False,
-        task_stage="running",
-        hand_moving=False,
     )
 
 
