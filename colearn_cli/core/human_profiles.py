@@ -144,14 +144,15 @@ class LearningHuman(HumanModel):
         self._episodes = n
         self._switching = self.switching
         self._practised = self.profile.practice**n
+        # before adapts_palm_until the person adapts to the robot, from it on teaches a serve
         until = self.profile.adapts_palm_until
         self._adapting = until is not None and n < until
+        self._teaching_serve = until is not None and n >= until and self.profile.keeps_palm_down > 0
 
-    def _training_serve(self, rng: np.random.Generator) -> bool:
-        p = self.profile
-        if not p.keeps_palm_down or p.adapts_palm_until is None or self._adapting:
-            return False
-        return bool(rng.random() < p.keeps_palm_down)
+    def _among(self, rng: np.random.Generator, mine: list[int]) -> int:
+        """One of the arms `mine` (their indices), by the softmax over their values."""
+        values = [float(self.values[i]) for i in mine]
+        return mine[draws.softmax_choice(rng, values, max(self.temperature, 1e-9))]
 
     @property
     def catch_skill(self) -> float:
@@ -176,18 +177,10 @@ class LearningHuman(HumanModel):
             # a change of mind holds: the person plays the strategy they came to prefer (one
             # failure in set 4 no longer sends them back; before, one in three takers went
             # back to taking within two episodes), the palm chosen as before among its arms
-            mine = [i for i, (s, _) in enumerate(self.arms) if s == p.prefer]
-            pick = draws.softmax_choice(
-                rng, [float(self.values[i]) for i in mine], max(self.temperature, 1e-9)
-            )
-            self._arm = mine[pick]
-        elif self._training_serve(rng):
+            self._arm = self._among(rng, [i for i, (s, _) in enumerate(self.arms) if s == p.prefer])
+        elif self._teaching_serve and rng.random() < p.keeps_palm_down:
             # teaching the robot to serve: the palm held down, the arm chosen among those
-            mine = [i for i, (_, up) in enumerate(self.arms) if not up]
-            pick = draws.softmax_choice(
-                rng, [float(self.values[i]) for i in mine], max(self.temperature, 1e-9)
-            )
-            self._arm = mine[pick]
+            self._arm = self._among(rng, [i for i, (_, up) in enumerate(self.arms) if not up])
         else:
             self._arm = draws.softmax_choice(rng, self.values.tolist(), max(self.temperature, 1e-9))
         self._palm_up = self.arms[self._arm][1]
