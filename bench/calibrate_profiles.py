@@ -26,7 +26,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from colearn_cli.core import humans  # noqa: E402
 from colearn_cli.core.protocol import load_protocol  # noqa: E402
-from colearn_cli.sweeps.profiles import judge, load_expectations, run_profiles  # noqa: E402
+from colearn_cli.sweeps.profiles import judge, load_expectations  # noqa: E402
 
 #: the searched parameters of each profile (each grid includes the shipped value)
 GRIDS: dict[str, dict[str, tuple]] = {
@@ -88,10 +88,11 @@ def evaluate(
     from colearn_cli.sweeps.sweep import profile_index
 
     protocol = load_protocol("thesis")
+    jobs = [(protocol, name, s, profile_index(name), world) for s in range(1, seeds + 1)]
     if not (world != "events" if pooled is None else pooled):
         base = _apply(name, params)
         try:
-            runs = run_profiles(protocol, [name], seeds, world, workers=1)[name]
+            runs = [_one(job) for job in jobs]
         finally:
             humans.PROFILES[name] = base
     else:
@@ -99,7 +100,6 @@ def evaluate(
         import os
         from concurrent.futures import ProcessPoolExecutor
 
-        jobs = [(protocol, name, s, profile_index(name), world) for s in range(1, seeds + 1)]
         with ProcessPoolExecutor(
             max_workers=workers or os.cpu_count() or 1,
             mp_context=multiprocessing.get_context("spawn"),
@@ -108,6 +108,13 @@ def evaluate(
         ) as pool:
             runs = list(pool.map(_one, jobs))
     return judge(name, runs, expectations.for_profile(name))
+
+
+def _rank(entry: tuple) -> tuple:
+    """(score, grid order, params): the most met first, then the largest margin, then grid
+    order."""
+    (met, margin), order, _ = entry
+    return (-met, -margin, order)
 
 
 def _line(name: str, params: dict, world: str, verdicts: list) -> str:
@@ -130,7 +137,10 @@ def main() -> None:
     if unknown:
         problem = f"--profile {', '.join(unknown)!s}: no such profile; allowed: {', '.join(GRIDS)}"
     elif args.seeds < 2 or args.pybullet_seeds < 2:
-        problem = "--seeds and --pybullet-seeds: a 95 % interval needs at least 2 seeds"
+        which, n = (
+            ("--seeds", args.seeds) if args.seeds < 2 else ("--pybullet-seeds", args.pybullet_seeds)
+        )
+        problem = f"{which} {n}: a 95 % interval needs at least 2 seeds"
     elif args.finalists < 1:
         problem = f"--finalists {args.finalists}: at least 1"
     if problem:
@@ -146,8 +156,7 @@ def main() -> None:
             verdicts = evaluate(name, params, args.seeds, "events", expectations)
             print(_line(name, params, "events", verdicts), flush=True)
             scored.append((score(verdicts), len(scored), params))
-        # the best first; equal scores keep grid order
-        scored.sort(key=lambda x: (-x[0][0], -x[0][1], x[1]))
+        scored.sort(key=_rank)
         best = scored[0]
         if args.pybullet:
             finals = []
@@ -157,7 +166,7 @@ def main() -> None:
                 s_pb = score(verdicts)
                 worse = (min(s_ev[0], s_pb[0]), min(s_ev[1], s_pb[1]))
                 finals.append((worse, order, params))
-            finals.sort(key=lambda x: (-x[0][0], -x[0][1], x[1]))
+            finals.sort(key=_rank)
             best = finals[0]
             print(
                 f"chosen for {name}: {best[2]} (by the worse world: {best[0][0]} met, margin "

@@ -46,12 +46,20 @@ def test_the_combination_is_what_is_simulated_in_every_process(pooled):
     assert humans.PROFILES["trainer"].absent == 0.1  # the shipped profile is put back
 
 
-def test_bad_input_is_one_line_and_exit_2():
-    run = subprocess.run(
-        [sys.executable, str(BENCH), "--profile", "nobody"], capture_output=True, text=True
-    )
+@pytest.mark.parametrize(
+    "args, line",
+    [
+        (
+            ["--profile", "nobody"],
+            "--profile nobody: no such profile; allowed: "
+            "trainer, puller, taker, overloaded, switcher, explorer",
+        ),
+        (["--seeds", "1"], "--seeds 1: a 95 % interval needs at least 2 seeds"),
+        (["--pybullet-seeds", "1"], "--pybullet-seeds 1: a 95 % interval needs at least 2 seeds"),
+        (["--finalists", "0"], "--finalists 0: at least 1"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(args, line):
+    run = subprocess.run([sys.executable, str(BENCH), *args], capture_output=True, text=True)
     assert run.returncode == 2
-    assert run.stderr.strip().splitlines() == [
-        "calibrate_profiles: error: --profile nobody: no such profile; allowed: "
-        "trainer, puller, taker, overloaded, switcher, explorer"
-    ]
+    assert run.stderr.strip().splitlines() == [f"calibrate_profiles: error: {line}"]
